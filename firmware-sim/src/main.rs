@@ -1,0 +1,4 @@
+fn main() {
+    eprintln!("stencil-sim: nothing here yet");
+    std::process::exit(2);
+}
