@@ -1,1 +1,7 @@
 //! stencil-sim: the turbulent-wind plant, simulated autopilots, and the paper's experiments.
+//!
+//! Pure cores (`wind`, `plant`, autopilot state machines) with thin shells (`cli`, the
+//! async endpoint runner) around them.
+
+pub mod cli;
+pub mod wind;

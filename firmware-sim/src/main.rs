@@ -1,4 +1,31 @@
-fn main() {
-    eprintln!("stencil-sim: nothing here yet");
-    std::process::exit(2);
+//! `stencil-sim`: parses arguments, sets up logging, dispatches to `stencil_sim::cli`.
+
+use clap::{Parser, Subcommand};
+use stencil_sim::cli;
+
+#[derive(Parser)]
+#[command(name = "stencil-sim", version, about = "Turbulent-wind plant, simulated autopilots, paper experiments")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run one of the paper's batch experiments.
+    Experiment(cli::experiment::Args),
+    /// Simulate N autopilots (PX4/ArduPilot flavour) behind MAVLink endpoints.
+    Run(cli::run::Args),
+    /// 2-D direct numerical simulation: spin-up and state files.
+    Dns(cli::dns::Args),
+}
+
+fn main() -> anyhow::Result<()> {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
+    tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(filter).init();
+    match Cli::parse().command {
+        Command::Experiment(a) => cli::experiment::main(a),
+        Command::Run(a) => cli::run::main(a),
+        Command::Dns(a) => cli::dns::main(a),
+    }
 }

@@ -1,0 +1,5 @@
+//! Command-line shells of `stencil-sim`: one module per subcommand.
+
+pub mod dns;
+pub mod experiment;
+pub mod run;
