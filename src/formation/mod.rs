@@ -13,6 +13,8 @@ pub mod harmonic;
 pub mod neighbourhood;
 pub mod pattern;
 pub mod projection;
+#[cfg(test)]
+mod proptests;
 pub mod reduced;
 pub mod swarm;
 
