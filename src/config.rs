@@ -71,6 +71,9 @@ struct PointsFile {
     tags: Option<Vec<String>>,
 }
 
+/// Points as read from TOML: one list of coordinates per point.
+type Coordinates = Vec<Vec<f64>>;
+
 /// A validated swarm, in its dimension.
 #[derive(Clone, Debug)]
 pub enum AnySwarm {
@@ -149,7 +152,7 @@ impl SwarmFile {
         inline: &Option<Vec<Vec<f64>>>,
         file: &Option<PathBuf>,
         tags: &Option<Vec<String>>,
-    ) -> Result<(Vec<Vec<f64>>, Option<Vec<String>>), ConfigError> {
+    ) -> Result<(Coordinates, Option<Vec<String>>), ConfigError> {
         match (inline, file) {
             (Some(p), None) => Ok((p.clone(), tags.clone())),
             (None, Some(rel)) => {

@@ -160,6 +160,9 @@ impl<const D: usize> Formation<D> {
     }
 
     /// χ_i and F_i for every bot and X, into `out` (reused between calls: no allocation).
+    ///
+    /// Uses p = I − U Uᵀ: with C_μ = Σ_j U_jμ Δ_j, w_j = Δ_j − Σ_μ U_jμ C_μ and χ = Σ_j |w_j|²
+    /// (p is idempotent), which costs O(N_Ω d²) per bot instead of O(N_Ω² d).
     pub fn evaluate(&self, bots: &[Point<D>], ghosts: &[Point<D>], out: &mut Evaluation<D>) {
         let n = self.len();
         out.chi.clear();
@@ -171,18 +174,28 @@ impl<const D: usize> Formation<D> {
         for k in 0..n {
             let (p, h) = (&self.projections[k], &self.hoods[k]);
             let nm = h.members.len();
-            for (slot, d) in delta.iter_mut().zip(self.deltas(k, bots, ghosts)) {
+            let (u, colsum) = (p.basis(), p.basis_colsum());
+            let mut c = [Point::<D>::zeros(); D];
+            let mut dsum = Point::<D>::zeros();
+            for (j, (slot, d)) in delta.iter_mut().zip(self.deltas(k, bots, ghosts)).enumerate() {
                 *slot = d;
-            }
-            let (mut chi, mut wsum) = (0.0, Point::<D>::zeros());
-            for j in 0..nm {
-                let mut w = Point::<D>::zeros();
-                for (c, d) in p.row(j).iter().zip(&delta[..nm]) {
-                    w += d * *c;
+                dsum += d;
+                for (mu, cm) in c.iter_mut().enumerate() {
+                    *cm += d * u[j * D + mu];
                 }
-                chi += delta[j].dot(&w);
-                wsum += w;
-                if let Member::Bot(b) = h.members[j] {
+            }
+            let mut wsum = dsum;
+            for (cm, s) in c.iter().zip(colsum) {
+                wsum -= cm * *s;
+            }
+            let mut chi = 0.0;
+            for (j, (d, member)) in delta[..nm].iter().zip(&h.members).enumerate() {
+                let mut w = *d;
+                for (mu, cm) in c.iter().enumerate() {
+                    w -= cm * u[j * D + mu];
+                }
+                chi += w.norm_squared();
+                if let Member::Bot(b) = *member {
                     out.force[b] += w * two_h;
                 }
             }

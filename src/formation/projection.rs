@@ -18,6 +18,10 @@ pub const DEGENERACY_RATIO: f64 = 1e-10;
 pub struct Projection {
     n: usize,
     p: Vec<f64>,
+    /// U (N_Ω × d, row-major), orthonormal columns spanning the affine directions: p = I − U Uᵀ.
+    basis: Vec<f64>,
+    /// Σ_j U_jμ, for Σ_j (pΔ)_j without a second pass.
+    basis_colsum: Vec<f64>,
 }
 
 impl Projection {
@@ -32,14 +36,28 @@ impl Projection {
         let eig = ata.clone().symmetric_eigen().eigenvalues;
         let (lo, hi) = (eig.min(), eig.max());
         let ratio = if hi > 0.0 { lo / hi } else { 0.0 };
-        if !(ratio > DEGENERACY_RATIO) {
+        if ratio.is_nan() || ratio <= DEGENERACY_RATIO {
             return Err(FormationError::Degenerate { bot, d: D, ratio });
         }
         let inv = ata.try_inverse().ok_or(FormationError::Degenerate { bot, d: D, ratio })?;
         let p = DMatrix::identity(n, n) - &a * inv * a.transpose();
         // Store the exactly symmetric part: round-off must not break P = Pᵀ.
         let p = (&p + p.transpose()) * 0.5;
-        Ok(Self { n, p: p.transpose().as_slice().to_vec() })
+        let u = a.qr().q();
+        let basis = (0..n).flat_map(|j| (0..D).map(move |mu| (j, mu))).map(|(j, mu)| u[(j, mu)]).collect();
+        let basis_colsum = (0..D).map(|mu| u.column(mu).sum()).collect();
+        Ok(Self { n, p: p.transpose().as_slice().to_vec(), basis, basis_colsum })
+    }
+
+    /// U with p = I − U Uᵀ: row j holds U_j· (d entries).
+    #[inline]
+    pub fn basis(&self) -> &[f64] {
+        &self.basis
+    }
+
+    #[inline]
+    pub fn basis_colsum(&self) -> &[f64] {
+        &self.basis_colsum
     }
 
     /// N_Ω, the number of members.
