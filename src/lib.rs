@@ -3,7 +3,12 @@
 //!
 //! - [`formation`]: the pure math of the seed paper (no I/O).
 //! - [`config`]: the typed swarm file, validated once at start-up.
+//! - [`inspect`]: `stencil forces`, every bot's χ and force at given positions.
+//! - [`mesh`]: the peer table the daemon's mesh fills (pure state).
+//! - [`setpoint`]: force → bounded acceleration setpoint (limits, geofence, altitude hold).
 
 pub mod config;
 pub mod formation;
 pub mod inspect;
+pub mod mesh;
+pub mod setpoint;
