@@ -1,6 +1,9 @@
-//! The swarm mesh: who is where, as heard from the other drones.
+//! The swarm mesh: who is where, and which model the swarm flies, as heard from the others.
 //!
-//! [`peers`] is the pure state (a table of the latest report of every roster member, with
-//! staleness and extrapolation); the socket shell that fills it comes with the daemon.
+//! Pure parts: [`wire`] (MAVLink frames ↔ messages, signing), [`peers`] (the latest report of
+//! every roster member, staleness, extrapolation), [`mode`] (agreeing on floppy/rigid). The
+//! socket shell that feeds them comes with the daemon.
 
+pub mod mode;
 pub mod peers;
+pub mod wire;
