@@ -108,10 +108,12 @@ pub fn model_command(msg: &MavMessage, sysid: u8) -> Option<(u16, Model)> {
     if c.command != CMD_SET_MODEL || !for_us {
         return None;
     }
-    let model = match c.param1 {
-        x if x == 0.0 => Model::Floppy,
-        x if x == 1.0 => Model::Rigid,
-        _ => return None,
+    let model = if c.param1 == 0.0 {
+        Model::Floppy
+    } else if c.param1 == 1.0 {
+        Model::Rigid
+    } else {
+        return None;
     };
     let seq = c.param2;
     (seq.fract() == 0.0 && (0.0..=u16::MAX as f32).contains(&seq)).then_some((seq as u16, model))
