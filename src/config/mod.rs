@@ -8,6 +8,11 @@ use thiserror::Error;
 
 use crate::formation::swarm::{parse_points, FloppySpec, RigidSpec};
 use crate::formation::{FormationError, Model, Pattern, Swarm};
+use crate::setpoint::Limits;
+
+pub mod daemon;
+
+pub use daemon::{ControlConfig, FcuConfig, MeshConfig, Roster};
 
 #[derive(Debug, Error)]
 pub enum ConfigError {
@@ -29,6 +34,18 @@ pub struct SwarmFile {
     pub pattern: PatternSpec,
     pub floppy: FloppySpec,
     pub rigid: RigidSpec,
+    /// Slot ↔ system id (default: slot i is system id i + 1).
+    #[serde(default)]
+    pub roster: Option<Roster>,
+    /// What a drone may be asked to do (the daemon requires it).
+    #[serde(default)]
+    pub limits: Option<Limits>,
+    #[serde(default)]
+    pub mesh: Option<MeshConfig>,
+    #[serde(default)]
+    pub control: Option<ControlConfig>,
+    #[serde(default)]
+    pub fcu: Option<FcuConfig>,
     /// Where the file was read from (for relative paths and messages).
     #[serde(skip)]
     pub path: PathBuf,
@@ -129,6 +146,33 @@ impl SwarmFile {
                 return Err(self.field(field, format!("must be a finite number, got {h}")));
             }
         }
+        let swarm = self.build_swarm()?;
+        self.validate_daemon_sections(swarm.len())?;
+        Ok(swarm)
+    }
+
+    /// The roster, explicit or the default slot i ↔ system id i + 1.
+    pub fn roster(&self, bots: usize) -> Roster {
+        self.roster.clone().unwrap_or_else(|| Roster::sequential(bots))
+    }
+
+    fn validate_daemon_sections(&self, bots: usize) -> Result<(), ConfigError> {
+        self.roster(bots).validate(bots).map_err(|m| self.field("roster.system_ids", m))?;
+        if let Some(l) = &self.limits {
+            l.validate().map_err(|e| self.field("limits", e.to_string()))?;
+        }
+        let checks = [
+            self.mesh.as_ref().map(MeshConfig::validate),
+            self.control.as_ref().map(ControlConfig::validate),
+            self.fcu.as_ref().map(FcuConfig::validate),
+        ];
+        for (field, message) in checks.into_iter().flatten().filter_map(Result::err) {
+            return Err(self.field(field, message));
+        }
+        Ok(())
+    }
+
+    fn build_swarm(&self) -> Result<AnySwarm, ConfigError> {
         match &self.pattern {
             PatternSpec::Ring { bots, radius } => {
                 let p = Pattern::ring(*bots, *radius).map_err(|e| self.invalid("pattern", e))?;
@@ -188,5 +232,60 @@ impl SwarmFile {
 
     fn field(&self, field: &'static str, message: String) -> ConfigError {
         ConfigError::Field { path: self.path.clone(), field, message }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = "[swarm]\nmodel = \"rigid\"\n[pattern]\nshape = \"ring\"\nbots = 8\nradius = 5.0\n[floppy]\nh_x = -1.0\nneighbours = 4\n[rigid]\nh_x = -1.0\n";
+    const DAEMON: &str = "[roster]\nsystem_ids = [1, 2, 3, 4, 5, 6, 7, 8]\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 10.0\ngeofence_radius = 100.0\n[mesh]\nbind = \"127.0.0.1:15000\"\nsend_to = [\"127.0.0.1:15001\"]\n[control]\nmass_kg = 1.5\n[fcu]\nlink = \"udpin:0.0.0.0:14540\"\n";
+
+    fn build(text: &str) -> Result<AnySwarm, ConfigError> {
+        SwarmFile::parse(text, Path::new("test.toml"))?.build()
+    }
+
+    fn error_of(extra: &str, replace: (&str, &str)) -> String {
+        let text = format!("{BASE}{DAEMON}{extra}").replace(replace.0, replace.1);
+        build(&text).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn a_full_daemon_file_builds() {
+        let s = build(&format!("{BASE}{DAEMON}")).unwrap();
+        assert_eq!((s.len(), s.dimension()), (8, 2));
+    }
+
+    #[test]
+    fn every_invalid_field_is_named() {
+        let cases = [
+            (("system_ids = [1, 2, 3, 4,", "system_ids = [1, 2, 2, 4,"), "roster.system_ids"),
+            (("system_ids = [1, 2, 3, 4, 5, 6, 7, 8]", "system_ids = [1, 2, 3]"), "roster.system_ids"),
+            (("max_horizontal_accel = 3.0", "max_horizontal_accel = -3.0"), "max_horizontal_accel"),
+            (("send_to = [\"127.0.0.1:15001\"]", "send_to = []"), "mesh.send_to"),
+            (("bind = \"127.0.0.1:15000\"", "bind = \"127.0.0.1:15000\"\nkey_hex = \"xyz\""), "mesh.key_hex"),
+            (("mass_kg = 1.5", "mass_kg = 0.0"), "control.mass_kg"),
+            (("link = \"udpin:0.0.0.0:14540\"", "link = \"/dev/ttyUSB0\""), "fcu.link"),
+            (("h_x = -1.0\nneighbours", "h_x = nan\nneighbours"), "floppy.h_x"),
+            (("bind = \"127.0.0.1:15000\"", "bind = \"not an address\""), "bind"),
+            (("mass_kg = 1.5", "mass_kg = 1.5\nmas_kg = 2"), "mas_kg"),
+        ];
+        for ((from, to), field) in cases {
+            let e = error_of("", (from, to));
+            assert!(e.contains(field), "{from} → {to}: {e}");
+        }
+    }
+
+    #[test]
+    fn the_signing_key_decodes_from_hex() {
+        let key = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
+        let f = SwarmFile::parse(
+            &format!("{BASE}{DAEMON}").replace("send_to", &format!("key_hex = \"{key}\"\nsend_to")),
+            Path::new("t"),
+        )
+        .unwrap();
+        let k = f.mesh.unwrap().key().unwrap().unwrap();
+        assert_eq!((k[0], k[1], k[15], k[31]), (0x00, 0x11, 0xff, 0xff));
     }
 }

@@ -1,0 +1,142 @@
+//! The daemon's sections of the swarm file: roster, limits, mesh, control loop, FCU link.
+//! Optional for `stencil forces` and `stencil check`; the daemon requires what it uses.
+
+use std::net::SocketAddr;
+
+use serde::{Deserialize, Serialize};
+
+/// Slot ↔ MAVLink system id. Default: slot i is system id i + 1 (as `stencil-sim run`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Roster {
+    pub system_ids: Vec<u8>,
+}
+
+impl Roster {
+    pub fn sequential(n: usize) -> Self {
+        Self { system_ids: (1..=n).map(|i| i as u8).collect() }
+    }
+
+    pub fn validate(&self, bots: usize) -> Result<(), String> {
+        if self.system_ids.len() != bots {
+            return Err(format!("lists {} system ids for {bots} slots", self.system_ids.len()));
+        }
+        if let Some(id) = self.system_ids.iter().find(|&&id| id == 0) {
+            return Err(format!("system id {id} is the broadcast id, not a vehicle"));
+        }
+        let mut seen = self.system_ids.clone();
+        seen.sort_unstable();
+        if let Some(w) = seen.windows(2).find(|w| w[0] == w[1]) {
+            return Err(format!("system id {} appears twice", w[0]));
+        }
+        Ok(())
+    }
+}
+
+/// How daemons hear each other.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MeshConfig {
+    /// Where this daemon listens, e.g. "0.0.0.0:15000"; `{slot}` in the port is not expanded:
+    /// on one machine give each daemon its own file or `--mesh-bind`.
+    pub bind: SocketAddr,
+    /// Where this daemon sends: peers' addresses (fan-out) or one broadcast address.
+    pub send_to: Vec<SocketAddr>,
+    /// Position reports per second.
+    #[serde(default = "default_mesh_rate")]
+    pub rate_hz: f64,
+    /// A peer's report older than this is treated as missing, s.
+    #[serde(default = "default_stale")]
+    pub stale_after_s: f64,
+    /// The swarm's MAVLink 2 signing key, 64 hex digits. Without it frames are unsigned.
+    #[serde(default)]
+    pub key_hex: Option<String>,
+}
+
+fn default_mesh_rate() -> f64 {
+    20.0
+}
+fn default_stale() -> f64 {
+    0.5
+}
+
+impl MeshConfig {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        rate("mesh.rate_hz", self.rate_hz, 1.0, 200.0)?;
+        rate("mesh.stale_after_s", self.stale_after_s, 0.01, 60.0)?;
+        if self.send_to.is_empty() {
+            return Err(("mesh.send_to", "needs at least one address".into()));
+        }
+        self.key().map(|_| ()).map_err(|m| ("mesh.key_hex", m))
+    }
+
+    /// The decoded signing key.
+    pub fn key(&self) -> Result<Option<[u8; 32]>, String> {
+        let Some(hex) = &self.key_hex else { return Ok(None) };
+        if hex.len() != 64 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+            return Err("must be 64 hexadecimal digits (32 bytes)".into());
+        }
+        let mut key = [0u8; 32];
+        for (i, k) in key.iter_mut().enumerate() {
+            *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|e| e.to_string())?;
+        }
+        Ok(Some(key))
+    }
+}
+
+/// The control loop.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ControlConfig {
+    /// Setpoints per second.
+    #[serde(default = "default_control_rate")]
+    pub rate_hz: f64,
+    /// Vehicle mass, kg: the setpoint is F/m.
+    pub mass_kg: f64,
+}
+
+fn default_control_rate() -> f64 {
+    50.0
+}
+
+impl ControlConfig {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        rate("control.rate_hz", self.rate_hz, 1.0, 500.0)?;
+        rate("control.mass_kg", self.mass_kg, 1e-3, 1e3)
+    }
+}
+
+/// The link to the flight controller.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FcuConfig {
+    /// `udpin:0.0.0.0:14540` (SITL), `serial:/dev/ttyAMA0:921600` (hardware).
+    pub link: String,
+    /// No autopilot HEARTBEAT for this long means the link is lost, s.
+    #[serde(default = "default_fcu_timeout")]
+    pub heartbeat_timeout_s: f64,
+}
+
+fn default_fcu_timeout() -> f64 {
+    3.0
+}
+
+impl FcuConfig {
+    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+        rate("fcu.heartbeat_timeout_s", self.heartbeat_timeout_s, 0.1, 60.0)?;
+        let ok =
+            ["udpin:", "udpout:", "udpbcast:", "tcpin:", "tcpout:", "serial:"].iter().any(|p| self.link.starts_with(p));
+        if !ok {
+            return Err(("fcu.link", format!("{:?} is not udpin:/udpout:/tcpout:/serial: address", self.link)));
+        }
+        Ok(())
+    }
+}
+
+fn rate(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), (&'static str, String)> {
+    if v.is_finite() && (lo..=hi).contains(&v) {
+        Ok(())
+    } else {
+        Err((field, format!("must be between {lo} and {hi}, got {v}")))
+    }
+}
