@@ -166,10 +166,10 @@ impl SwarmFile {
             self.control.as_ref().map(ControlConfig::validate),
             self.fcu.as_ref().map(FcuConfig::validate),
         ];
-        for (field, message) in checks.into_iter().flatten().filter_map(Result::err) {
-            return Err(self.field(field, message));
+        match checks.into_iter().flatten().find_map(Result::err) {
+            Some((field, message)) => Err(self.field(field, message)),
+            None => Ok(()),
         }
-        Ok(())
     }
 
     fn build_swarm(&self) -> Result<AnySwarm, ConfigError> {
