@@ -8,6 +8,7 @@
 //! - [`setpoint`]: force → bounded acceleration setpoint (limits, geofence, altitude hold).
 
 pub mod config;
+pub mod fcu;
 pub mod formation;
 pub mod inspect;
 pub mod mesh;
