@@ -3,5 +3,8 @@
 //! Pure cores (`wind`, `plant`, autopilot state machines) with thin shells (`cli`, the
 //! async endpoint runner) around them.
 
+pub mod autopilot;
 pub mod cli;
+pub mod sim;
+pub mod vehicle;
 pub mod wind;

@@ -1,13 +1,217 @@
-//! `stencil-sim run`.
+//! `stencil-sim run`: simulated PX4/ArduPilot multicopters in one wind field, each behind its own
+//! MAVLink endpoint. Prints one JSON line with the bound endpoints on stdout, then runs.
 
-/// Arguments of `stencil-sim run`.
+use crate::autopilot::Flavour;
+use crate::sim::config::{SimConfig, WindConfig};
+use crate::sim::runner::{self, RunOptions};
+use anyhow::Context;
+use std::path::PathBuf;
+
+/// Arguments of `stencil-sim run` (boxed: the subcommand enum stays small).
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Remaining arguments (until this subcommand is built).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    #[command(flatten)]
+    pub run: Box<RunArgs>,
 }
 
-pub fn main(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("stencil-sim run is not built yet")
+/// The options of `stencil-sim run`. Options override the config file.
+#[derive(Debug, clap::Args)]
+pub struct RunArgs {
+    /// TOML configuration (configs/sim-*.toml); defaults otherwise.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Number of vehicles (system ids 1..=N).
+    #[arg(long, short = 'n')]
+    pub vehicles: Option<usize>,
+    /// Autopilot flavour.
+    #[arg(long, value_enum)]
+    pub autopilot: Option<Flavour>,
+    /// Physics rate, Hz.
+    #[arg(long)]
+    pub physics_hz: Option<f64>,
+    /// Seconds until the position estimate is usable (arming refused before).
+    #[arg(long)]
+    pub readiness_delay: Option<f64>,
+    /// Home as LAT,LON,ALT (degrees, degrees, m AMSL).
+    #[arg(long, value_delimiter = ',', num_args = 3)]
+    pub home: Option<Vec<f64>>,
+    /// Uniform wind NORTH,EAST in m/s.
+    #[arg(long, value_delimiter = ',', num_args = 2, allow_hyphen_values = true)]
+    pub wind: Option<Vec<f64>>,
+    #[arg(long)]
+    pub seed: Option<u64>,
+    #[command(flatten)]
+    pub endpoints: Box<EndpointArgs>,
+    /// Ground-truth JSON-lines file.
+    #[arg(long)]
+    pub truth: Option<PathBuf>,
+    /// Ground-truth state samples per second.
+    #[arg(long)]
+    pub truth_rate: Option<f64>,
+    /// Parameter override NAME=VALUE (repeatable).
+    #[arg(long = "param", value_parser = parse_kv)]
+    pub params: Vec<(String, f64)>,
+    /// Onboard stream rate override MESSAGE=HZ (repeatable), e.g. LOCAL_POSITION_NED=50.
+    #[arg(long = "rate", value_parser = parse_kv)]
+    pub rates: Vec<(String, f64)>,
+    /// Stop after this many simulated seconds.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Simulated seconds per wall second (0 = as fast as possible).
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+    /// Print a performance report (JSON) at the end; needs --duration.
+    #[arg(long)]
+    pub bench: bool,
+}
+
+/// Endpoint options of `stencil-sim run`.
+#[derive(Debug, clap::Args)]
+pub struct EndpointArgs {
+    /// Onboard link bind address.
+    #[arg(long)]
+    pub bind: Option<String>,
+    /// Onboard listen port of vehicle 0 (vehicle i: +i); 0 = ephemeral.
+    #[arg(long)]
+    pub listen_port: Option<u16>,
+    /// Onboard remote host.
+    #[arg(long)]
+    pub remote: Option<String>,
+    /// Onboard remote port of vehicle 0 (vehicle i: +i); 0 = reply to senders only.
+    #[arg(long)]
+    pub remote_port: Option<u16>,
+    /// No GCS link.
+    #[arg(long)]
+    pub no_gcs: bool,
+    /// GCS link bind port base (0 = ephemeral).
+    #[arg(long)]
+    pub gcs_port: Option<u16>,
+    /// GCS remote as HOST:PORT.
+    #[arg(long)]
+    pub gcs_remote: Option<String>,
+}
+
+fn parse_kv(s: &str) -> Result<(String, f64), String> {
+    let (k, v) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, got {s}"))?;
+    Ok((k.to_string(), v.parse::<f64>().map_err(|e| format!("{s}: {e}"))?))
+}
+
+/// The configuration: file, then command-line overrides, validated once.
+pub fn config(args: &RunArgs) -> anyhow::Result<SimConfig> {
+    let mut c = match &args.config {
+        Some(p) => SimConfig::from_file(p)?,
+        None => SimConfig::default(),
+    };
+    if let Some(v) = args.vehicles {
+        c.vehicles = v;
+    }
+    if let Some(f) = args.autopilot {
+        c.autopilot.flavour = f;
+    }
+    if let Some(v) = args.physics_hz {
+        c.physics_hz = v;
+    }
+    if let Some(v) = args.readiness_delay {
+        c.autopilot.readiness_delay = v;
+    }
+    if let Some(h) = &args.home {
+        c.autopilot.home = crate::autopilot::telemetry::Home { lat: h[0], lon: h[1], alt: h[2] };
+    }
+    if let Some(w) = &args.wind {
+        c.wind = WindConfig::Uniform { velocity: [w[0], w[1]] };
+    }
+    if let Some(v) = args.seed {
+        c.seed = v;
+    }
+    let ep = &mut c.endpoints;
+    let a = &args.endpoints;
+    if let Some(v) = &a.bind {
+        ep.onboard_bind = v.clone();
+    }
+    if let Some(v) = a.listen_port {
+        ep.onboard_port = v;
+    }
+    if let Some(v) = &a.remote {
+        ep.onboard_remote = v.clone();
+    }
+    if let Some(v) = a.remote_port {
+        ep.onboard_remote_port = v;
+    }
+    if a.no_gcs {
+        ep.gcs = false;
+    }
+    if let Some(v) = a.gcs_port {
+        ep.gcs_port = v;
+    }
+    if let Some(v) = &a.gcs_remote {
+        let (h, p) = v.rsplit_once(':').context("--gcs-remote HOST:PORT")?;
+        ep.gcs_remote = h.to_string();
+        ep.gcs_remote_port = p.parse().context("--gcs-remote port")?;
+    }
+    if let Some(p) = &args.truth {
+        c.truth.path = Some(p.clone());
+    }
+    if let Some(r) = args.truth_rate {
+        c.truth.rate_hz = r;
+    }
+    for (k, v) in &args.params {
+        c.autopilot.params.insert(k.clone(), *v);
+    }
+    for (k, v) in &args.rates {
+        c.autopilot.rates.insert(k.clone(), *v);
+    }
+    c.validate()?;
+    Ok(c)
+}
+
+/// CPU time (user + system) of this process, s, and peak resident memory, bytes (Linux /proc).
+fn cpu_and_rss() -> (Option<f64>, Option<u64>) {
+    let cpu = std::fs::read_to_string("/proc/self/stat").ok().and_then(|s| {
+        let rest = &s[s.rfind(')')? + 2..];
+        let f: Vec<&str> = rest.split_whitespace().collect();
+        let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
+        Some(ticks / 100.0)
+    });
+    let rss = std::fs::read_to_string("/proc/self/status").ok().and_then(|s| {
+        let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
+        Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
+    });
+    (cpu, rss)
+}
+
+pub fn main(args: Args) -> anyhow::Result<()> {
+    let args = *args.run;
+    let cfg = config(&args)?;
+    if args.bench && args.duration.is_none() {
+        anyhow::bail!("--bench needs --duration");
+    }
+    let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
+    let opts = RunOptions { duration: args.duration, speed: args.speed };
+    let (vehicles, hz) = (cfg.vehicles, cfg.physics_hz);
+    tracing::info!(vehicles, physics_hz = hz, flavour = ?cfg.autopilot.flavour, "stencil-sim run");
+    let (cpu0, _) = cpu_and_rss();
+    let stats = rt.block_on(runner::run(cfg, opts, |eps| {
+        let line = serde_json::json!({ "endpoints": eps });
+        println!("{line}");
+        use std::io::Write;
+        let _ = std::io::stdout().flush();
+    }))?;
+    if args.bench {
+        let (cpu1, rss) = cpu_and_rss();
+        let cpu = cpu1.zip(cpu0).map(|(a, b)| a - b);
+        let report = serde_json::json!({
+            "bench": {
+                "vehicles": vehicles,
+                "physics_hz": hz,
+                "stats": stats,
+                "realtime_factor": stats.sim_time / stats.wall_time,
+                "local_position_ned_hz_per_vehicle": stats.local_position_ned_out as f64 / stats.sim_time / vehicles as f64,
+                "cpu_seconds": cpu,
+                "cpu_fraction_of_one_core": cpu.map(|c| c / stats.wall_time),
+                "peak_rss_bytes": rss,
+            }
+        });
+        println!("{report}");
+    }
+    Ok(())
 }

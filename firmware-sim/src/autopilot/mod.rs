@@ -1,0 +1,361 @@
+//! Autopilot emulation as a companion computer sees it over MAVLink: PX4 and ArduPilot Copter
+//! state machines. Pure: each takes `(now, link, header, message)` and returns the messages to send;
+//! `update` runs mode logic, failsafes and the position controller once per physics tick.
+
+// Real autopilots still honour the deprecated messages clients send (SET_MODE, REQUEST_DATA_STREAM).
+#![allow(deprecated)]
+
+pub mod ardupilot;
+pub mod control;
+pub mod params;
+pub mod px4;
+pub mod setpoint;
+pub mod streams;
+pub mod telemetry;
+
+use crate::vehicle::estimate::Estimate;
+use crate::vehicle::Actuation;
+use mavlink::dialects::ardupilotmega::*;
+use mavlink::MavHeader;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+use streams::StreamSet;
+use telemetry::{Home, Snapshot};
+
+/// Which autopilot is emulated.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum Flavour {
+    #[default]
+    Px4,
+    Ardupilot,
+}
+
+/// Autopilot options (config `[autopilot]`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct AutopilotConfig {
+    pub flavour: Flavour,
+    /// Seconds after start before the position estimate is usable (real SITLs: ~10–30 s). Until
+    /// then arming is refused and no position is reported.
+    pub readiness_delay: f64,
+    pub home: Home,
+    /// Parameter overrides by name (must exist in the flavour's table).
+    pub params: BTreeMap<String, f64>,
+    /// Stream rate overrides in Hz for the onboard link (0 = off), by message name.
+    pub rates: BTreeMap<String, f64>,
+}
+
+/// Where a message goes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Dest {
+    All,
+    Link(usize),
+}
+
+/// Messages to send.
+#[derive(Debug, Default)]
+pub struct Outbox {
+    pub msgs: Vec<(Dest, MavMessage)>,
+}
+
+impl Outbox {
+    pub fn push(&mut self, dest: Dest, msg: MavMessage) {
+        self.msgs.push((dest, msg));
+    }
+}
+
+/// Something the ground truth should record.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+#[serde(tag = "event", rename_all = "snake_case")]
+pub enum EventKind {
+    Ready,
+    Mode { from: &'static str, to: &'static str, reason: &'static str },
+    Armed,
+    Disarmed { reason: &'static str },
+    Command { command: u32, result: &'static str },
+    Param { name: &'static str, old: f64, new: f64 },
+    SetpointRejected { reason: &'static str },
+}
+
+/// A timestamped event.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Event {
+    pub t: f64,
+    #[serde(flatten)]
+    pub kind: EventKind,
+}
+
+/// A command from COMMAND_LONG or COMMAND_INT.
+#[derive(Clone, Copy, Debug)]
+pub struct Command {
+    pub command: MavCmd,
+    pub params: [f32; 7],
+    pub target_system: u8,
+    pub target_component: u8,
+}
+
+impl Command {
+    pub fn from_message(msg: &MavMessage) -> Option<Self> {
+        match msg {
+            MavMessage::COMMAND_LONG(c) => Some(Self {
+                command: c.command,
+                params: [c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7],
+                target_system: c.target_system,
+                target_component: c.target_component,
+            }),
+            MavMessage::COMMAND_INT(c) => Some(Self {
+                command: c.command,
+                params: [c.param1, c.param2, c.param3, c.param4, c.x as f32 * 1e-7, c.y as f32 * 1e-7, c.z],
+                target_system: c.target_system,
+                target_component: c.target_component,
+            }),
+            _ => None,
+        }
+    }
+}
+
+/// One emulated autopilot.
+pub trait Autopilot: Send {
+    /// Handles one message received on `link`.
+    fn handle(&mut self, now: f64, link: usize, header: &MavHeader, msg: &MavMessage, out: &mut Outbox);
+    /// Mode logic, failsafes and the controller for one tick of `dt`, given the latest estimate.
+    fn update(&mut self, now: f64, dt: f64, est: &Estimate) -> Actuation;
+    /// Appends the streamed messages due at `now`.
+    fn emit(&mut self, now: f64, out: &mut Outbox);
+    /// Moves recorded events to `out`.
+    fn drain_events(&mut self, out: &mut Vec<Event>);
+    /// The current mode's name.
+    fn mode_name(&self) -> &'static str;
+    fn is_armed(&self) -> bool;
+}
+
+/// A new autopilot for vehicle `index` (system id index + 1) with `links` links; `origin` is the
+/// vehicle's spawn point (NED from home).
+pub fn new(
+    cfg: &AutopilotConfig,
+    index: usize,
+    links: usize,
+    origin: nalgebra::Vector3<f64>,
+) -> Result<Box<dyn Autopilot>, String> {
+    Ok(match cfg.flavour {
+        Flavour::Px4 => Box::new(px4::Px4::new(cfg, index, links, origin)?),
+        Flavour::Ardupilot => Box::new(ardupilot::ArduPilot::new(cfg, index, links, origin)?),
+    })
+}
+
+/// What both flavours share: identity, parameters, streams, arming, estimate, events.
+#[derive(Debug)]
+pub struct Core {
+    pub sysid: u8,
+    pub compid: u8,
+    pub params: params::ParamTable,
+    pub streams: Vec<StreamSet>,
+    pub home: Home,
+    pub origin: nalgebra::Vector3<f64>,
+    pub ready_at: f64,
+    pub ready: bool,
+    pub armed: bool,
+    pub armed_at: f64,
+    pub landed_at: Option<f64>,
+    pub est: Estimate,
+    pub ctl: control::Controller,
+    pub events: Vec<Event>,
+    due: Vec<u32>,
+}
+
+impl Core {
+    pub fn new(
+        cfg: &AutopilotConfig,
+        index: usize,
+        mut params: params::ParamTable,
+        onboard: &[(u32, f64)],
+        gcs: &[(u32, f64)],
+        links: usize,
+        origin: nalgebra::Vector3<f64>,
+    ) -> Result<Self, String> {
+        if index >= 255 {
+            return Err(format!("vehicle index {index}: MAVLink system ids end at 255"));
+        }
+        for (name, &v) in &cfg.params {
+            if !params.set(name, v) {
+                return Err(format!("unknown parameter {name} for {:?}", cfg.flavour));
+            }
+        }
+        let mut streams: Vec<StreamSet> =
+            (0..links).map(|l| StreamSet::new(if l == 0 { onboard } else { gcs })).collect();
+        for (name, &hz) in &cfg.rates {
+            let id = telemetry::id_of(name).ok_or_else(|| format!("unknown stream {name}"))?;
+            if let Some(s) = streams.first_mut() {
+                s.set_rate(id, hz, 0.0);
+            }
+        }
+        Ok(Self {
+            sysid: (index + 1) as u8,
+            compid: 1,
+            params,
+            streams,
+            home: cfg.home,
+            origin,
+            ready_at: cfg.readiness_delay.max(0.0),
+            ready: false,
+            armed: false,
+            armed_at: 0.0,
+            landed_at: Some(0.0),
+            est: Estimate { pos: origin, landed: true, ..Default::default() },
+            ctl: control::Controller::default(),
+            events: Vec::new(),
+            due: Vec::new(),
+        })
+    }
+
+    pub fn event(&mut self, t: f64, kind: EventKind) {
+        self.events.push(Event { t, kind });
+    }
+
+    /// Whether a message addressed to `(system, component)` is for this autopilot.
+    pub fn addressed(&self, system: u8, component: u8) -> bool {
+        (system == 0 || system == self.sysid) && (component == 0 || component == self.compid)
+    }
+
+    /// Sends COMMAND_ACK to the sender on `link` and records it.
+    pub fn ack(&mut self, now: f64, link: usize, from: &MavHeader, cmd: MavCmd, result: MavResult, out: &mut Outbox) {
+        out.push(
+            Dest::Link(link),
+            MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+                command: cmd,
+                result,
+                target_system: from.system_id as u8,
+                target_component: from.component_id,
+                ..Default::default()
+            }),
+        );
+        let name: &'static str = match result {
+            MavResult::MAV_RESULT_ACCEPTED => "accepted",
+            MavResult::MAV_RESULT_TEMPORARILY_REJECTED => "temporarily_rejected",
+            MavResult::MAV_RESULT_DENIED => "denied",
+            MavResult::MAV_RESULT_UNSUPPORTED => "unsupported",
+            MavResult::MAV_RESULT_FAILED => "failed",
+            _ => "other",
+        };
+        self.event(now, EventKind::Command { command: cmd as u32, result: name });
+    }
+
+    pub fn set_armed(&mut self, now: f64, armed: bool, reason: &'static str) {
+        if armed == self.armed {
+            return;
+        }
+        self.armed = armed;
+        if armed {
+            self.armed_at = now;
+            self.ctl.reset();
+            self.event(now, EventKind::Armed);
+        } else {
+            self.event(now, EventKind::Disarmed { reason });
+        }
+    }
+
+    /// Readiness and landed bookkeeping at the start of a tick.
+    pub fn tick(&mut self, now: f64, est: &Estimate) {
+        self.est = *est;
+        if !self.ready && now >= self.ready_at {
+            self.ready = true;
+            self.event(now, EventKind::Ready);
+        }
+        match (est.landed, self.landed_at) {
+            (true, None) => self.landed_at = Some(now),
+            (false, Some(_)) => self.landed_at = None,
+            _ => {}
+        }
+    }
+
+    /// Handles what both flavours answer alike: parameters, message intervals, message requests.
+    /// Returns true when `msg` was consumed.
+    pub fn handle_common(
+        &mut self,
+        now: f64,
+        link: usize,
+        from: &MavHeader,
+        msg: &MavMessage,
+        snap: &Snapshot,
+        out: &mut Outbox,
+    ) -> bool {
+        match msg {
+            MavMessage::PARAM_REQUEST_LIST(m) if self.addressed(m.target_system, m.target_component) => {
+                let mut v = Vec::new();
+                self.params.list(&mut v);
+                out.msgs.extend(v.into_iter().map(|m| (Dest::Link(link), m)));
+            }
+            MavMessage::PARAM_REQUEST_READ(m) if self.addressed(m.target_system, m.target_component) => {
+                if let Some(v) = self.params.read(m.param_index, params::param_name(&m.param_id[..])) {
+                    out.push(Dest::Link(link), v);
+                }
+            }
+            MavMessage::PARAM_SET(m) if self.addressed(m.target_system, m.target_component) => {
+                let (outcome, echo) =
+                    self.params.handle_set(params::param_name(&m.param_id[..]), m.param_type, m.param_value);
+                if let params::SetOutcome::Changed { name, old, new } = outcome {
+                    self.event(now, EventKind::Param { name, old, new });
+                }
+                if let Some(v) = echo {
+                    // PARAM_VALUE after a change goes to every link.
+                    out.push(Dest::All, v);
+                }
+            }
+            _ => {
+                let Some(c) = Command::from_message(msg) else { return false };
+                if !self.addressed(c.target_system, c.target_component) {
+                    return true;
+                }
+                match c.command {
+                    MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
+                        let ok = c.params[0] >= 0.0
+                            && self.streams[link].set_interval_us(c.params[0] as u32, c.params[1], now);
+                        let r = if ok { MavResult::MAV_RESULT_ACCEPTED } else { MavResult::MAV_RESULT_DENIED };
+                        self.ack(now, link, from, c.command, r, out);
+                    }
+                    MavCmd::MAV_CMD_GET_MESSAGE_INTERVAL => {
+                        let id = c.params[0].max(0.0) as u16;
+                        self.ack(now, link, from, c.command, MavResult::MAV_RESULT_ACCEPTED, out);
+                        out.push(
+                            Dest::Link(link),
+                            MavMessage::MESSAGE_INTERVAL(MESSAGE_INTERVAL_DATA {
+                                message_id: id,
+                                interval_us: self.streams[link].interval_us(id as u32),
+                            }),
+                        );
+                    }
+                    MavCmd::MAV_CMD_REQUEST_MESSAGE | MavCmd::MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES => {
+                        let id = if c.command == MavCmd::MAV_CMD_REQUEST_MESSAGE {
+                            c.params[0].max(0.0) as u32
+                        } else {
+                            telemetry::AUTOPILOT_VERSION
+                        };
+                        match telemetry::build(id, snap) {
+                            Some(m) => {
+                                self.ack(now, link, from, c.command, MavResult::MAV_RESULT_ACCEPTED, out);
+                                out.push(Dest::Link(link), m);
+                            }
+                            None => self.ack(now, link, from, c.command, MavResult::MAV_RESULT_DENIED, out),
+                        }
+                    }
+                    _ => return false,
+                }
+            }
+        }
+        true
+    }
+
+    /// Streams due at `now` on every link.
+    pub fn emit(&mut self, now: f64, snap: &Snapshot, out: &mut Outbox) {
+        for link in 0..self.streams.len() {
+            self.due.clear();
+            self.streams[link].due(now, &mut self.due);
+            for &id in &self.due {
+                if let Some(m) = telemetry::build(id, snap) {
+                    out.push(Dest::Link(link), m);
+                }
+            }
+        }
+    }
+}

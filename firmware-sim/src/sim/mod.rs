@@ -1,0 +1,7 @@
+//! The simulation: N vehicles in one wind field (`world`, pure), its configuration, the ground
+//! truth it records, and the async shell that connects it to UDP (`runner`).
+
+pub mod config;
+pub mod runner;
+pub mod truth;
+pub mod world;

@@ -1,0 +1,276 @@
+//! The async shell: binds one UDP socket per vehicle and link, moves MAVLink frames between the
+//! sockets and the pure `World`, steps physics on a fixed tick (real time, scaled, or as fast as
+//! possible — a virtual clock), and writes the ground truth. No protocol or physics logic here.
+
+use super::config::SimConfig;
+use super::truth::{Line, VehicleTruth};
+use super::world::World;
+use crate::autopilot::{Dest, Outbox};
+use mavlink::dialects::ardupilotmega::MavMessage;
+use mavlink::{MavHeader, MavlinkReader, Message};
+use std::io::Write;
+use std::net::{SocketAddr, ToSocketAddrs, UdpSocket as StdUdpSocket};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use tokio::net::UdpSocket;
+use tokio::sync::mpsc;
+
+/// Errors of the shell.
+#[derive(Debug, thiserror::Error)]
+pub enum RunError {
+    #[error("binding {0}: {1}")]
+    Bind(String, std::io::Error),
+    #[error("address {0}: {1}")]
+    Address(String, String),
+    #[error("ground truth {0}: {1}")]
+    Truth(std::path::PathBuf, std::io::Error),
+    #[error("{0}")]
+    World(String),
+}
+
+/// How to run.
+#[derive(Clone, Debug)]
+pub struct RunOptions {
+    /// Stop after this much simulated time, s.
+    pub duration: Option<f64>,
+    /// Simulated seconds per wall second; 0 = as fast as possible (virtual clock).
+    pub speed: f64,
+}
+
+/// Bound local addresses, per vehicle: onboard link, GCS link.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Endpoint {
+    pub id: u8,
+    pub onboard: SocketAddr,
+    pub gcs: Option<SocketAddr>,
+}
+
+/// Counters of one run.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct RunStats {
+    pub ticks: u64,
+    pub sim_time: f64,
+    pub wall_time: f64,
+    pub datagrams_in: u64,
+    pub frames_in: u64,
+    pub frames_out: u64,
+    pub send_errors: u64,
+    pub local_position_ned_out: u64,
+    /// Processing time per tick (excluding waiting), s: median, 99th percentile, max.
+    pub tick_median: f64,
+    pub tick_p99: f64,
+    pub tick_max: f64,
+    /// Ticks that started more than one period late.
+    pub late_ticks: u64,
+}
+
+struct Link {
+    socket: Arc<UdpSocket>,
+    /// Configured remote, if any.
+    remote: Option<SocketAddr>,
+    /// Last sender: PX4 and ArduPilot reply to it.
+    peer: Option<SocketAddr>,
+    seq: u8,
+}
+
+struct Datagram {
+    vehicle: usize,
+    link: usize,
+    from: SocketAddr,
+    bytes: Vec<u8>,
+}
+
+fn resolve(host: &str, port: u16) -> Result<SocketAddr, RunError> {
+    (host, port)
+        .to_socket_addrs()
+        .map_err(|e| RunError::Address(format!("{host}:{port}"), e.to_string()))?
+        .next()
+        .ok_or_else(|| RunError::Address(format!("{host}:{port}"), "no address".into()))
+}
+
+fn bind(host: &str, base: u16, i: usize) -> Result<Arc<UdpSocket>, RunError> {
+    let port = if base == 0 { 0 } else { base + i as u16 };
+    let addr = resolve(host, port)?;
+    let s = StdUdpSocket::bind(addr).map_err(|e| RunError::Bind(addr.to_string(), e))?;
+    s.set_nonblocking(true).map_err(|e| RunError::Bind(addr.to_string(), e))?;
+    Ok(Arc::new(UdpSocket::from_std(s).map_err(|e| RunError::Bind(addr.to_string(), e))?))
+}
+
+/// Runs until `opts.duration` or forever; `on_bound` receives the bound endpoints before the first
+/// tick. Must be called inside a tokio runtime.
+pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpoint])) -> Result<RunStats, RunError> {
+    let ep = &cfg.endpoints;
+    let n = cfg.vehicles;
+    let nlinks = if ep.gcs { 2 } else { 1 };
+    let mut world = World::new(&cfg, nlinks).map_err(RunError::World)?;
+    let mut links: Vec<Vec<Link>> = Vec::with_capacity(n);
+    let mut endpoints = Vec::with_capacity(n);
+    for i in 0..n {
+        let mut v = Vec::new();
+        let onboard = bind(&ep.onboard_bind, ep.onboard_port, i)?;
+        let remote = match ep.onboard_remote_port {
+            0 => None,
+            p => Some(resolve(&ep.onboard_remote, p + i as u16)?),
+        };
+        let onboard_addr = onboard.local_addr().map_err(|e| RunError::Bind("onboard".into(), e))?;
+        v.push(Link { socket: onboard, remote, peer: None, seq: 0 });
+        let mut gcs_addr = None;
+        if ep.gcs {
+            let s = bind(&ep.gcs_bind, ep.gcs_port, i)?;
+            gcs_addr = Some(s.local_addr().map_err(|e| RunError::Bind("gcs".into(), e))?);
+            let remote = match ep.gcs_remote_port {
+                0 => None,
+                p => Some(resolve(&ep.gcs_remote, p)?),
+            };
+            v.push(Link { socket: s, remote, peer: None, seq: 0 });
+        }
+        endpoints.push(Endpoint { id: (i + 1) as u8, onboard: onboard_addr, gcs: gcs_addr });
+        links.push(v);
+    }
+    on_bound(&endpoints);
+
+    let mut truth_file = match &cfg.truth.path {
+        Some(p) => {
+            let f = std::fs::File::create(p).map_err(|e| RunError::Truth(p.clone(), e))?;
+            let mut w = std::io::BufWriter::new(f);
+            let flavour = format!("{:?}", cfg.autopilot.flavour).to_lowercase();
+            let start = Line::Start { vehicles: n, flavour: &flavour, physics_hz: cfg.physics_hz, config: &cfg };
+            writeln!(w, "{}", start.to_json()).map_err(|e| RunError::Truth(p.clone(), e))?;
+            Some((p.clone(), w))
+        }
+        None => None,
+    };
+    let truth_every = (cfg.physics_hz / cfg.truth.rate_hz).round().max(1.0) as u64;
+
+    // Receivers: one task per socket, all feeding one channel.
+    let (tx, mut rx) = mpsc::unbounded_channel::<Datagram>();
+    let mut tasks = Vec::new();
+    for (i, v) in links.iter().enumerate() {
+        for (l, link) in v.iter().enumerate() {
+            let (sock, tx) = (link.socket.clone(), tx.clone());
+            tasks.push(tokio::spawn(async move {
+                let mut buf = vec![0u8; 65_536];
+                loop {
+                    match sock.recv_from(&mut buf).await {
+                        Ok((len, from)) => {
+                            let d = Datagram { vehicle: i, link: l, from, bytes: buf[..len].to_vec() };
+                            if tx.send(d).is_err() {
+                                return;
+                            }
+                        }
+                        Err(e) => tracing::debug!(vehicle = i, link = l, error = %e, "recv"),
+                    }
+                }
+            }));
+        }
+    }
+    drop(tx);
+
+    let dt = world.dt();
+    let mut stats = RunStats::default();
+    let mut out = Outbox::default();
+    let mut frame = Vec::with_capacity(300);
+    let mut truth_buf: Vec<VehicleTruth> = Vec::with_capacity(n);
+    let mut tick_times = Vec::new();
+    let start = Instant::now();
+    let period = if opts.speed > 0.0 { Some(Duration::from_secs_f64(dt / opts.speed)) } else { None };
+    loop {
+        if let Some(p) = period {
+            let due = start + p.mul_f64(stats.ticks as f64);
+            let now = Instant::now();
+            if due > now {
+                tokio::time::sleep_until(due.into()).await;
+            } else if now - due > p {
+                stats.late_ticks += 1;
+            }
+        } else if stats.ticks % 64 == 0 {
+            tokio::task::yield_now().await;
+        }
+        let t0 = Instant::now();
+        // 1. Incoming frames.
+        while let Ok(d) = rx.try_recv() {
+            stats.datagrams_in += 1;
+            let link = &mut links[d.vehicle][d.link];
+            link.peer = Some(d.from);
+            let mut reader = MavlinkReader::new(&d.bytes[..]);
+            while let Ok((header, msg)) = reader.read_any_message::<MavMessage>() {
+                stats.frames_in += 1;
+                world.handle(d.vehicle, d.link, &header, &msg, &mut out);
+            }
+            send_all(&mut links[d.vehicle], d.vehicle, &mut out, &mut frame, &mut stats);
+        }
+        // 2. Physics, 3. streams.
+        world.step();
+        for (i, l) in links.iter_mut().enumerate() {
+            world.emit(i, &mut out);
+            send_all(l, i, &mut out, &mut frame, &mut stats);
+        }
+        stats.ticks += 1;
+        // 4. Ground truth.
+        if let Some((path, w)) = truth_file.as_mut() {
+            let t = world.time();
+            let mut lines = String::new();
+            for (id, e) in world.drain_events() {
+                lines.push_str(&Line::Event { t: e.t, id, event: &e.kind }.to_json());
+                lines.push('\n');
+            }
+            if stats.ticks % truth_every == 0 {
+                world.truth(&mut truth_buf);
+                lines.push_str(&Line::State { t, vehicles: &truth_buf }.to_json());
+                lines.push('\n');
+            }
+            if !lines.is_empty() {
+                w.write_all(lines.as_bytes()).and_then(|_| w.flush()).map_err(|e| RunError::Truth(path.clone(), e))?;
+            }
+        } else {
+            for (id, e) in world.drain_events() {
+                tracing::info!(vehicle = id, t = e.t, event = ?e.kind, "event");
+            }
+        }
+        tick_times.push(t0.elapsed().as_secs_f64());
+        if opts.duration.is_some_and(|d| world.time() >= d - 1e-9) {
+            break;
+        }
+    }
+    for t in tasks {
+        t.abort();
+    }
+    stats.sim_time = world.time();
+    stats.wall_time = start.elapsed().as_secs_f64();
+    tick_times.sort_by(f64::total_cmp);
+    if !tick_times.is_empty() {
+        let q = |f: f64| tick_times[((tick_times.len() - 1) as f64 * f) as usize];
+        stats.tick_median = q(0.5);
+        stats.tick_p99 = q(0.99);
+        stats.tick_max = q(1.0);
+    }
+    Ok(stats)
+}
+
+/// Serialises and sends everything in `out` for vehicle `i` (MAVLink 2, system id i+1, comp 1).
+fn send_all(links: &mut [Link], i: usize, out: &mut Outbox, frame: &mut Vec<u8>, stats: &mut RunStats) {
+    for (dest, msg) in out.msgs.drain(..) {
+        let range = match dest {
+            Dest::All => 0..links.len(),
+            Dest::Link(l) => l..l + 1,
+        };
+        for link in &mut links[range] {
+            let header = MavHeader { system_id: (i + 1) as u32, component_id: 1, sequence: link.seq };
+            link.seq = link.seq.wrapping_add(1);
+            frame.clear();
+            if mavlink::write_v2_msg(frame, header, &msg).is_err() {
+                stats.send_errors += 1;
+                continue;
+            }
+            if msg.message_id() == crate::autopilot::telemetry::LOCAL_POSITION_NED {
+                stats.local_position_ned_out += 1;
+            }
+            // Reply to the last sender, else the configured remote (PX4's behaviour on UDP).
+            let Some(to) = link.peer.or(link.remote) else { continue };
+            match link.socket.try_send_to(frame, to) {
+                Ok(_) => stats.frames_out += 1,
+                Err(_) => stats.send_errors += 1,
+            }
+        }
+    }
+}

@@ -1,0 +1,68 @@
+//! Ground truth as JSON lines: one `state` line per sample with every vehicle's true position,
+//! velocity, delivered acceleration and the wind at it, and one `event` line per mode change,
+//! arming, command result or rejected setpoint. Tests judge flights from this, not from the client.
+
+use crate::autopilot::EventKind;
+use serde::Serialize;
+
+/// One vehicle in a state sample.
+#[derive(Clone, Debug, Serialize)]
+pub struct VehicleTruth {
+    /// MAVLink system id.
+    pub id: u8,
+    /// Position NED from home, m.
+    pub pos: [f64; 3],
+    /// Velocity NED, m/s.
+    pub vel: [f64; 3],
+    /// Delivered thrust acceleration beyond hover, NED, m/s².
+    pub acc: [f64; 3],
+    /// Wind at the vehicle (north, east), m/s.
+    pub wind: [f64; 2],
+    pub mode: &'static str,
+    pub armed: bool,
+    pub landed: bool,
+}
+
+/// A line of the ground-truth file.
+#[derive(Clone, Debug, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum Line<'a> {
+    Start {
+        vehicles: usize,
+        flavour: &'a str,
+        physics_hz: f64,
+        config: &'a super::config::SimConfig,
+    },
+    State {
+        t: f64,
+        vehicles: &'a [VehicleTruth],
+    },
+    Event {
+        t: f64,
+        id: u8,
+        #[serde(flatten)]
+        event: &'a EventKind,
+    },
+}
+
+impl Line<'_> {
+    pub fn to_json(&self) -> String {
+        serde_json::to_string(self).expect("ground-truth lines serialise")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn event_lines_are_flat() {
+        let e = EventKind::Mode { from: "AUTO.LOITER", to: "OFFBOARD", reason: "command" };
+        let s = Line::Event { t: 1.5, id: 3, event: &e }.to_json();
+        let v: serde_json::Value = serde_json::from_str(&s).unwrap();
+        assert_eq!(v["kind"], "event");
+        assert_eq!(v["event"], "mode");
+        assert_eq!(v["to"], "OFFBOARD");
+        assert_eq!(v["id"], 3);
+    }
+}
