@@ -180,8 +180,10 @@ mod tests {
         let e = Estimate::default();
         let g = |mask| ardupilot(&msg(mask, MavFrame::MAV_FRAME_LOCAL_NED), &e).unwrap().0;
         assert!(matches!(g(POS_IGNORE | VEL_IGNORE), Guided::Accel(a) if a == Vector3::new(0.5, -0.5, 0.0)));
-        // Acceleration x/y only (z ignored) is not "acceleration": the group is partial → stop.
-        assert_eq!(g(POS_IGNORE | VEL_IGNORE | (1 << 8)), Guided::Stop);
+        // A partial ignore mask does not ignore the group: all three axes are flown, z included.
+        let mut m = msg(POS_IGNORE | VEL_IGNORE | (1 << 8), MavFrame::MAV_FRAME_LOCAL_NED);
+        m.afz = -1.0;
+        assert!(matches!(ardupilot(&m, &e).unwrap().0, Guided::Accel(a) if a.z == -1.0));
         // Position z with acceleration x/y: pos+acc is not an accepted combination → stop.
         assert_eq!(g(0b011 | VEL_IGNORE | (1 << 8)), Guided::Stop);
         assert_eq!(g(POS_IGNORE | VEL_IGNORE | FORCE_SET), Guided::Stop);
