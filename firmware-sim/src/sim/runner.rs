@@ -55,6 +55,7 @@ pub struct RunStats {
     pub frames_in: u64,
     pub frames_out: u64,
     pub send_errors: u64,
+    pub encode_errors: u64,
     pub local_position_ned_out: u64,
     /// Processing time per tick (excluding waiting), s: median, 99th percentile, max.
     pub tick_median: f64,
@@ -126,6 +127,10 @@ pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpo
         }
         endpoints.push(Endpoint { id: (i + 1) as u8, onboard: onboard_addr, gcs: gcs_addr });
         links.push(v);
+    }
+    // Learn writability once, so the non-blocking sends of the first tick are not dropped.
+    for l in links.iter().flatten() {
+        l.socket.writable().await.map_err(|e| RunError::Bind("writable".into(), e))?;
     }
     on_bound(&endpoints);
 
@@ -258,8 +263,9 @@ fn send_all(links: &mut [Link], i: usize, out: &mut Outbox, frame: &mut Vec<u8>,
             let header = MavHeader { system_id: (i + 1) as u32, component_id: 1, sequence: link.seq };
             link.seq = link.seq.wrapping_add(1);
             frame.clear();
-            if mavlink::write_v2_msg(frame, header, &msg).is_err() {
-                stats.send_errors += 1;
+            if let Err(e) = mavlink::write_v2_msg(frame, header, &msg) {
+                tracing::warn!(vehicle = i, id = msg.message_id(), error = %e, "encode");
+                stats.encode_errors += 1;
                 continue;
             }
             if msg.message_id() == crate::autopilot::telemetry::LOCAL_POSITION_NED {
@@ -269,7 +275,10 @@ fn send_all(links: &mut [Link], i: usize, out: &mut Outbox, frame: &mut Vec<u8>,
             let Some(to) = link.peer.or(link.remote) else { continue };
             match link.socket.try_send_to(frame, to) {
                 Ok(_) => stats.frames_out += 1,
-                Err(_) => stats.send_errors += 1,
+                Err(e) => {
+                    tracing::debug!(vehicle = i, %to, error = %e, "send");
+                    stats.send_errors += 1;
+                }
             }
         }
     }
