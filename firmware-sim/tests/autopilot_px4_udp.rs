@@ -32,7 +32,7 @@ fn px4_command_and_mode_state_machine_over_udp() {
     // Before the estimate is ready: arming refused, takeoff refused.
     let arm = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     assert_eq!(c.command(1, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, arm), MavResult::MAV_RESULT_TEMPORARILY_REJECTED);
-    std::thread::sleep(Duration::from_millis(1200));
+    c.wait_ready();
     // A command for the other vehicle on this endpoint is not answered by vehicle 1; vehicle 2
     // lives behind its own endpoint.
     let mut c2 = Client::new(eps[1]);

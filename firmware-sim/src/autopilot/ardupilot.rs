@@ -424,6 +424,11 @@ impl ArduPilot {
                 }
                 set(&mut t, None, Some(*v), Some(*a));
             }
+            Sub::Accel { .. } if expired && opts & DO_NOT_STABILIZE_VELOCITY_XY == 0 => {
+                // Timeout: velocity and acceleration targets zeroed; the controller brakes to rest.
+                self.sub = Sub::Vel(Vector3::zeros());
+                set(&mut t, None, Some(Vector3::zeros()), None);
+            }
             Sub::Accel { acc, pos, vel } => {
                 if expired {
                     *acc = Vector3::zeros();

@@ -15,7 +15,7 @@ use stencil_sim::sim::runner::{self, RunOptions};
 pub fn test_config(flavour: Flavour, vehicles: usize, truth: Option<PathBuf>) -> SimConfig {
     let mut c = SimConfig { vehicles, ..Default::default() };
     c.autopilot.flavour = flavour;
-    c.autopilot.readiness_delay = 1.0;
+    c.autopilot.readiness_delay = 3.0;
     c.endpoints.onboard_bind = "127.0.0.1".into();
     c.endpoints.onboard_port = 0;
     c.endpoints.onboard_remote_port = 0;
@@ -148,6 +148,15 @@ impl Client {
             system_status: MavState::MAV_STATE_ACTIVE,
             mavlink_version: 3,
         }));
+    }
+
+    /// Waits until SYS_STATUS reports the GPS healthy (the readiness delay is over).
+    pub fn wait_ready(&self) {
+        self.wait(Duration::from_secs(10), |_, m| match m {
+            MavMessage::SYS_STATUS(s) if s.onboard_control_sensors_health.bits() & 0x20 != 0 => Some(()),
+            _ => None,
+        })
+        .expect("ready");
     }
 
     pub fn local_position(&self) -> LOCAL_POSITION_NED_DATA {
