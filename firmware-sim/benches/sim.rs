@@ -51,7 +51,13 @@ fn airborne_world() -> World {
     w.step();
     for i in 0..N {
         let id = (i + 1) as u8;
-        w.handle(i, 0, &header(), &cmd(id, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0., 0., 0., 0., 0., 0.]), &mut out);
+        w.handle(
+            i,
+            0,
+            &header(),
+            &cmd(id, MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0., 0., 0., 0., 0., 0.]),
+            &mut out,
+        );
         w.handle(i, 0, &header(), &cmd(id, MavCmd::MAV_CMD_NAV_TAKEOFF, [f32::NAN; 7]), &mut out);
     }
     for _ in 0..(8 * 250) {

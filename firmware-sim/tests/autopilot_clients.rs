@@ -181,6 +181,7 @@ fn mavsdk_connect_telemetry_arm_takeoff_offboard_acceleration_land() {
     let script = root().join("firmware-sim/tests/python/mavsdk_flight.py");
     let out =
         python(&py, &[script.display().to_string(), port.to_string(), grpc.to_string()], Duration::from_secs(100));
+    eprintln!("mavsdk: {out}");
     for k in ["connected", "health_ok", "armed", "offboard", "landed"] {
         assert_eq!(out[k], true, "{k}: {out}");
     }
@@ -194,6 +195,7 @@ fn mavsdk_connect_telemetry_arm_takeoff_offboard_acceleration_land() {
         .map(|l| l["vehicles"][0]["pos"][1].as_f64().unwrap())
         .collect();
     assert!(east.len() > 50, "OFFBOARD samples: {}", east.len());
+    eprintln!("mavsdk: east displacement in OFFBOARD (ground truth) {:.2} m", east.last().unwrap() - east[0]);
     assert!(east.last().unwrap() - east[0] > 2.0, "east displacement {}", east.last().unwrap() - east[0]);
     let last = lines.iter().rev().find(|l| l["kind"] == "state").unwrap();
     assert_eq!(last["vehicles"][0]["landed"], true, "landed at the end");

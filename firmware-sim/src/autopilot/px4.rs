@@ -175,7 +175,8 @@ pub struct Px4 {
 impl Px4 {
     pub fn new(cfg: &AutopilotConfig, index: usize, links: usize, origin: Vector3<f64>) -> Result<Self, String> {
         let core = Core::new(cfg, index, default_params((index + 1) as u8), ONBOARD_RATES, GCS_RATES, links, origin)?;
-        let mut s = Self {
+        let gains = gains(&core.params);
+        Ok(Self {
             hold: Target::hold(origin),
             core,
             mode: Mode::Hold,
@@ -184,11 +185,9 @@ impl Px4 {
             prev_sp: f64::NEG_INFINITY,
             takeoff_z: origin.z,
             flown: false,
-            gains: gains_placeholder(),
+            gains,
             last_reject: None,
-        };
-        s.gains = s.gains_from_params();
-        Ok(s)
+        })
     }
 
     pub fn mode(&self) -> Mode {
@@ -197,22 +196,6 @@ impl Px4 {
 
     fn p(&self, name: &str) -> f64 {
         self.core.params.value(name)
-    }
-
-    fn gains_from_params(&self) -> Gains {
-        Gains {
-            xy_p: self.p("MPC_XY_P"),
-            xy_vel_p: self.p("MPC_XY_VEL_P_ACC"),
-            xy_vel_i: self.p("MPC_XY_VEL_I_ACC"),
-            z_p: self.p("MPC_Z_P"),
-            z_vel_p: self.p("MPC_Z_VEL_P_ACC"),
-            z_vel_i: self.p("MPC_Z_VEL_I_ACC"),
-            vel_max_xy: self.p("MPC_XY_VEL_MAX"),
-            vel_max_up: self.p("MPC_Z_VEL_MAX_UP"),
-            vel_max_down: self.p("MPC_Z_VEL_MAX_DN"),
-            acc_max_xy: G * self.p("MPC_TILTMAX_AIR").to_radians().tan(),
-            acc_max_z: self.p("MPC_ACC_UP_MAX").max(self.p("MPC_ACC_DOWN_MAX")),
-        }
     }
 
     fn set_mode(&mut self, now: f64, mode: Mode, reason: &'static str) {
@@ -377,19 +360,20 @@ impl Px4 {
     }
 }
 
-fn gains_placeholder() -> Gains {
+/// The controller gains and limits from PX4's parameters (SI units).
+fn gains(p: &ParamTable) -> Gains {
     Gains {
-        xy_p: 0.0,
-        xy_vel_p: 0.0,
-        xy_vel_i: 0.0,
-        z_p: 0.0,
-        z_vel_p: 0.0,
-        z_vel_i: 0.0,
-        vel_max_xy: 0.0,
-        vel_max_up: 0.0,
-        vel_max_down: 0.0,
-        acc_max_xy: 0.0,
-        acc_max_z: 0.0,
+        xy_p: p.value("MPC_XY_P"),
+        xy_vel_p: p.value("MPC_XY_VEL_P_ACC"),
+        xy_vel_i: p.value("MPC_XY_VEL_I_ACC"),
+        z_p: p.value("MPC_Z_P"),
+        z_vel_p: p.value("MPC_Z_VEL_P_ACC"),
+        z_vel_i: p.value("MPC_Z_VEL_I_ACC"),
+        vel_max_xy: p.value("MPC_XY_VEL_MAX"),
+        vel_max_up: p.value("MPC_Z_VEL_MAX_UP"),
+        vel_max_down: p.value("MPC_Z_VEL_MAX_DN"),
+        acc_max_xy: G * p.value("MPC_TILTMAX_AIR").to_radians().tan(),
+        acc_max_z: p.value("MPC_ACC_UP_MAX").max(p.value("MPC_ACC_DOWN_MAX")),
     }
 }
 
@@ -398,7 +382,7 @@ impl Autopilot for Px4 {
         let snap = self.snapshot(now);
         if self.core.handle_common(now, link, from, msg, &snap, out) {
             if matches!(msg, MavMessage::PARAM_SET(_)) {
-                self.gains = self.gains_from_params();
+                self.gains = gains(&self.core.params);
             }
             return;
         }
