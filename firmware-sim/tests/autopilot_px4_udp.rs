@@ -100,15 +100,21 @@ fn px4_command_and_mode_state_machine_over_udp() {
     });
     assert!(hb.is_some(), "offboard loss falls back to Hold");
 
-    // Message interval: LOCAL_POSITION_NED at 50 Hz, counted over 2 s.
+    // Message interval: LOCAL_POSITION_NED at 50 Hz, rate from the message time stamps (sim time,
+    // so a loaded machine's scheduling jitter does not matter).
     let r = c.command(1, MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, [32.0, 20_000.0, 0., 0., 0., 0., 0.]);
     assert_eq!(r, MavResult::MAV_RESULT_ACCEPTED);
-    let n = c
+    c.recv_for(Duration::from_millis(200));
+    let stamps: Vec<f64> = c
         .recv_for(Duration::from_secs(2))
         .iter()
-        .filter(|(_, m)| matches!(m, MavMessage::LOCAL_POSITION_NED(_)))
-        .count();
-    assert!((90..=110).contains(&n), "LOCAL_POSITION_NED in 2 s at 50 Hz: {n}");
+        .filter_map(|(_, m)| match m {
+            MavMessage::LOCAL_POSITION_NED(p) => Some(p.time_boot_ms as f64 * 1e-3),
+            _ => None,
+        })
+        .collect();
+    let rate = (stamps.len() - 1) as f64 / (stamps[stamps.len() - 1] - stamps[0]);
+    assert!((rate - 50.0).abs() < 2.5, "LOCAL_POSITION_NED at {rate} Hz after SET_MESSAGE_INTERVAL 20 ms");
 
     // REQUEST_MESSAGE is answered with the message.
     assert_eq!(
