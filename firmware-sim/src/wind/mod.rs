@@ -39,3 +39,5 @@ impl WindField for Uniform {
         out[..points.len()].fill(0.0);
     }
 }
+
+pub mod dns;

@@ -1,0 +1,23 @@
+//! A 2-D direct numerical simulation of forced turbulence (Supplement §7, eq. S19) as a
+//! [`WindField`](super::WindField).
+//!
+//! - [`params`]: the run's parameters (the seed's 512² run and rescaled presets).
+//! - [`fft2`]: the parallel 2-D real FFT.
+//! - [`vorticity`]: the IF-RK4 pseudo-spectral solver of eq. S19.
+//! - [`interp`]: velocity at off-grid points (spectrally refined grid + bicubic) and the exact
+//!   spectral sum it is checked against.
+//! - [`spectrum`]: the shell-averaged energy spectrum E(k) and its fitted slope.
+//! - [`state_file`]: save/load of a spun-up state with a checked header.
+//! - [`field`]: [`DnsWind`], the solver behind the `WindField` trait with SI scaling.
+
+pub mod fft2;
+pub mod field;
+pub mod interp;
+pub mod params;
+pub mod spectrum;
+pub mod state_file;
+pub mod vorticity;
+
+pub use field::{DnsWind, Evolution, SiScale};
+pub use params::{DnsParams, ForcingNorm, ParamsError};
+pub use vorticity::Dns;

@@ -1,0 +1,520 @@
+//! Eq. S19: ∂_t Γ + U·∇Γ = −ν_i ∇⁻⁴Γ − ν_u ∇¹⁶Γ + f_Γ, pseudo-spectral on a 2π-periodic square.
+//!
+//! Fourier–Galerkin with the 2/3 rule (|kx|, |ky| ≤ ⌊n/3⌋), the linear damping
+//! L(k) = ν_i/k⁴ + ν_u k¹⁶ integrated exactly by an integrating factor, and classical RK4 for
+//! the advection and the forcing (IF-RK4). Velocity from the stream function: Γ̂ = k² ψ̂,
+//! u = ∂_y ψ, v = −∂_x ψ. The time step is taken from a ladder dt_max·2^(−m/4) as the largest
+//! rung satisfying the CFL limit (so the exponentials are recomputed only when the rung changes).
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use rayon::prelude::*;
+use rustfft::num_complex::Complex64;
+
+use super::fft2::{wavenumber, Fft2, Fft2Scratch};
+use super::params::{DnsParams, ForcingNorm, ParamsError};
+
+/// Precomputed wavenumber tables (immutable during a run).
+#[derive(Clone, Debug)]
+pub(crate) struct Ops {
+    pub n: usize,
+    /// Dealiasing cut-off ⌊n/3⌋.
+    pub kmax: usize,
+    /// ky of each spectral column q.
+    pub ky: Vec<f64>,
+    /// 1/k² (0 at k = 0 and outside the dealiased set), per spectral index.
+    pub inv_k2: Vec<f64>,
+    /// Damping rate L(k) per spectral index (0 outside the dealiased set).
+    pub lin: Vec<f64>,
+    /// Dealiasing mask (1 kept, 0 dropped) per spectral column q (the kx cut is by row).
+    pub keep_q: Vec<f64>,
+    /// Forcing shell: (spectral index, full-plane multiplicity 2 (the entry and its Hermitian
+    /// partner), |k|²). For kx = 0 only ky > 0 is listed; its partner is at index n − q.
+    pub shell: Vec<(usize, f64, f64)>,
+}
+
+impl Ops {
+    fn new(p: &DnsParams) -> Self {
+        let n = p.n;
+        let kmax = n / 3;
+        let nkx = n / 2 + 1;
+        let ky: Vec<f64> = (0..n).map(|q| wavenumber(q, n) as f64).collect();
+        let keep_q: Vec<f64> =
+            (0..n).map(|q| if wavenumber(q, n).unsigned_abs() as usize <= kmax { 1.0 } else { 0.0 }).collect();
+        let mut inv_k2 = vec![0.0; nkx * n];
+        let mut lin = vec![0.0; nkx * n];
+        let mut shell = Vec::new();
+        for kx in 0..=kmax {
+            for q in 0..n {
+                let idx = kx * n + q;
+                let k2 = (kx * kx) as f64 + ky[q] * ky[q];
+                if keep_q[q] == 0.0 || k2 == 0.0 {
+                    continue;
+                }
+                inv_k2[idx] = 1.0 / k2;
+                lin[idx] = p.nu_hypo / (k2 * k2) + p.nu_hyper * k2.powi(8);
+                let k = k2.sqrt();
+                // Half plane: kx = 0 with ky < 0 duplicates ky > 0 (Hermitian); count ky > 0 only.
+                if k >= p.k_inj - 0.5 && k < p.k_inj + 0.5 && (kx > 0 || ky[q] > 0.0) {
+                    shell.push((idx, 2.0, k2));
+                }
+            }
+        }
+        Self { n, kmax, ky, inv_k2, lin, keep_q, shell }
+    }
+
+    /// Full-plane weight of a spectral row kx (Hermitian pairs counted twice).
+    #[inline]
+    pub fn weight(&self, kx: usize) -> f64 {
+        if kx == 0 || kx == self.n / 2 {
+            1.0
+        } else {
+            2.0
+        }
+    }
+}
+
+/// Mutable work buffers of one right-hand-side evaluation.
+#[derive(Clone, Debug)]
+struct Work {
+    spec_tmp: Vec<Complex64>,
+    spec_work: Vec<Complex64>,
+    u: Vec<f64>,
+    v: Vec<f64>,
+    gx: Vec<f64>,
+    gy: Vec<f64>,
+    scratch: Fft2Scratch,
+}
+
+/// Stage buffers of IF-RK4.
+#[derive(Clone, Debug)]
+struct Stages {
+    a: Vec<Complex64>,
+    b: Vec<Complex64>,
+    c: Vec<Complex64>,
+    d: Vec<Complex64>,
+    y: Vec<Complex64>,
+}
+
+/// Cached integrating factors e^{−L h/2}, e^{−L h} for one step h.
+#[derive(Clone, Debug)]
+struct Factors {
+    h: f64,
+    half: Vec<f64>,
+    full: Vec<f64>,
+}
+
+/// The DNS state and its solver.
+#[derive(Clone, Debug)]
+pub struct Dns {
+    params: DnsParams,
+    fft: Fft2,
+    ops: Ops,
+    omega: Vec<Complex64>,
+    time: f64,
+    steps: u64,
+    work: Work,
+    stages: Stages,
+    factors: Option<Factors>,
+}
+
+/// Result of one right-hand-side evaluation.
+#[derive(Clone, Copy, Debug)]
+struct RhsInfo {
+    /// max over the grid of |u| + |v|.
+    speed: f64,
+    /// Forcing growth rate f̂_k/Γ̂_k (0 if off).
+    forcing_rate: f64,
+}
+
+impl Dns {
+    /// A fresh run: random-phase vorticity on the forcing shell with Σ_shell|Γ̂|² = f_0 (so the
+    /// initial forcing rate is 1), or on the shell with Σ|Γ̂|² = 1 if f_0 = 0.
+    pub fn new(params: DnsParams) -> Result<Self, ParamsError> {
+        let mut dns = Self::zero(params)?;
+        let mut rng = ChaCha8Rng::seed_from_u64(dns.params.seed);
+        let normal = Normal::new(0.0, 1.0).expect("unit normal");
+        for &(idx, _, _) in &dns.ops.shell {
+            dns.omega[idx] = Complex64::new(normal.sample(&mut rng), normal.sample(&mut rng));
+        }
+        dns.symmetrise();
+        let s = dns.shell_sum();
+        let target = if dns.params.f0 > 0.0 { dns.params.f0 } else { 1.0 };
+        if s > 0.0 {
+            let scale = (target / s).sqrt();
+            dns.omega.iter_mut().for_each(|c| *c *= scale);
+        }
+        Ok(dns)
+    }
+
+    /// Replaces Γ̂ by random phases on all dealiased modes with k_lo ≤ |k| ≤ k_hi, with the
+    /// spectrum E(k) ∝ k^slope and total energy `energy` (tests; alternative initial states).
+    pub fn set_random_spectrum(&mut self, seed: u64, k_lo: f64, k_hi: f64, slope: f64, energy: f64) {
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        let normal = Normal::new(0.0, 1.0).expect("unit normal");
+        let n = self.ops.n;
+        for (i, c) in self.omega.iter_mut().enumerate() {
+            let ik2 = self.ops.inv_k2[i];
+            let k = if ik2 > 0.0 { 1.0 / ik2.sqrt() } else { 0.0 };
+            let (kx, q) = (i / n, i % n);
+            let upper = kx > 0 || self.ops.ky[q] > 0.0;
+            *c = if ik2 > 0.0 && k >= k_lo && k <= k_hi && upper {
+                // E(k) ≈ π k |Γ̂|²/k² per shell, so |Γ̂|² ∝ k^(slope + 1).
+                let a = k.powf(0.5 * (slope + 1.0));
+                Complex64::new(normal.sample(&mut rng), normal.sample(&mut rng)) * a
+            } else {
+                Complex64::default()
+            };
+        }
+        // Fill the kx = 0 Hermitian partners.
+        for q in 1..n / 2 {
+            self.omega[n - q] = self.omega[q].conj();
+        }
+        let e = self.energy();
+        if e > 0.0 {
+            let s = (energy / e).sqrt();
+            self.omega.iter_mut().for_each(|c| *c *= s);
+        }
+    }
+
+    /// All-zero vorticity (set it with [`Dns::omega_mut`]).
+    pub fn zero(params: DnsParams) -> Result<Self, ParamsError> {
+        params.validate()?;
+        let n = params.n;
+        let fft = Fft2::new(n);
+        let ops = Ops::new(&params);
+        let sl = fft.spec_len();
+        let zc = vec![Complex64::default(); sl];
+        let zr = vec![0.0; n * n];
+        Ok(Self {
+            params,
+            fft,
+            ops,
+            omega: zc.clone(),
+            time: 0.0,
+            steps: 0,
+            work: Work {
+                spec_tmp: zc.clone(),
+                spec_work: zc.clone(),
+                u: zr.clone(),
+                v: zr.clone(),
+                gx: zr.clone(),
+                gy: zr,
+                scratch: Fft2Scratch::default(),
+            },
+            stages: Stages { a: zc.clone(), b: zc.clone(), c: zc.clone(), d: zc.clone(), y: zc },
+            factors: None,
+        })
+    }
+
+    /// Restores a saved state (see `state_file`).
+    pub(crate) fn from_parts(
+        params: DnsParams,
+        omega: Vec<Complex64>,
+        time: f64,
+        steps: u64,
+        h_cached: Option<f64>,
+    ) -> Result<Self, ParamsError> {
+        let mut d = Self::zero(params)?;
+        assert_eq!(omega.len(), d.omega.len(), "spectral length checked by the caller");
+        d.omega = omega;
+        d.time = time;
+        d.steps = steps;
+        if let Some(h) = h_cached {
+            d.factors = Some(d.make_factors(h));
+        }
+        Ok(d)
+    }
+
+    pub fn params(&self) -> &DnsParams {
+        &self.params
+    }
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    pub fn steps(&self) -> u64 {
+        self.steps
+    }
+    /// Γ̂ in the transposed half-plane layout of [`Fft2`] (normalised: Γ(x) = Σ Γ̂_k e^{ik·x}).
+    pub fn omega(&self) -> &[Complex64] {
+        &self.omega
+    }
+    /// Mutable Γ̂ (callers keep Hermitian symmetry of the kx = 0 row; see [`Dns::symmetrise`]).
+    pub fn omega_mut(&mut self) -> &mut [Complex64] {
+        &mut self.omega
+    }
+    /// The step size the integrating factors are cached for.
+    pub fn cached_step(&self) -> Option<f64> {
+        self.factors.as_ref().map(|f| f.h)
+    }
+    pub fn fft(&self) -> &Fft2 {
+        &self.fft
+    }
+    pub(crate) fn ops(&self) -> &Ops {
+        &self.ops
+    }
+
+    /// Projects Γ̂ on the dealiased set and enforces Γ̂(0, −ky) = conj Γ̂(0, ky), Γ̂(0) = 0.
+    pub fn symmetrise(&mut self) {
+        let (n, kmax) = (self.ops.n, self.ops.kmax);
+        for (idx, c) in self.omega.iter_mut().enumerate() {
+            let (kx, q) = (idx / n, idx % n);
+            if kx > kmax || self.ops.keep_q[q] == 0.0 {
+                *c = Complex64::default();
+            }
+        }
+        self.omega[0] = Complex64::default();
+        for q in 1..n / 2 {
+            let a = self.omega[q];
+            let b = self.omega[n - q];
+            let m = 0.5 * (a + b.conj());
+            self.omega[q] = m;
+            self.omega[n - q] = m.conj();
+        }
+    }
+
+    /// Kinetic energy per unit area, E = ½⟨|U|²⟩ = ½ Σ_k |Γ̂_k|²/k².
+    pub fn energy(&self) -> f64 {
+        self.weighted_sum(|i| self.ops.inv_k2[i])
+    }
+
+    /// Enstrophy Z = ½⟨Γ²⟩ = ½ Σ_k |Γ̂_k|².
+    pub fn enstrophy(&self) -> f64 {
+        self.weighted_sum(|i| if self.ops.inv_k2[i] > 0.0 { 1.0 } else { 0.0 })
+    }
+
+    fn weighted_sum(&self, f: impl Fn(usize) -> f64 + Sync) -> f64 {
+        let n = self.ops.n;
+        0.5 * self
+            .omega
+            .par_chunks(n)
+            .enumerate()
+            .map(|(kx, row)| {
+                let w = self.ops.weight(kx);
+                row.iter().enumerate().map(|(q, c)| w * c.norm_sqr() * f(kx * n + q)).sum::<f64>()
+            })
+            .sum::<f64>()
+    }
+
+    /// Σ over the full forcing shell of |Γ̂_k|².
+    fn shell_sum(&self) -> f64 {
+        self.ops.shell.iter().map(|&(i, w, _)| w * self.omega[i].norm_sqr()).sum()
+    }
+
+    /// Grid spacing 2π/n.
+    pub fn dx(&self) -> f64 {
+        2.0 * std::f64::consts::PI / self.ops.n as f64
+    }
+
+    fn make_factors(&self, h: f64) -> Factors {
+        let half = self.ops.lin.par_iter().map(|l| (-l * 0.5 * h).exp()).collect();
+        let full = self.ops.lin.par_iter().map(|l| (-l * h).exp()).collect();
+        Factors { h, half, full }
+    }
+
+    /// Advances one step no longer than `h_limit` (and the CFL / ladder step). Returns the step taken.
+    pub fn step_at_most(&mut self, h_limit: f64) -> f64 {
+        let Self { fft, ops, work, stages, omega, params, .. } = self;
+        let info = rhs(fft, ops, params, omega, &mut stages.a, work);
+        let dx = 2.0 * std::f64::consts::PI / ops.n as f64;
+        let mut h = ladder_step(params, info, dx);
+        if h > h_limit {
+            h = h_limit;
+        }
+        if let Some(f) = &self.factors {
+            if (h - f.h).abs() <= 1e-12 * f.h {
+                h = f.h;
+            }
+        }
+        if self.factors.as_ref().map(|f| f.h) != Some(h) {
+            self.factors = Some(self.make_factors(h));
+        }
+        self.finish_step(h);
+        h
+    }
+
+    /// Advances one step of exactly `h` (no CFL check; for tests and benchmarks).
+    pub fn step_fixed(&mut self, h: f64) {
+        let Self { fft, ops, work, stages, omega, params, .. } = self;
+        rhs(fft, ops, params, omega, &mut stages.a, work);
+        if self.factors.as_ref().map(|f| f.h) != Some(h) {
+            self.factors = Some(self.make_factors(h));
+        }
+        self.finish_step(h);
+    }
+
+    /// Advances to time `t_end` (the last step is shortened to land on it).
+    pub fn advance_to(&mut self, t_end: f64) {
+        while t_end - self.time > 1e-12 * t_end.abs().max(1.0) {
+            let remaining = t_end - self.time;
+            self.step_at_most(remaining);
+        }
+    }
+
+    /// IF-RK4 stages 2–4 given stage a = N(Γ) already in `stages.a`.
+    fn finish_step(&mut self, h: f64) {
+        let Self { fft, ops, work, stages, omega, params, factors, .. } = self;
+        let f = factors.as_ref().expect("factors set");
+        let (eh, ef) = (&f.half, &f.full);
+        let hh = 0.5 * h;
+        // y = E_h (Γ + h/2 a)
+        par_zip(&mut stages.y, omega, &stages.a, eh, |y, g, a, e| *y = (g + a * hh) * e);
+        rhs(fft, ops, params, &stages.y, &mut stages.b, work);
+        // y = E_h Γ + h/2 b
+        par_zip(&mut stages.y, omega, &stages.b, eh, |y, g, b, e| *y = g * e + b * hh);
+        rhs(fft, ops, params, &stages.y, &mut stages.c, work);
+        // y = E Γ + h E_h c
+        stages.y.par_iter_mut().zip(omega.par_iter()).zip(stages.c.par_iter()).enumerate().for_each(
+            |(i, ((y, g), c))| {
+                *y = g * ef[i] + c * (h * eh[i]);
+            },
+        );
+        rhs(fft, ops, params, &stages.y, &mut stages.d, work);
+        // Γ ← E Γ + h/6 (E a + 2 E_h (b + c) + d)
+        let h6 = h / 6.0;
+        let (a, b, c, d) = (&stages.a, &stages.b, &stages.c, &stages.d);
+        omega.par_iter_mut().enumerate().for_each(|(i, g)| {
+            *g = *g * ef[i] + (a[i] * ef[i] + (b[i] + c[i]) * (2.0 * eh[i]) + d[i]) * h6;
+        });
+        self.time += h;
+        self.steps += 1;
+    }
+
+    /// Velocity (u, v) and vorticity on the n×n grid (physical layout of [`Fft2`]).
+    pub fn grid_fields(&mut self) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let n = self.ops.n;
+        let mut u = vec![0.0; n * n];
+        let mut v = vec![0.0; n * n];
+        let mut g = vec![0.0; n * n];
+        let Self { fft, ops, work, omega, .. } = self;
+        derive(ops, omega, &mut work.spec_tmp, Deriv::U);
+        fft.inverse(&work.spec_tmp, &mut u, ops.kmax, &mut work.spec_work, &mut work.scratch);
+        derive(ops, omega, &mut work.spec_tmp, Deriv::V);
+        fft.inverse(&work.spec_tmp, &mut v, ops.kmax, &mut work.spec_work, &mut work.scratch);
+        fft.inverse(omega, &mut g, ops.kmax, &mut work.spec_work, &mut work.scratch);
+        (u, v, g)
+    }
+}
+
+fn par_zip(
+    y: &mut [Complex64],
+    g: &[Complex64],
+    s: &[Complex64],
+    e: &[f64],
+    f: impl Fn(&mut Complex64, Complex64, Complex64, f64) + Sync,
+) {
+    y.par_iter_mut()
+        .zip(g.par_iter())
+        .zip(s.par_iter())
+        .zip(e.par_iter())
+        .for_each(|(((y, g), s), e)| f(y, *g, *s, *e));
+}
+
+/// The largest rung dt_max·2^(−m/4) within the CFL and forcing-rate limits.
+fn ladder_step(p: &DnsParams, info: RhsInfo, dx: f64) -> f64 {
+    let mut limit = p.dt_max;
+    if info.speed > 0.0 {
+        limit = limit.min(p.cfl * dx / info.speed);
+    }
+    if info.forcing_rate > 0.0 {
+        limit = limit.min(0.5 / info.forcing_rate);
+    }
+    let m = (4.0 * (p.dt_max / limit).log2()).ceil().max(0.0);
+    p.dt_max * (-m / 4.0).exp2()
+}
+
+#[derive(Clone, Copy)]
+pub(crate) enum Deriv {
+    U,
+    V,
+    Gx,
+    Gy,
+}
+
+/// out = the spectral field `which` of Γ̂ (on the rows kx ≤ kmax).
+pub(crate) fn derive(ops: &Ops, omega: &[Complex64], out: &mut [Complex64], which: Deriv) {
+    let n = ops.n;
+    let rows = (ops.kmax + 1) * n;
+    out[..rows].par_chunks_mut(n).zip(omega[..rows].par_chunks(n)).enumerate().for_each(|(kx, (o, g))| {
+        let kxf = kx as f64;
+        for q in 0..n {
+            let i = kx * n + q;
+            let ik = match which {
+                Deriv::U => ops.ky[q] * ops.inv_k2[i],
+                Deriv::V => -kxf * ops.inv_k2[i],
+                Deriv::Gx => kxf * ops.keep_q[q],
+                Deriv::Gy => ops.ky[q] * ops.keep_q[q],
+            };
+            // multiply by i·ik
+            o[q] = Complex64::new(-g[q].im * ik, g[q].re * ik);
+        }
+    });
+}
+
+/// out = −(U·∇Γ)^ dealiased + f̂_Γ, for the vorticity `omega`.
+fn rhs(fft: &Fft2, ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Complex64], w: &mut Work) -> RhsInfo {
+    let km = ops.kmax;
+    for (which, dst) in [(Deriv::U, &mut w.u), (Deriv::V, &mut w.v), (Deriv::Gx, &mut w.gx), (Deriv::Gy, &mut w.gy)] {
+        derive(ops, omega, &mut w.spec_tmp, which);
+        fft.inverse(&w.spec_tmp, dst, km, &mut w.spec_work, &mut w.scratch);
+    }
+    let n = ops.n;
+    let speed =
+        w.u.par_chunks_mut(n)
+            .zip(w.v.par_chunks(n))
+            .zip(w.gx.par_chunks(n))
+            .zip(w.gy.par_chunks(n))
+            .map(|(((u, v), gx), gy)| {
+                let mut m = 0.0f64;
+                for i in 0..n {
+                    m = m.max(u[i].abs() + v[i].abs());
+                    u[i] = -(u[i] * gx[i] + v[i] * gy[i]);
+                }
+                m
+            })
+            .reduce(|| 0.0, f64::max);
+    fft.forward(&mut w.u, out, km, &mut w.scratch);
+    out[..(km + 1) * n].par_chunks_mut(n).for_each(|row| {
+        for (c, k) in row.iter_mut().zip(&ops.keep_q) {
+            *c *= *k;
+        }
+    });
+    out[0] = Complex64::default();
+    let forcing_rate = add_forcing(ops, p, omega, out);
+    RhsInfo { speed, forcing_rate }
+}
+
+/// Adds f̂_Γ on the shell; returns its rate f̂_k/Γ̂_k.
+fn add_forcing(ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Complex64]) -> f64 {
+    if p.f0 == 0.0 || ops.shell.is_empty() {
+        return 0.0;
+    }
+    let rate = match p.forcing {
+        ForcingNorm::Literal => {
+            let s: f64 = ops.shell.iter().map(|&(i, w, _)| w * omega[i].norm_sqr()).sum();
+            if s > 0.0 {
+                p.f0 / s
+            } else {
+                0.0
+            }
+        }
+        ForcingNorm::ExactEnergy => {
+            let s: f64 = ops.shell.iter().map(|&(i, w, k2)| w * omega[i].norm_sqr() / k2).sum();
+            if s > 0.0 {
+                p.eps_inj() / s
+            } else {
+                0.0
+            }
+        }
+    };
+    let n = ops.n;
+    for &(i, _, _) in &ops.shell {
+        out[i] += omega[i] * rate;
+        if i < n {
+            // kx = 0 row: keep the Hermitian partner consistent.
+            out[n - i] += omega[n - i] * rate;
+        }
+    }
+    rate
+}
