@@ -4,4 +4,5 @@
 //! async endpoint runner) around them.
 
 pub mod cli;
+pub mod experiments;
 pub mod wind;

@@ -132,8 +132,14 @@ fn interpolation_matches_exact_spectral_sum() {
     let n = 64;
     let mut d = Dns::zero(base(n)).unwrap();
     d.set_random_spectrum(11, 1.0, 21.0, -5.0 / 3.0, 1.0);
-    let pts: Vec<[f64; 2]> =
-        (0..200).map(|i| [(i as f64 * 0.7548776662) % 1.0 * 6.283, (i as f64 * 0.5698402910) % 1.0 * 6.283]).collect();
+    let pts: Vec<[f64; 2]> = (0..200)
+        .map(|i| {
+            [
+                (i as f64 * 0.7548776662) % 1.0 * std::f64::consts::TAU,
+                (i as f64 * 0.5698402910) % 1.0 * std::f64::consts::TAU,
+            ]
+        })
+        .collect();
     let reference = exact(&d, &pts);
     let rms = |a: &[[f64; 2]]| (a.iter().map(|v| v[0] * v[0] + v[1] * v[1]).sum::<f64>() / a.len() as f64).sqrt();
     let u_rms = rms(&reference);

@@ -111,13 +111,29 @@ impl Fft2 {
         work: &mut [Complex64],
         s: &mut Fft2Scratch,
     ) {
+        let n = self.n;
+        self.inverse_from(|kx, w| w.copy_from_slice(&spec[kx * n..(kx + 1) * n]), phys, kx_keep, work, s);
+    }
+
+    /// As [`Fft2::inverse`], with the spectral rows produced by `fill(kx, row)` (rows
+    /// `kx ≤ kx_keep`; the others are zero) — fuses spectral pre-multiplication into the transform.
+    pub fn inverse_from(
+        &self,
+        fill: impl Fn(usize, &mut [Complex64]) + Sync,
+        phys: &mut [f64],
+        kx_keep: usize,
+        work: &mut [Complex64],
+        s: &mut Fft2Scratch,
+    ) {
         let (n, nkx) = (self.n, self.nkx());
         let keep = kx_keep.min(nkx - 1) + 1;
         let col = &self.col_inv;
-        work[..keep * n].par_chunks_mut(n * CHUNK_ROWS).zip(spec[..keep * n].par_chunks(n * CHUNK_ROWS)).for_each_init(
+        work[..keep * n].par_chunks_mut(n * CHUNK_ROWS).enumerate().for_each_init(
             || vec![Complex64::default(); col.get_inplace_scratch_len()],
-            |scr, (w, sp)| {
-                w.copy_from_slice(sp);
+            |scr, (ci, w)| {
+                for (d, row) in w.chunks_mut(n).enumerate() {
+                    fill(ci * CHUNK_ROWS + d, row);
+                }
                 col.process_with_scratch(w, scr);
             },
         );
@@ -128,11 +144,15 @@ impl Fft2 {
             || c2r.make_scratch_vec(),
             |scr, (ci, (rows, out))| {
                 let j0 = ci * CHUNK_ROWS;
-                for (dj, (row, o)) in rows.chunks_mut(nkx).zip(out.chunks_mut(n)).enumerate() {
-                    let j = j0 + dj;
-                    for (kx, r) in row.iter_mut().enumerate() {
-                        *r = if kx < keep { work[kx * n + j] } else { Complex64::default() };
+                let nj = rows.len() / nkx;
+                // Blocked transpose of the chunk's columns j0..j0+nj.
+                for kx in 0..keep {
+                    for (dj, v) in work[kx * n + j0..kx * n + j0 + nj].iter().enumerate() {
+                        rows[dj * nkx + kx] = *v;
                     }
+                }
+                for (row, o) in rows.chunks_mut(nkx).zip(out.chunks_mut(n)) {
+                    row[keep..].iter_mut().for_each(|r| *r = Complex64::default());
                     // Real-signal constraints (round-off only: the kx = 0 row is Hermitian).
                     row[0].im = 0.0;
                     row[nkx - 1].im = 0.0;

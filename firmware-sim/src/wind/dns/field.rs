@@ -121,3 +121,70 @@ impl WindField for DnsWind {
         out[..p.len()].iter_mut().for_each(|w| *w *= s);
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wind::dns::DnsParams;
+    use proptest::prelude::*;
+
+    fn small_dns() -> Dns {
+        let p = DnsParams { n: 32, k_inj: 8.0, nu_hyper: 1e-16, ..DnsParams::seed_paper() };
+        let mut d = Dns::new(p).unwrap();
+        d.set_random_spectrum(2, 1.0, 10.0, -5.0 / 3.0, 1e-2);
+        d
+    }
+
+    #[test]
+    fn frozen_keeps_the_flow_evolving_moves_it() {
+        let scale = SiScale { length_m: 10.0, time_s: 2.0 };
+        let pts = vec![Point::<2>::new(3.0, 7.0), Point::<2>::new(-40.0, 12.5)];
+        let mut frozen = DnsWind::new(small_dns(), Evolution::Frozen, scale, 2);
+        let mut evolving = DnsWind::new(small_dns(), Evolution::Evolving, scale, 2);
+        let mut a0 = vec![Point::<2>::zeros(); 2];
+        frozen.velocity(&pts, &mut a0);
+        frozen.advance(4.0);
+        evolving.advance(4.0);
+        let (mut a1, mut b1) = (vec![Point::<2>::zeros(); 2], vec![Point::<2>::zeros(); 2]);
+        frozen.velocity(&pts, &mut a1);
+        evolving.velocity(&pts, &mut b1);
+        assert_eq!(a0, a1);
+        assert!((a1[0] - b1[0]).norm() > 1e-6 * a1[0].norm());
+        assert_eq!(frozen.time(), 4.0);
+        // 4 s of wind time is 2 DNS time units.
+        assert!((evolving.dns().time() - 2.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn si_scaling_of_velocity_and_vorticity() {
+        let d = small_dns();
+        let unit = DnsWind::new(d.clone(), Evolution::Frozen, SiScale::default(), 2);
+        let scale = SiScale::matching(100.0, 5.0, 0.2);
+        assert!((scale.velocity() - 25.0).abs() < 1e-12);
+        let si = DnsWind::new(d, Evolution::Frozen, scale, 2);
+        let p_dns = [Point::<2>::new(1.0, 2.0)];
+        let p_si = [p_dns[0] * scale.length_m];
+        let (mut u0, mut u1) = ([Point::<2>::zeros()], [Point::<2>::zeros()]);
+        unit.velocity(&p_dns, &mut u0);
+        si.velocity(&p_si, &mut u1);
+        assert!((u1[0] - u0[0] * scale.velocity()).norm() < 1e-12 * u1[0].norm());
+        let (mut w0, mut w1) = ([0.0], [0.0]);
+        unit.vorticity(&p_dns, &mut w0);
+        si.vorticity(&p_si, &mut w1);
+        assert!((w1[0] - w0[0] / scale.time_s).abs() < 1e-12 * w1[0].abs());
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+        /// The box is periodic: shifting a point by whole box lengths leaves U unchanged.
+        #[test]
+        fn periodic_in_the_box(x in -50.0f64..50.0, y in -50.0f64..50.0, i in -3i32..3, j in -3i32..3) {
+            let w = DnsWind::new(small_dns(), Evolution::Frozen, SiScale::default(), 2);
+            let l = std::f64::consts::TAU;
+            let (mut a, mut b) = ([Point::<2>::zeros()], [Point::<2>::zeros()]);
+            w.velocity(&[Point::<2>::new(x, y)], &mut a);
+            w.velocity(&[Point::<2>::new(x + i as f64 * l, y + j as f64 * l)], &mut b);
+            prop_assert!((a[0] - b[0]).norm() < 1e-9 * (1.0 + a[0].norm()));
+        }
+    }
+}

@@ -163,9 +163,9 @@ pub fn exact(dns: &Dns, points: &[[f64; 2]]) -> Vec<[f64; 2]> {
             for (kx, exk) in ex.iter().enumerate() {
                 let w = ops.weight(kx);
                 let (mut su, mut sv) = (Complex64::default(), Complex64::default());
-                for q in 0..n {
+                for (q, eyq) in ey.iter().enumerate() {
                     let i = kx * n + q;
-                    let psi = om[i] * ops.inv_k2[i] * ey[q];
+                    let psi = om[i] * ops.inv_k2[i] * eyq;
                     su += psi * ops.ky[q];
                     sv += psi * kx as f64;
                 }

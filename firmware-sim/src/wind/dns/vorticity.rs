@@ -82,8 +82,6 @@ struct Work {
     spec_work: Vec<Complex64>,
     u: Vec<f64>,
     v: Vec<f64>,
-    gx: Vec<f64>,
-    gy: Vec<f64>,
     scratch: Fft2Scratch,
 }
 
@@ -198,9 +196,7 @@ impl Dns {
                 spec_tmp: zc.clone(),
                 spec_work: zc.clone(),
                 u: zr.clone(),
-                v: zr.clone(),
-                gx: zr.clone(),
-                gy: zr,
+                v: zr,
                 scratch: Fft2Scratch::default(),
             },
             stages: Stages { a: zc.clone(), b: zc.clone(), c: zc.clone(), d: zc.clone(), y: zc },
@@ -428,56 +424,68 @@ fn ladder_step(p: &DnsParams, info: RhsInfo, dx: f64) -> f64 {
 pub(crate) enum Deriv {
     U,
     V,
-    Gx,
-    Gy,
 }
 
 /// out = the spectral field `which` of Γ̂ (on the rows kx ≤ kmax).
 pub(crate) fn derive(ops: &Ops, omega: &[Complex64], out: &mut [Complex64], which: Deriv) {
     let n = ops.n;
     let rows = (ops.kmax + 1) * n;
-    out[..rows].par_chunks_mut(n).zip(omega[..rows].par_chunks(n)).enumerate().for_each(|(kx, (o, g))| {
-        let kxf = kx as f64;
-        for q in 0..n {
-            let i = kx * n + q;
-            let ik = match which {
-                Deriv::U => ops.ky[q] * ops.inv_k2[i],
-                Deriv::V => -kxf * ops.inv_k2[i],
-                Deriv::Gx => kxf * ops.keep_q[q],
-                Deriv::Gy => ops.ky[q] * ops.keep_q[q],
-            };
-            // multiply by i·ik
-            o[q] = Complex64::new(-g[q].im * ik, g[q].re * ik);
-        }
-    });
+    out[..rows].par_chunks_mut(n).enumerate().for_each(|(kx, o)| derive_row(ops, omega, kx, o, which));
+}
+
+/// One spectral row kx of the field `which`.
+#[inline]
+pub(crate) fn derive_row(ops: &Ops, omega: &[Complex64], kx: usize, o: &mut [Complex64], which: Deriv) {
+    let n = ops.n;
+    let g = &omega[kx * n..(kx + 1) * n];
+    let kxf = kx as f64;
+    let ik2 = &ops.inv_k2[kx * n..(kx + 1) * n];
+    for q in 0..n {
+        let ik = match which {
+            Deriv::U => ops.ky[q] * ik2[q],
+            Deriv::V => -kxf * ik2[q],
+        };
+        // multiply by i·ik
+        o[q] = Complex64::new(-g[q].im * ik, g[q].re * ik);
+    }
 }
 
 /// out = −(U·∇Γ)^ dealiased + f̂_Γ, for the vorticity `omega`.
+///
+/// The advection uses the 2-D identity U·∇Γ = (∂_xx − ∂_yy)(uv) + ∂_x∂_y(v² − u²) (curl of
+/// ∇·(U⊗U)): 2 inverse + 2 forward transforms instead of 4 + 1. With 2/3 dealiasing the products
+/// are exact, so this is the same Galerkin term as the advective form, to round-off.
 fn rhs(fft: &Fft2, ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Complex64], w: &mut Work) -> RhsInfo {
     let km = ops.kmax;
-    for (which, dst) in [(Deriv::U, &mut w.u), (Deriv::V, &mut w.v), (Deriv::Gx, &mut w.gx), (Deriv::Gy, &mut w.gy)] {
-        derive(ops, omega, &mut w.spec_tmp, which);
-        fft.inverse(&w.spec_tmp, dst, km, &mut w.spec_work, &mut w.scratch);
+    for (which, dst) in [(Deriv::U, &mut w.u), (Deriv::V, &mut w.v)] {
+        fft.inverse_from(|kx, row| derive_row(ops, omega, kx, row, which), dst, km, &mut w.spec_work, &mut w.scratch);
     }
     let n = ops.n;
     let speed =
         w.u.par_chunks_mut(n)
-            .zip(w.v.par_chunks(n))
-            .zip(w.gx.par_chunks(n))
-            .zip(w.gy.par_chunks(n))
-            .map(|(((u, v), gx), gy)| {
+            .zip(w.v.par_chunks_mut(n))
+            .map(|(u, v)| {
                 let mut m = 0.0f64;
                 for i in 0..n {
-                    m = m.max(u[i].abs() + v[i].abs());
-                    u[i] = -(u[i] * gx[i] + v[i] * gy[i]);
+                    let (a, b) = (u[i], v[i]);
+                    let s = a.abs() + b.abs();
+                    if s > m {
+                        m = s;
+                    }
+                    u[i] = a * b;
+                    v[i] = b * b - a * a;
                 }
                 m
             })
-            .reduce(|| 0.0, f64::max);
+            .reduce(|| 0.0, |a, b| if a > b { a } else { b });
     fft.forward(&mut w.u, out, km, &mut w.scratch);
-    out[..(km + 1) * n].par_chunks_mut(n).for_each(|row| {
-        for (c, k) in row.iter_mut().zip(&ops.keep_q) {
-            *c *= *k;
+    fft.forward(&mut w.v, &mut w.spec_tmp, km, &mut w.scratch);
+    let p2 = &w.spec_tmp;
+    out[..(km + 1) * n].par_chunks_mut(n).enumerate().for_each(|(kx, row)| {
+        let kx = kx as f64;
+        for (q, c) in row.iter_mut().enumerate() {
+            let ky = ops.ky[q];
+            *c = (*c * (kx * kx - ky * ky) + p2[kx as usize * n + q] * (kx * ky)) * ops.keep_q[q];
         }
     });
     out[0] = Complex64::default();

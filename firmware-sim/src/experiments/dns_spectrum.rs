@@ -1,0 +1,189 @@
+//! Fig. S7: vorticity picture and time-averaged energy spectrum of the stationary DNS, with the
+//! power law fitted over the inverse-cascade range (seed: k^(−5/3)).
+//!
+//! Outputs in `--out`: `vorticity.png` (n×n pixels, blue < 0 < red, scaled to ±3 Γ_rms),
+//! `spectrum.svg` (log–log E(k), the fit, and a −5/3 reference), `spectrum.csv`, `energy.csv`
+//! (E, Z during the averaging) and `summary.json` (returned).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use plotters::prelude::*;
+use serde_json::json;
+
+use crate::wind::dns::spectrum::{energy_spectrum, fit_slope};
+use crate::wind::dns::{state_file, Dns};
+
+/// Arguments of the dns-spectrum experiment.
+#[derive(Debug, Clone, clap::Args)]
+pub struct Args {
+    /// Spun-up state file (`stencil-sim dns spinup --out FILE`).
+    #[arg(long)]
+    pub state: PathBuf,
+    /// Output directory.
+    #[arg(long, default_value = "out/dns-spectrum")]
+    pub out: PathBuf,
+    /// Spectra averaged (the state is advanced `--interval` between them; 1 = the state alone).
+    #[arg(long, default_value_t = 10)]
+    pub samples: usize,
+    /// DNS time between averaged spectra.
+    #[arg(long, default_value_t = 10.0)]
+    pub interval: f64,
+    /// Lower end of the fit range (default: k_inj/26, rounded; 5 at k_inj = 130).
+    #[arg(long)]
+    pub k_lo: Option<usize>,
+    /// Upper end of the fit range (default: k_inj/3, rounded; 43 at k_inj = 130).
+    #[arg(long)]
+    pub k_hi: Option<usize>,
+}
+
+/// Runs the experiment; returns the summary (also written to `summary.json`).
+pub fn run(args: &Args) -> anyhow::Result<serde_json::Value> {
+    anyhow::ensure!(args.samples >= 1, "--samples must be ≥ 1");
+    let mut dns = state_file::load(&args.state, None).with_context(|| format!("loading {}", args.state.display()))?;
+    std::fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let p = dns.params().clone();
+    let k_lo = args.k_lo.unwrap_or(((p.k_inj / 26.0).round() as usize).max(2));
+    let k_hi = args.k_hi.unwrap_or((p.k_inj / 3.0).round() as usize);
+    anyhow::ensure!(k_lo < k_hi, "fit range k ∈ [{k_lo}, {k_hi}] is empty");
+    let t_start = dns.time();
+    picture(&mut dns, &args.out.join("vorticity.png"))?;
+
+    let mut mean: Vec<f64> = Vec::new();
+    let mut elog = std::fs::File::create(args.out.join("energy.csv"))?;
+    writeln!(elog, "time,energy,enstrophy")?;
+    for s in 0..args.samples {
+        if s > 0 {
+            dns.advance_to(dns.time() + args.interval);
+        }
+        writeln!(elog, "{},{:.9e},{:.9e}", dns.time(), dns.energy(), dns.enstrophy())?;
+        let e = energy_spectrum(&dns);
+        if mean.is_empty() {
+            mean = vec![0.0; e.len()];
+        }
+        mean.iter_mut().zip(&e).for_each(|(m, v)| *m += v / args.samples as f64);
+        tracing::info!(sample = s, t = dns.time(), energy = dns.energy(), "spectrum sample");
+    }
+    let slope = fit_slope(&mean, k_lo, k_hi).context("too few shells in the fit range")?;
+    let mut csv = std::fs::File::create(args.out.join("spectrum.csv"))?;
+    writeln!(csv, "k,E")?;
+    for (k, e) in mean.iter().enumerate().skip(1) {
+        writeln!(csv, "{k},{e:.9e}")?;
+    }
+    // Prefactor of the fit through the range's geometric centre (for the plot).
+    let kc = ((k_lo * k_hi) as f64).sqrt();
+    let fit_at = |k: f64| {
+        let (lk, le): (Vec<f64>, Vec<f64>) =
+            (k_lo..=k_hi).filter(|&k| mean[k] > 0.0).map(|k| ((k as f64).ln(), mean[k].ln())).unzip();
+        let (mx, my) = (lk.iter().sum::<f64>() / lk.len() as f64, le.iter().sum::<f64>() / le.len() as f64);
+        (my + slope * (k.ln() - mx)).exp()
+    };
+    plot_spectrum(&mean, k_lo, k_hi, slope, &fit_at, kc, p.k_inj, &args.out.join("spectrum.svg"))?;
+    let summary = json!({
+        "experiment": "dns-spectrum",
+        "figure": "S7",
+        "n": p.n,
+        "params": p,
+        "eps_inj": p.eps_inj(),
+        "state": args.state,
+        "time_start": t_start,
+        "time_end": dns.time(),
+        "samples": args.samples,
+        "interval": args.interval,
+        "energy": dns.energy(),
+        "enstrophy": dns.enstrophy(),
+        "fit_k_range": [k_lo, k_hi],
+        "slope": slope,
+        "seed_slope": -5.0 / 3.0,
+        "files": ["vorticity.png", "spectrum.svg", "spectrum.csv", "energy.csv"],
+    });
+    std::fs::write(args.out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    Ok(summary)
+}
+
+/// Fig. S7a: vorticity, one pixel per grid point, diverging colour map at ±3 Γ_rms.
+fn picture(dns: &mut Dns, path: &Path) -> anyhow::Result<()> {
+    let n = dns.params().n;
+    let (_, _, g) = dns.grid_fields();
+    let rms = (g.iter().map(|w| w * w).sum::<f64>() / g.len() as f64).sqrt().max(f64::MIN_POSITIVE);
+    let root = BitMapBackend::new(path, (n as u32, n as u32)).into_drawing_area();
+    for j in 0..n {
+        for i in 0..n {
+            let s = (g[j * n + i] / (3.0 * rms)).clamp(-1.0, 1.0);
+            let (r, gg, b) = diverging(s);
+            // y up: row j = y_j drawn from the bottom.
+            root.draw_pixel((i as i32, (n - 1 - j) as i32), &RGBColor(r, gg, b)).map_err(|e| anyhow::anyhow!("{e}"))?;
+        }
+    }
+    root.present().map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+    Ok(())
+}
+
+/// Blue (−1) – white (0) – red (+1).
+fn diverging(s: f64) -> (u8, u8, u8) {
+    let f = |x: f64| (255.0 * x).round().clamp(0.0, 255.0) as u8;
+    if s < 0.0 {
+        (f(1.0 + s), f(1.0 + s), 255)
+    } else {
+        (255, f(1.0 - s), f(1.0 - s))
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn plot_spectrum(
+    e: &[f64],
+    k_lo: usize,
+    k_hi: usize,
+    slope: f64,
+    fit_at: &dyn Fn(f64) -> f64,
+    kc: f64,
+    k_inj: f64,
+    path: &Path,
+) -> anyhow::Result<()> {
+    let pts: Vec<(f64, f64)> =
+        e.iter().enumerate().skip(1).filter(|(_, v)| **v > 0.0).map(|(k, v)| (k as f64, *v)).collect();
+    anyhow::ensure!(!pts.is_empty(), "empty spectrum");
+    let emax = pts.iter().map(|p| p.1).fold(f64::MIN, f64::max);
+    let emin = (emax * 1e-10).max(pts.iter().map(|p| p.1).fold(f64::MAX, f64::min));
+    let kmax = pts.last().map(|p| p.0).unwrap_or(2.0);
+    let root = SVGBackend::new(path, (720, 540)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption(format!("E(k), fitted slope {slope:.3} on k ∈ [{k_lo}, {k_hi}]"), ("sans-serif", 20))
+        .margin(15)
+        .x_label_area_size(40)
+        .y_label_area_size(70)
+        .build_cartesian_2d((1.0..kmax).log_scale(), (emin..emax * 3.0).log_scale())
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    chart.configure_mesh().x_desc("k").y_desc("E(k)").draw().map_err(|e| anyhow::anyhow!("{e}"))?;
+    chart
+        .draw_series(LineSeries::new(pts.iter().copied(), BLACK.stroke_width(2)))
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .label("E(k)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+    chart
+        .draw_series(LineSeries::new(
+            [(k_lo as f64, fit_at(k_lo as f64)), (k_hi as f64, fit_at(k_hi as f64))],
+            RED.stroke_width(3),
+        ))
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .label(format!("fit k^{slope:.2}"))
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+    // −5/3 reference through the fit at the range centre, offset ×3 for visibility.
+    let c = 3.0 * fit_at(kc) * kc.powf(5.0 / 3.0);
+    let (a, b) = (1.0f64, k_inj);
+    chart
+        .draw_series(LineSeries::new([(a, c * a.powf(-5.0 / 3.0)), (b, c * b.powf(-5.0 / 3.0))], BLUE.stroke_width(1)))
+        .map_err(|e| anyhow::anyhow!("{e}"))?
+        .label("k^(-5/3)")
+        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLUE));
+    chart
+        .configure_series_labels()
+        .background_style(WHITE)
+        .border_style(BLACK)
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
+    root.present().map_err(|e| anyhow::anyhow!("writing {}: {e}", path.display()))?;
+    Ok(())
+}

@@ -1,0 +1,3 @@
+//! The paper's batch experiments (one module each).
+
+pub mod dns_spectrum;
