@@ -166,3 +166,25 @@ fn interpolation_matches_exact_spectral_sum() {
     let ex = exact(&d, &node)[0];
     assert!((out[0][0] - ex[0]).abs() < 1e-12 && (out[0][1] - ex[1]).abs() < 1e-12, "{out:?} vs {ex:?}");
 }
+
+/// The advection term against a hand-computed case: ψ = cos x + cos 2y gives Γ = cos x + 4 cos 2y
+/// and U·∇Γ = −6 sin x sin 2y, so ∂_tΓ = 6 sin x sin 2y = (3/2)[e^{i(x−2y)} − e^{i(x+2y)}] + c.c.
+#[test]
+fn advection_term_matches_analytic_jacobian() {
+    let n = 32;
+    let mut d = Dns::zero(DnsParams { k_inj: 5.0, ..base(n) }).unwrap();
+    {
+        let om = d.omega_mut();
+        // cos x → ½ at (1, 0); 4 cos 2y → 2 at (0, ±2).
+        om[n] = Complex64::new(0.5, 0.0);
+        om[2] = Complex64::new(2.0, 0.0);
+        om[n - 2] = Complex64::new(2.0, 0.0);
+    }
+    let h = 1e-5;
+    d.step_fixed(h);
+    let rate = |kx: usize, ky: i64| (d.omega()[kx * n + ky.rem_euclid(n as i64) as usize]) / h;
+    let (a, b) = (rate(1, -2), rate(1, 2));
+    println!("dΓ̂(1,−2)/dt = {a}, dΓ̂(1,2)/dt = {b}");
+    assert!((a - Complex64::new(1.5, 0.0)).norm() < 1e-4, "{a}");
+    assert!((b - Complex64::new(-1.5, 0.0)).norm() < 1e-4, "{b}");
+}

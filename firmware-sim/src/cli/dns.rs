@@ -25,6 +25,29 @@ pub enum Command {
     /// Fig. S7: vorticity picture and energy spectrum with fitted slope (temporary home of
     /// `experiment dns-spectrum`).
     Spectrum(dns_spectrum::Args),
+    /// Accuracy of the off-grid interpolation against the exact Fourier sum, on a saved state.
+    InterpCheck(InterpCheckArgs),
+}
+
+/// Arguments of `stencil-sim dns interp-check`.
+#[derive(Debug, clap::Args)]
+pub struct InterpCheckArgs {
+    #[arg(long)]
+    pub state: PathBuf,
+    /// Number of random points (and pairs per separation).
+    #[arg(long, default_value_t = 400)]
+    pub points: usize,
+    /// Pair separations for the longitudinal increments (DNS units; default: the Fig. 4b ring's
+    /// neighbour spacing 2π(π/5)/128 and multiples up to its diameter).
+    #[arg(long, value_delimiter = ',')]
+    pub r: Vec<f64>,
+}
+
+/// Initial state of a fresh spin-up.
+#[derive(Debug, Clone, Copy, clap::ValueEnum)]
+pub enum Init {
+    Shell,
+    Broadband,
 }
 
 /// Arguments of `stencil-sim dns spinup`.
@@ -42,6 +65,12 @@ pub struct SpinupArgs {
     /// Continue from this state file instead of a random start.
     #[arg(long)]
     pub from: Option<PathBuf>,
+    /// Random start: `shell` (random phases on the forcing shell only) or `broadband` (random
+    /// phases with E(k) ∝ k^(−5/3) on 2 ≤ |k| ≤ k_inj and energy `--init-energy`).
+    #[arg(long, value_enum, default_value_t = Init::Shell)]
+    pub init: Init,
+    #[arg(long, default_value_t = 1e-4)]
+    pub init_energy: f64,
     /// Stop at this DNS time.
     #[arg(long, default_value_t = 1000.0)]
     pub t_end: f64,
@@ -59,6 +88,7 @@ pub struct SpinupArgs {
 pub fn main(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::Spinup(a) => spinup(a),
+        Command::InterpCheck(a) => interp_check(a),
         Command::Spectrum(a) => {
             let summary = dns_spectrum::run(&a)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -85,7 +115,13 @@ fn spinup(a: SpinupArgs) -> anyhow::Result<()> {
     let params = params_for(a.n, a.config.as_ref())?;
     let mut dns = match &a.from {
         Some(path) => state_file::load(path, Some(&params)).with_context(|| format!("loading {}", path.display()))?,
-        None => Dns::new(params.clone())?,
+        None => {
+            let mut d = Dns::new(params.clone())?;
+            if let Init::Broadband = a.init {
+                d.set_random_spectrum(params.seed, 2.0, params.k_inj + 0.5, -5.0 / 3.0, a.init_energy);
+            }
+            d
+        }
     };
     let log_path = a.out.with_extension("energy.csv");
     let mut log = std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
@@ -156,4 +192,49 @@ fn stationary(rec: &[(f64, f64)], w: f64, tol: f64) -> bool {
     };
     let (a, b) = (mean(t_last - 2.0 * w, t_last - w), mean(t_last - w, t_last));
     (b - a).abs() < tol * b
+}
+
+fn interp_check(a: InterpCheckArgs) -> anyhow::Result<()> {
+    use crate::wind::dns::interp::{exact, Refined};
+    use rand::{Rng, SeedableRng};
+    let dns = state_file::load(&a.state, None).with_context(|| format!("loading {}", a.state.display()))?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let tau = std::f64::consts::TAU;
+    let spacing = tau * (std::f64::consts::PI / 5.0) / 128.0;
+    let rs = if a.r.is_empty() { vec![spacing, 4.0 * spacing, 16.0 * spacing, 40.0 * spacing] } else { a.r.clone() };
+    let base: Vec<[f64; 2]> = (0..a.points).map(|_| [rng.random::<f64>() * tau, rng.random::<f64>() * tau]).collect();
+    let dirs: Vec<f64> = (0..a.points).map(|_| rng.random::<f64>() * tau).collect();
+    let ex = exact(&dns, &base);
+    let rms = |v: &[f64]| (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt();
+    let u_rms = rms(&ex.iter().flat_map(|v| [v[0], v[1]]).collect::<Vec<_>>());
+    let mut report = Vec::new();
+    for refine in [1usize, 2, 4] {
+        let mut sampler = Refined::new(refine);
+        sampler.update(&dns);
+        let mut got = vec![[0.0; 2]; base.len()];
+        sampler.velocity(&base, &mut got);
+        let err: Vec<f64> = got.iter().zip(&ex).flat_map(|(g, e)| [g[0] - e[0], g[1] - e[1]]).collect();
+        let mut incr = Vec::new();
+        for &r in &rs {
+            let other: Vec<[f64; 2]> =
+                base.iter().zip(&dirs).map(|(p, t)| [p[0] + r * t.cos(), p[1] + r * t.sin()]).collect();
+            let ex2 = exact(&dns, &other);
+            let mut got2 = vec![[0.0; 2]; other.len()];
+            sampler.velocity(&other, &mut got2);
+            let long = |u1: &[[f64; 2]], u2: &[[f64; 2]]| -> Vec<f64> {
+                u1.iter()
+                    .zip(u2)
+                    .zip(&dirs)
+                    .map(|((a, b), t)| (b[0] - a[0]) * t.cos() + (b[1] - a[1]) * t.sin())
+                    .collect()
+            };
+            let (de, dg) = (long(&ex, &ex2), long(&got, &got2));
+            let diff: Vec<f64> = de.iter().zip(&dg).map(|(a, b)| a - b).collect();
+            incr.push(serde_json::json!({"r": r, "rms_dul_exact": rms(&de), "rel_err_dul": rms(&diff) / rms(&de)}));
+        }
+        report.push(serde_json::json!({"refine": refine, "rel_err_u": rms(&err) / u_rms, "increments": incr}));
+    }
+    let out = serde_json::json!({"state": a.state, "n": dns.params().n, "time": dns.time(), "u_rms": u_rms, "points": a.points, "interpolation": "cubic Lagrange 4x4 on the spectrally refined grid", "results": report});
+    println!("{}", serde_json::to_string_pretty(&out)?);
+    Ok(())
 }
