@@ -50,10 +50,17 @@ impl SiScale {
 }
 
 /// The DNS flow as a wind field (positions, velocities and time in SI via [`SiScale`]).
+///
+/// Evolving: the solver takes its own CFL steps; between the two snapshots bracketing the wind's
+/// time the fields are interpolated linearly in time (so a swarm stepping faster than the DNS
+/// costs only interpolation, and a slower one costs the DNS steps in between).
 #[derive(Clone, Debug)]
 pub struct DnsWind {
     dns: Dns,
-    sampler: Refined,
+    prev: Refined,
+    next: Refined,
+    t_prev: f64,
+    t_next: f64,
     evolution: Evolution,
     scale: SiScale,
     t0_dns: f64,
@@ -63,13 +70,20 @@ pub struct DnsWind {
 impl DnsWind {
     /// Wraps `dns` (its current time becomes wind time 0). `refine` is the spectral refinement of
     /// the interpolation grid (2 recommended; see `interp`).
-    pub fn new(dns: Dns, evolution: Evolution, scale: SiScale, refine: usize) -> Self {
-        let mut sampler = Refined::new(refine);
-        sampler.update(&dns);
+    pub fn new(mut dns: Dns, evolution: Evolution, scale: SiScale, refine: usize) -> Self {
+        let mut prev = Refined::new(refine);
+        prev.update(&dns);
         let t0_dns = dns.time();
-        Self { dns, sampler, evolution, scale, t0_dns, time: 0.0 }
+        let mut next = prev.clone();
+        if evolution == Evolution::Evolving {
+            dns.step_at_most(f64::INFINITY);
+            next.update(&dns);
+        }
+        let t_next = dns.time();
+        Self { dns, prev, next, t_prev: t0_dns, t_next, evolution, scale, t0_dns, time: 0.0 }
     }
 
+    /// The solver (when evolving it runs up to one step ahead of the wind's clock).
     pub fn dns(&self) -> &Dns {
         &self.dns
     }
@@ -89,6 +103,15 @@ impl DnsWind {
         let s = 1.0 / self.scale.length_m;
         points.iter().map(|p| [p.x * s, p.y * s]).collect()
     }
+
+    /// Time-interpolation weight of the later snapshot.
+    fn weight(&self) -> f64 {
+        if self.evolution == Evolution::Frozen || self.t_next <= self.t_prev {
+            return 0.0;
+        }
+        let t = self.t0_dns + self.time / self.scale.time_s;
+        ((t - self.t_prev) / (self.t_next - self.t_prev)).clamp(0.0, 1.0)
+    }
 }
 
 impl WindField for DnsWind {
@@ -99,26 +122,45 @@ impl WindField for DnsWind {
     fn advance(&mut self, dt: f64) {
         self.time += dt;
         if self.evolution == Evolution::Evolving {
-            self.dns.advance_to(self.t0_dns + self.time / self.scale.time_s);
-            self.sampler.update(&self.dns);
+            let t = self.t0_dns + self.time / self.scale.time_s;
+            while t > self.t_next {
+                std::mem::swap(&mut self.prev, &mut self.next);
+                self.t_prev = self.t_next;
+                self.dns.step_at_most(f64::INFINITY);
+                self.next.update(&self.dns);
+                self.t_next = self.dns.time();
+            }
         }
     }
 
     fn velocity(&self, points: &[Point<2>], out: &mut [Point<2>]) {
         let p = self.to_dns(points);
-        let mut v = vec![[0.0; 2]; p.len()];
-        self.sampler.velocity(&p, &mut v);
+        let mut a = vec![[0.0; 2]; p.len()];
+        self.prev.velocity(&p, &mut a);
+        let w = self.weight();
+        if w > 0.0 {
+            let mut b = vec![[0.0; 2]; p.len()];
+            self.next.velocity(&p, &mut b);
+            a.iter_mut().zip(&b).for_each(|(a, b)| *a = [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]);
+        }
         let s = self.scale.velocity();
-        for (o, v) in out.iter_mut().zip(&v) {
+        for (o, v) in out.iter_mut().zip(&a) {
             *o = Point::<2>::new(v[0] * s, v[1] * s);
         }
     }
 
     fn vorticity(&self, points: &[Point<2>], out: &mut [f64]) {
         let p = self.to_dns(points);
-        self.sampler.vorticity(&p, &mut out[..p.len()]);
+        let out = &mut out[..p.len()];
+        self.prev.vorticity(&p, out);
+        let w = self.weight();
+        if w > 0.0 {
+            let mut b = vec![0.0; p.len()];
+            self.next.vorticity(&p, &mut b);
+            out.iter_mut().zip(&b).for_each(|(a, b)| *a += w * (b - *a));
+        }
         let s = 1.0 / self.scale.time_s;
-        out[..p.len()].iter_mut().for_each(|w| *w *= s);
+        out.iter_mut().for_each(|w| *w *= s);
     }
 }
 
@@ -151,8 +193,9 @@ mod tests {
         assert_eq!(a0, a1);
         assert!((a1[0] - b1[0]).norm() > 1e-6 * a1[0].norm());
         assert_eq!(frozen.time(), 4.0);
-        // 4 s of wind time is 2 DNS time units.
-        assert!((evolving.dns().time() - 2.0).abs() < 1e-9);
+        // 4 s of wind time is 2 DNS time units; the solver is at most one step ahead.
+        let t = evolving.dns().time();
+        assert!((2.0..2.0 + evolving.dns().params().dt_max + 1e-12).contains(&t), "{t}");
     }
 
     #[test]
@@ -185,6 +228,34 @@ mod tests {
             w.velocity(&[Point::<2>::new(x, y)], &mut a);
             w.velocity(&[Point::<2>::new(x + i as f64 * l, y + j as f64 * l)], &mut b);
             prop_assert!((a[0] - b[0]).norm() < 1e-9 * (1.0 + a[0].norm()));
+        }
+    }
+}
+
+#[cfg(test)]
+mod time_interp_tests {
+    use super::*;
+    use crate::wind::dns::DnsParams;
+
+    /// The evolving wind's field depends only on its time, not on how the swarm stepped there:
+    /// 37 small steps and one jump give the same (time-interpolated) field.
+    #[test]
+    fn evolving_wind_interpolates_between_snapshots() {
+        let p = DnsParams { n: 32, k_inj: 8.0, nu_hyper: 1e-16, dt_max: 0.05, ..DnsParams::seed_paper() };
+        let mut d = Dns::new(p).unwrap();
+        d.set_random_spectrum(4, 1.0, 10.0, -5.0 / 3.0, 1e-2);
+        let mut a = DnsWind::new(d.clone(), Evolution::Evolving, SiScale::default(), 2);
+        let mut b = DnsWind::new(d, Evolution::Evolving, SiScale::default(), 2);
+        for _ in 0..37 {
+            a.advance(0.003);
+        }
+        b.advance(37.0 * 0.003);
+        let pts = [Point::<2>::new(1.0, 2.0), Point::<2>::new(4.0, 0.5)];
+        let (mut ua, mut ub) = ([Point::<2>::zeros(); 2], [Point::<2>::zeros(); 2]);
+        a.velocity(&pts, &mut ua);
+        b.velocity(&pts, &mut ub);
+        for (x, y) in ua.iter().zip(&ub) {
+            assert!((x - y).norm() < 1e-12 * x.norm(), "{x} vs {y}");
         }
     }
 }
