@@ -32,6 +32,10 @@ pub struct DnsParams {
     /// Forcing normalisation.
     #[serde(default)]
     pub forcing: ForcingNorm,
+    /// Width of the forcing band: |k| ∈ [k_inj − w/2, k_inj + w/2). The literal reading of
+    /// Σ_{k=k_inj} is the integer shell, w = 1 (default); wider bands are an option.
+    #[serde(default = "default_shell_width")]
+    pub shell_width: f64,
     /// Advective CFL number: dt·max(|u|+|v|)/dx ≤ cfl.
     pub cfl: f64,
     /// Largest time step.
@@ -40,12 +44,16 @@ pub struct DnsParams {
     pub seed: u64,
 }
 
+fn default_shell_width() -> f64 {
+    1.0
+}
+
 /// Invalid DNS parameters.
 #[derive(Debug, thiserror::Error, PartialEq)]
 pub enum ParamsError {
     #[error("grid size n = {0} must be a power of two ≥ 16")]
     Grid(usize),
-    #[error("forcing shell k_inj = {k_inj} must lie in [1, n/3 − 1/2] = [1, {max}] (2/3 dealiasing)")]
+    #[error("forcing band k_inj = {k_inj} must lie in [1, n/3 − width/2] = [1, {max}] (2/3 dealiasing), width in (0, k_inj)")]
     Shell { k_inj: f64, max: f64 },
     #[error("{name} = {value} must be finite and ≥ 0")]
     Negative { name: &'static str, value: f64 },
@@ -65,6 +73,7 @@ impl DnsParams {
             k_inj: 130.0,
             f0: 0.05,
             forcing: ForcingNorm::Literal,
+            shell_width: 1.0,
             cfl: 0.8,
             dt_max: 0.1,
             seed: 1,
@@ -85,8 +94,8 @@ impl DnsParams {
         if self.n < 16 || !self.n.is_power_of_two() {
             return Err(ParamsError::Grid(self.n));
         }
-        let max = (self.n / 3) as f64 - 0.5;
-        if !(self.k_inj >= 1.0 && self.k_inj <= max) {
+        let max = (self.n / 3) as f64 - 0.5 * self.shell_width;
+        if !(self.k_inj >= 1.0 && self.k_inj <= max && self.shell_width > 0.0 && self.shell_width < self.k_inj) {
             return Err(ParamsError::Shell { k_inj: self.k_inj, max });
         }
         for (name, value) in [("nu_hypo", self.nu_hypo), ("nu_hyper", self.nu_hyper), ("f0", self.f0)] {

@@ -136,6 +136,9 @@ fn check_same(found: &DnsParams, want: &DnsParams) -> Result<(), StateFileError>
             return mism(field, format!("{a:e}"), format!("{b:e}"));
         }
     }
+    if found.shell_width.to_bits() != want.shell_width.to_bits() {
+        return mism("shell_width", found.shell_width.to_string(), want.shell_width.to_string());
+    }
     if found.forcing != want.forcing {
         return mism("forcing", format!("{:?}", found.forcing), format!("{:?}", want.forcing));
     }

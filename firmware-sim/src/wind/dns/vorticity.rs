@@ -56,7 +56,7 @@ impl Ops {
                 lin[idx] = p.nu_hypo / (k2 * k2) + p.nu_hyper * k2.powi(8);
                 let k = k2.sqrt();
                 // Half plane: kx = 0 with ky < 0 duplicates ky > 0 (Hermitian); count ky > 0 only.
-                if k >= p.k_inj - 0.5 && k < p.k_inj + 0.5 && (kx > 0 || ky[q] > 0.0) {
+                if k >= p.k_inj - 0.5 * p.shell_width && k < p.k_inj + 0.5 * p.shell_width && (kx > 0 || ky[q] > 0.0) {
                     shell.push((idx, 2.0, k2));
                 }
             }
