@@ -25,8 +25,19 @@ pub enum Command {
     /// Fig. S7: vorticity picture and energy spectrum with fitted slope (temporary home of
     /// `experiment dns-spectrum`).
     Spectrum(dns_spectrum::Args),
+    /// Printed step-rate report: median wall time of fixed steps on a random k^(−5/3) field.
+    StepRate(StepRateArgs),
     /// Accuracy of the off-grid interpolation against the exact Fourier sum, on a saved state.
     InterpCheck(InterpCheckArgs),
+}
+
+/// Arguments of `stencil-sim dns step-rate`.
+#[derive(Debug, clap::Args)]
+pub struct StepRateArgs {
+    #[arg(long, value_delimiter = ',', default_value = "256,512,1024")]
+    pub n: Vec<usize>,
+    #[arg(long, default_value_t = 30)]
+    pub steps: usize,
 }
 
 /// Arguments of `stencil-sim dns interp-check`.
@@ -89,6 +100,7 @@ pub fn main(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::Spinup(a) => spinup(a),
         Command::InterpCheck(a) => interp_check(a),
+        Command::StepRate(a) => step_rate(a),
         Command::Spectrum(a) => {
             let summary = dns_spectrum::run(&a)?;
             println!("{}", serde_json::to_string_pretty(&summary)?);
@@ -158,7 +170,7 @@ fn spinup(a: SpinupArgs) -> anyhow::Result<()> {
         if records.len() % 10 == 0 {
             state_file::save(&dns, &a.out)?;
         }
-        if dns.time() >= a.t_end - 1e-9 {
+        if target >= a.t_end {
             break;
         }
         if a.stationary_window > 0.0 && stationary(&records, a.stationary_window, a.tol) {
@@ -236,5 +248,30 @@ fn interp_check(a: InterpCheckArgs) -> anyhow::Result<()> {
     }
     let out = serde_json::json!({"state": a.state, "n": dns.params().n, "time": dns.time(), "u_rms": u_rms, "points": a.points, "interpolation": "cubic Lagrange 4x4 on the spectrally refined grid", "results": report});
     println!("{}", serde_json::to_string_pretty(&out)?);
+    Ok(())
+}
+
+fn step_rate(a: StepRateArgs) -> anyhow::Result<()> {
+    for &n in &a.n {
+        let mut d = Dns::zero(params_for(n, None)?)?;
+        d.set_random_spectrum(1, 2.0, n as f64 / 4.0, -5.0 / 3.0, 1e-3);
+        d.step_fixed(0.01);
+        let mut ms: Vec<f64> = (0..a.steps)
+            .map(|_| {
+                let t = Instant::now();
+                d.step_fixed(0.01);
+                1e3 * t.elapsed().as_secs_f64()
+            })
+            .collect();
+        ms.sort_by(f64::total_cmp);
+        println!(
+            "n = {n:5}: median {:.2} ms/step, min {:.2}, max {:.2} ({} steps, {} rayon threads)",
+            ms[ms.len() / 2],
+            ms[0],
+            ms[ms.len() - 1],
+            a.steps,
+            rayon::current_num_threads()
+        );
+    }
     Ok(())
 }

@@ -83,6 +83,18 @@ impl DnsWind {
         Self { dns, prev, next, t_prev: t0_dns, t_next, evolution, scale, t0_dns, time: 0.0 }
     }
 
+    /// Loads a spun-up state (`stencil-sim dns spinup --out FILE`) and wraps it; with `expect`, the
+    /// file's physical parameters must match.
+    pub fn from_state_file(
+        path: &std::path::Path,
+        expect: Option<&super::DnsParams>,
+        evolution: Evolution,
+        scale: SiScale,
+        refine: usize,
+    ) -> Result<Self, super::state_file::StateFileError> {
+        Ok(Self::new(super::state_file::load(path, expect)?, evolution, scale, refine))
+    }
+
     /// The solver (when evolving it runs up to one step ahead of the wind's clock).
     pub fn dns(&self) -> &Dns {
         &self.dns
