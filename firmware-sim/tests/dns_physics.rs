@@ -117,6 +117,7 @@ fn forcing_injects_energy_at_f0_over_kinj_squared() {
         println!("{norm:?}: dE/dt = {rate:.6e}, f0/k_inj² = {eps:.6e}");
         match norm {
             ForcingNorm::ExactEnergy => assert!((rate / eps - 1.0).abs() < 1e-4, "{rate} vs {eps}"),
+            ForcingNorm::RandomPhase => unreachable!(),
             ForcingNorm::Literal => {
                 let (lo, hi) = (p.f0 / (p.k_inj + 0.5).powi(2), p.f0 / (p.k_inj - 0.5).powi(2));
                 assert!(rate > lo && rate < hi, "{rate} not in [{lo}, {hi}]");
@@ -187,4 +188,22 @@ fn advection_term_matches_analytic_jacobian() {
     println!("dΓ̂(1,−2)/dt = {a}, dΓ̂(1,2)/dt = {b}");
     assert!((a - Complex64::new(1.5, 0.0)).norm() < 1e-4, "{a}");
     assert!((b - Complex64::new(-1.5, 0.0)).norm() < 1e-4, "{b}");
+}
+
+/// The random-phase option injects ε = f_0/k_inj² on average (ν = 0: E grows by ε t up to the
+/// noise's sampling error), and its noise depends only on (seed, step), so runs are reproducible.
+#[test]
+fn random_phase_forcing_injects_eps_on_average() {
+    let p = DnsParams { f0: 0.05, k_inj: 12.0, forcing: ForcingNorm::RandomPhase, ..base(64) };
+    let mut d = Dns::zero(p.clone()).unwrap();
+    d.set_random_spectrum(5, 2.0, 15.0, -5.0 / 3.0, 1e-3);
+    let mut d2 = d.clone();
+    let e0 = d.energy();
+    let t = 20.0;
+    d.advance_to(t);
+    d2.advance_to(t);
+    let rate = (d.energy() - e0) / t;
+    println!("random phase: dE/dt = {rate:.4e}, eps = {:.4e}, steps {}", p.eps_inj(), d.steps());
+    assert!((rate / p.eps_inj() - 1.0).abs() < 0.1, "{rate}");
+    assert_eq!(d.energy().to_bits(), d2.energy().to_bits());
 }

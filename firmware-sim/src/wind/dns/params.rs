@@ -13,6 +13,10 @@ pub enum ForcingNorm {
     Literal,
     /// f̂_k = (f_0/k_inj²) Γ̂_k / Σ_shell(|Γ̂_k|²/k²): injects exactly ε = f_0/k_inj².
     ExactEnergy,
+    /// Not S19's form: white-in-time Gaussian forcing with random phases on the shell, amplitude
+    /// fixed so the mean energy input is ε = f_0/k_inj² (added after each step, Euler–Maruyama;
+    /// the noise is drawn from (seed, step number), so restarts stay bit-identical).
+    RandomPhase,
 }
 
 /// Solver parameters. Lengths and times in the DNS's own units (box 2π).

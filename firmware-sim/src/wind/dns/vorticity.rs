@@ -373,6 +373,9 @@ impl Dns {
         omega.par_iter_mut().enumerate().for_each(|(i, g)| {
             *g = *g * ef[i] + (a[i] * ef[i] + (b[i] + c[i]) * (2.0 * eh[i]) + d[i]) * h6;
         });
+        if params.forcing == ForcingNorm::RandomPhase {
+            add_noise(ops, params, omega, h, self.steps);
+        }
         self.time += h;
         self.steps += 1;
     }
@@ -499,6 +502,7 @@ fn add_forcing(ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Complex
         return 0.0;
     }
     let rate = match p.forcing {
+        ForcingNorm::RandomPhase => return 0.0,
         ForcingNorm::Literal => {
             let s: f64 = ops.shell.iter().map(|&(i, w, _)| w * omega[i].norm_sqr()).sum();
             if s > 0.0 {
@@ -525,4 +529,25 @@ fn add_forcing(ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Complex
         }
     }
     rate
+}
+
+/// White-noise forcing increment on the shell for the step starting at step number `step`:
+/// ΔΓ̂_k = √h σ ξ_k, ⟨|ξ_k|²⟩ = 1, σ² = 2ε / Σ_full k⁻² so that ⟨ΔE⟩ = ε h.
+fn add_noise(ops: &Ops, p: &DnsParams, omega: &mut [Complex64], h: f64, step: u64) {
+    if p.f0 == 0.0 || ops.shell.is_empty() {
+        return;
+    }
+    let sum_inv_k2: f64 = ops.shell.iter().map(|&(_, w, k2)| w / k2).sum();
+    let amp = (2.0 * p.eps_inj() / sum_inv_k2 * h).sqrt();
+    let mut rng = ChaCha8Rng::seed_from_u64(p.seed);
+    rng.set_stream(step);
+    let normal = Normal::new(0.0, std::f64::consts::FRAC_1_SQRT_2).expect("normal");
+    let n = ops.n;
+    for &(i, _, _) in &ops.shell {
+        let xi = Complex64::new(normal.sample(&mut rng), normal.sample(&mut rng));
+        omega[i] += xi * amp;
+        if i < n {
+            omega[n - i] = omega[i].conj();
+        }
+    }
 }
