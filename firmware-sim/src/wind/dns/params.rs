@@ -135,6 +135,20 @@ mod tests {
     }
 
     #[test]
+    fn shipped_configs_parse_and_validate() {
+        let lit: DnsParams = toml::from_str(include_str!("../../../configs/dns/seed-literal-512.toml")).unwrap();
+        assert_eq!(lit, DnsParams::seed_paper());
+        for text in [
+            include_str!("../../../configs/dns/random-phase-512.toml"),
+            include_str!("../../../configs/dns/random-phase-256.toml"),
+        ] {
+            let p: DnsParams = toml::from_str(text).unwrap();
+            p.validate().unwrap();
+            assert_eq!(p.forcing, ForcingNorm::RandomPhase);
+        }
+    }
+
+    #[test]
     fn rejects_bad_values() {
         let p = DnsParams::seed_paper();
         assert_eq!(DnsParams { n: 500, ..p.clone() }.validate(), Err(ParamsError::Grid(500)));
