@@ -4,6 +4,7 @@
 //! - [`params`]: the run's parameters (the seed's 512² run and rescaled presets).
 //! - [`fft2`]: the parallel 2-D real FFT.
 //! - [`vorticity`]: the IF-RK4 pseudo-spectral solver of eq. S19.
+//! - [`forcing`]: its shell forcing f_Γ (literal S19 form and options).
 //! - [`interp`]: velocity at off-grid points (spectrally refined grid + bicubic) and the exact
 //!   spectral sum it is checked against.
 //! - [`spectrum`]: the shell-averaged energy spectrum E(k) and its fitted slope.
@@ -12,6 +13,7 @@
 
 pub mod fft2;
 pub mod field;
+pub mod forcing;
 pub mod interp;
 pub mod params;
 pub mod spectrum;
