@@ -5,6 +5,7 @@
 
 pub mod autopilot;
 pub mod cli;
+pub mod experiments;
 pub mod sim;
 pub mod vehicle;
 pub mod wind;
