@@ -4,4 +4,6 @@
 //! async endpoint runner) around them.
 
 pub mod cli;
+pub mod experiments;
+pub mod plant;
 pub mod wind;

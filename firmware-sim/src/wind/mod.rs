@@ -39,3 +39,6 @@ impl WindField for Uniform {
         out[..points.len()].fill(0.0);
     }
 }
+
+pub mod synthetic;
+pub use synthetic::{Synthetic, SyntheticParams};
