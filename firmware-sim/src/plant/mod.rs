@@ -186,6 +186,11 @@ impl Plant {
         self.steps += 1;
     }
 
+    /// Overrides the velocities (e.g. an initial condition); f is unchanged (it needs no v).
+    pub fn set_velocities(&mut self, v: &[Point<2>]) {
+        self.vel.copy_from_slice(v);
+    }
+
     pub fn positions(&self) -> &[Point<2>] {
         &self.pos
     }
