@@ -1,13 +1,193 @@
-//! `stencil-sim experiment`.
+//! `stencil-sim experiment <name>`: runs one of the paper's experiments on a rayon pool with a
+//! progress bar, writes `summary.json` (results, wall time, achieved mode-evaluation rate) and
+//! the figures (SVG and PNG) into `--out`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context as _;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::Serialize;
+
+use crate::experiments::{self, Common, Context, ExperimentError, Meter};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Name {
+    /// Fig. 3: ⟨X⟩ vs V₀²γ/|h_X|, both models.
+    Scaling,
+    /// Fig. S6: histogram of the non-affine power Fᵢ·vᵢ.
+    Power,
+    /// Fig. S3: harmonic springs vs Models A and B, tangling.
+    Harmonic,
+    /// Fig. 4a: structure function of the forces vs the Eulerian one.
+    Structure,
+    /// Figs. S4/S5: ⟨X⟩ and δX vs the number of modes.
+    Modes,
+    /// Fig. 2: rings over the vorticity at three times.
+    Snapshots,
+}
 
 /// Arguments of `stencil-sim experiment`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Remaining arguments (until this subcommand is built).
-    #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
-    pub rest: Vec<String>,
+    /// Which experiment.
+    #[arg(value_enum)]
+    pub name: Name,
+    /// Realisations per point (default: the paper's, or the quick size with --quick).
+    #[arg(long)]
+    pub ensembles: Option<usize>,
+    /// Steps per run (paper: 100000).
+    #[arg(long)]
+    pub steps: Option<usize>,
+    /// Seed of the flow realisations.
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Modes N_k of the synthetic field (paper: 500; `modes` varies it itself).
+    #[arg(long)]
+    pub modes: Option<usize>,
+    /// Time step (paper: 0.001).
+    #[arg(long)]
+    pub dt: Option<f64>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output directory (default: results/<name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Small sizes: seconds to a few minutes.
+    #[arg(long)]
+    pub quick: bool,
 }
 
-pub fn main(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("stencil-sim experiment is not built yet")
+fn apply(common: &mut Common, a: &Args) {
+    if let Some(e) = a.ensembles {
+        common.ensembles = e;
+    }
+    if let Some(s) = a.steps {
+        common.steps = s;
+    }
+    if let Some(s) = a.seed {
+        common.seed = s;
+    }
+    if let Some(m) = a.modes {
+        common.n_modes = m;
+    }
+    if let Some(dt) = a.dt {
+        common.dt = dt;
+    }
+}
+
+#[derive(Serialize)]
+struct Report<'a, S: Serialize> {
+    experiment: &'a str,
+    command: String,
+    threads: usize,
+    wall_seconds: f64,
+    mode_evals: u64,
+    /// Mode evaluations (bots × modes, plus Eulerian probes) per wall-clock second.
+    mode_eval_rate: f64,
+    figures: Vec<PathBuf>,
+    result: &'a S,
+}
+
+fn go<S: Serialize>(
+    name: &str,
+    out: &Path,
+    runs: u64,
+    threads: usize,
+    run: impl FnOnce(&Context<'_>) -> Result<S, ExperimentError>,
+    plot: impl FnOnce(&S, &Path) -> Result<Vec<PathBuf>, ExperimentError>,
+) -> anyhow::Result<()> {
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let bar = ProgressBar::new(runs);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} runs (eta {eta})")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message(name.to_string());
+    let meter = Meter::default();
+    // Without a terminal the bar is hidden: log every ~5 % instead.
+    let quiet = bar.is_hidden();
+    let start = Instant::now();
+    let progress = |n: u64| {
+        bar.inc(n);
+        let done = bar.position();
+        if quiet && (done * 20 / runs.max(1) != (done - n) * 20 / runs.max(1) || done == runs) {
+            tracing::info!(experiment = name, done, runs, elapsed_s = start.elapsed().as_secs_f64(), "progress");
+        }
+    };
+    let ctx = Context { progress: &progress, meter: &meter };
+    let result = run(&ctx)?;
+    let wall = start.elapsed().as_secs_f64();
+    bar.finish();
+    let figures = plot(&result, out)?;
+    let report = Report {
+        experiment: name,
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        threads,
+        wall_seconds: wall,
+        mode_evals: meter.total(),
+        mode_eval_rate: meter.total() as f64 / wall.max(1e-9),
+        figures: figures.clone(),
+        result: &result,
+    };
+    let path = out.join("summary.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    tracing::info!(
+        experiment = name,
+        wall_seconds = wall,
+        mode_eval_rate = report.mode_eval_rate,
+        summary = %path.display(),
+        "experiment done"
+    );
+    println!("{}", path.display());
+    for f in figures {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
+
+pub fn main(a: Args) -> anyhow::Result<()> {
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let name = format!("{:?}", a.name).to_lowercase();
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&name));
+    pool.install(|| match a.name {
+        Name::Scaling => {
+            let mut c =
+                if a.quick { experiments::scaling::Config::quick() } else { experiments::scaling::Config::paper() };
+            apply(&mut c.common, &a);
+            go(&name, &out, c.runs(), threads, |x| experiments::scaling::run(&c, x), experiments::scaling::plot)
+        }
+        Name::Power => {
+            let mut c = if a.quick { experiments::power::Config::quick() } else { experiments::power::Config::paper() };
+            apply(&mut c.common, &a);
+            go(&name, &out, c.runs(), threads, |x| experiments::power::run(&c, x), experiments::power::plot)
+        }
+        Name::Harmonic => {
+            let mut c =
+                if a.quick { experiments::harmonic::Config::quick() } else { experiments::harmonic::Config::paper() };
+            apply(&mut c.common, &a);
+            go(&name, &out, c.runs(), threads, |x| experiments::harmonic::run(&c, x), experiments::harmonic::plot)
+        }
+        Name::Structure => {
+            let mut c =
+                if a.quick { experiments::structure::Config::quick() } else { experiments::structure::Config::paper() };
+            apply(&mut c.common, &a);
+            go(&name, &out, c.runs(), threads, |x| experiments::structure::run(&c, x), experiments::structure::plot)
+        }
+        Name::Modes => {
+            let mut c = if a.quick { experiments::modes::Config::quick() } else { experiments::modes::Config::paper() };
+            apply(&mut c.common, &a);
+            go(&name, &out, c.runs(), threads, |x| experiments::modes::run(&c, x), experiments::modes::plot)
+        }
+        Name::Snapshots => {
+            let mut c =
+                if a.quick { experiments::snapshots::Config::quick() } else { experiments::snapshots::Config::paper() };
+            apply(&mut c.common, &a);
+            let c = experiments::snapshots::Config::sized(c.common.clone());
+            go(&name, &out, c.runs(), threads, |x| experiments::snapshots::run(&c, x), experiments::snapshots::plot)
+        }
+    })
 }

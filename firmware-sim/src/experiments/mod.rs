@@ -1,1 +1,260 @@
-//! The paper's experiments.
+//! The seed paper's numerical experiments, one module each, sharing a small core: a swarm
+//! ([`SwarmSpec`]) in a wind realisation, stepped by the [`crate::plant`] with an observer.
+//!
+//! Conventions (all experiments): the ring is centred on the bots' origin, which sits at the
+//! centre of the field's box (`offset` = (L/2, L/2)); bots start at their reference positions
+//! with v = U; ⟨X⟩ is the time average over the second half of the run (the first half is the
+//! transient), then averaged over realisations. Realisation r of a point uses ChaCha8 stream r
+//! of the seed, so every controller in one experiment flies the same flows.
+
+pub mod harmonic;
+pub mod modes;
+pub mod plot;
+pub mod power;
+pub mod scaling;
+pub mod snapshots;
+pub mod structure;
+
+use std::sync::atomic::{AtomicU64, Ordering};
+
+use serde::{Deserialize, Serialize};
+use stencil::formation::swarm::{FloppySpec, RigidSpec};
+use stencil::formation::{FormationError, Harmonic, Model, Pattern, Point, Swarm};
+
+use crate::plant::{Controller, Plant, PlantError, PlantParams};
+use crate::wind::synthetic::ParamError;
+use crate::wind::{Synthetic, SyntheticParams, WindField};
+
+/// Why an experiment could not run.
+#[derive(Debug, thiserror::Error)]
+pub enum ExperimentError {
+    #[error(transparent)]
+    Formation(#[from] FormationError),
+    #[error(transparent)]
+    Plant(#[from] PlantError),
+    #[error(transparent)]
+    Wind(#[from] ParamError),
+    #[error("experiment: {0}")]
+    Invalid(String),
+    #[error("writing {path}: {message}")]
+    Output { path: String, message: String },
+}
+
+/// The controller flying the ring.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case", tag = "kind")]
+pub enum ControllerSpec {
+    /// Model A, non-affine forces with strength h_X.
+    Floppy {
+        h_x: f64,
+    },
+    /// Model B (ghost rings), strength h_X.
+    Rigid {
+        h_x: f64,
+    },
+    /// Nearest-neighbour springs of stiffness K (eq. S15).
+    Harmonic {
+        k: f64,
+    },
+    None,
+}
+
+impl ControllerSpec {
+    pub fn label(&self) -> String {
+        match self {
+            ControllerSpec::Floppy { h_x } => format!("Model A (h_X={h_x})"),
+            ControllerSpec::Rigid { h_x } => format!("Model B (h_X={h_x})"),
+            ControllerSpec::Harmonic { k } => format!("springs (K={k})"),
+            ControllerSpec::None => "no control".into(),
+        }
+    }
+}
+
+/// A ring of `n_bots` of radius `radius` under a controller.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SwarmSpec {
+    pub n_bots: usize,
+    pub radius: f64,
+    pub controller: ControllerSpec,
+}
+
+impl SwarmSpec {
+    pub fn pattern(&self) -> Result<Pattern<2>, ExperimentError> {
+        Ok(Pattern::ring(self.n_bots, self.radius)?)
+    }
+
+    pub fn build(&self, pattern: &Pattern<2>) -> Result<Controller, ExperimentError> {
+        let swarm = |h_x: f64, model| -> Result<Controller, ExperimentError> {
+            let s = Swarm::new(pattern, &FloppySpec { h_x, neighbours: None }, &RigidSpec::with_h_x(h_x), model)?;
+            Ok(Controller::NonAffine(Box::new(s)))
+        };
+        match self.controller {
+            ControllerSpec::Floppy { h_x } => swarm(h_x, Model::Floppy),
+            ControllerSpec::Rigid { h_x } => swarm(h_x, Model::Rigid),
+            ControllerSpec::Harmonic { k } => Ok(Controller::Harmonic(Harmonic::ring(pattern, k)?)),
+            ControllerSpec::None => Ok(Controller::None),
+        }
+    }
+}
+
+/// Shared run sizes of an experiment.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Common {
+    pub ensembles: usize,
+    pub steps: usize,
+    pub seed: u64,
+    pub dt: f64,
+    pub n_modes: usize,
+}
+
+impl Common {
+    /// The paper's sizes: δt = 0.001, 10⁵ steps, N_k = 500.
+    pub fn paper(ensembles: usize) -> Self {
+        Self { ensembles, steps: 100_000, seed: 1, dt: 0.001, n_modes: 500 }
+    }
+}
+
+/// Makes wind realisation r (the structure experiment can be handed another field, e.g. DNS).
+pub type WindFactory<'a> = dyn Fn(u64) -> Result<Box<dyn WindField>, ExperimentError> + Sync + 'a;
+
+/// Synthetic wind with the box centre at the bots' origin.
+pub fn synthetic_centred(params: &SyntheticParams) -> SyntheticParams {
+    SyntheticParams { offset: [params.zeta / 2.0, params.zeta / 2.0], ..params.clone() }
+}
+
+/// A factory of synthetic realisations (box-centred).
+pub fn synthetic_factory(
+    params: &SyntheticParams,
+) -> impl Fn(u64) -> Result<Box<dyn WindField>, ExperimentError> + Sync {
+    let p = synthetic_centred(params);
+    move |r| Ok(Box::new(Synthetic::new(&p, r)?) as Box<dyn WindField>)
+}
+
+/// Counts mode evaluations (bots × modes per wind evaluation) across threads.
+#[derive(Debug, Default)]
+pub struct Meter {
+    pub mode_evals: AtomicU64,
+}
+
+impl Meter {
+    pub fn add(&self, n: u64) {
+        self.mode_evals.fetch_add(n, Ordering::Relaxed);
+    }
+
+    pub fn total(&self) -> u64 {
+        self.mode_evals.load(Ordering::Relaxed)
+    }
+}
+
+/// What the shell supplies: a progress callback (units: runs finished) and the meter.
+pub struct Context<'a> {
+    pub progress: &'a (dyn Fn(u64) + Sync),
+    pub meter: &'a Meter,
+}
+
+impl Context<'_> {
+    /// A silent context (tests).
+    pub fn silent(meter: &Meter) -> Context<'_> {
+        Context { progress: &|_| {}, meter }
+    }
+}
+
+/// What is flown: the swarm, the plant, the wind, for how long (`modes`: for the meter).
+#[derive(Clone, Copy)]
+pub struct Flight<'a> {
+    pub swarm: &'a SwarmSpec,
+    pub plant: &'a PlantParams,
+    pub wind: &'a WindFactory<'a>,
+    pub steps: usize,
+    pub modes: usize,
+}
+
+/// Flies one realisation for `steps` steps, calling `observe(step, plant, wind)` after each
+/// step (step = 1..=steps). `modes` is the number of wind modes, for the meter.
+pub fn fly(
+    flight: Flight<'_>,
+    realisation: u64,
+    meter: &Meter,
+    mut observe: impl FnMut(usize, &Plant, &dyn WindField),
+) -> Result<(), ExperimentError> {
+    let Flight { swarm, plant, wind, steps, modes } = flight;
+    let pattern = swarm.pattern()?;
+    let mut w = wind(realisation)?;
+    let mut p = Plant::new(plant, swarm.build(&pattern)?, pattern.points().to_vec(), w.as_ref())?;
+    for s in 1..=steps {
+        p.step(w.as_mut());
+        observe(s, &p, w.as_ref());
+    }
+    meter.add(((steps + 1) * swarm.n_bots * modes) as u64);
+    Ok(())
+}
+
+/// Running mean of a quantity over the second half of a run (the paper's transient choice).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct SteadyMean {
+    sum: f64,
+    n: usize,
+}
+
+impl SteadyMean {
+    pub fn push(&mut self, step: usize, steps: usize, value: f64) {
+        if 2 * step > steps {
+            self.sum += value;
+            self.n += 1;
+        }
+    }
+
+    pub fn mean(&self) -> f64 {
+        self.sum / self.n.max(1) as f64
+    }
+}
+
+/// Least-squares line y = slope x + intercept and r².
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LineFit {
+    pub slope: f64,
+    pub intercept: f64,
+    pub r2: f64,
+}
+
+pub fn fit_line(x: &[f64], y: &[f64]) -> LineFit {
+    let n = x.len().max(1) as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
+    let syy: f64 = y.iter().map(|b| (b - my).powi(2)).sum();
+    let slope = sxy / sxx;
+    let r2 = if syy > 0.0 { sxy * sxy / (sxx * syy) } else { 1.0 };
+    LineFit { slope, intercept: my - slope * mx, r2 }
+}
+
+/// Mean and (population) standard deviation.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    (m, (v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n).sqrt())
+}
+
+/// Centre of mass of points.
+pub fn centroid(p: &[Point<2>]) -> Point<2> {
+    p.iter().sum::<Point<2>>() / p.len().max(1) as f64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn line_fit_recovers_a_line() {
+        let x = [0.0, 1.0, 2.0, 3.0];
+        let f = fit_line(&x, &x.map(|v| 2.0 * v - 1.0));
+        assert!((f.slope - 2.0).abs() < 1e-12 && (f.intercept + 1.0).abs() < 1e-12 && (f.r2 - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn steady_mean_uses_the_second_half() {
+        let mut m = SteadyMean::default();
+        (1..=10).for_each(|s| m.push(s, 10, s as f64));
+        assert_eq!(m.mean(), 8.0);
+    }
+}

@@ -1,0 +1,207 @@
+//! Figures as SVG and PNG (plotters). Text needs a system sans-serif font (found through
+//! fontconfig); if none can be loaded the figure is drawn again without text.
+
+use std::path::Path;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use stencil::formation::Point;
+
+use super::ExperimentError;
+
+type DrawResult = Result<(), Box<dyn std::error::Error>>;
+
+/// How a series is drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Style {
+    Points,
+    Line,
+    LineAndPoints,
+}
+
+/// One named series of (x, y).
+#[derive(Clone, Debug)]
+pub struct Series {
+    pub label: String,
+    pub points: Vec<(f64, f64)>,
+    pub style: Style,
+}
+
+/// An x–y chart. Axes are linear; pass log-transformed data and say so in the labels.
+#[derive(Clone, Debug)]
+pub struct Chart {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<Series>,
+}
+
+fn colour(i: usize) -> RGBColor {
+    const C: [RGBColor; 8] = [
+        RGBColor(31, 119, 180),
+        RGBColor(214, 39, 40),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+        RGBColor(255, 127, 14),
+        RGBColor(140, 86, 75),
+        RGBColor(23, 190, 207),
+        RGBColor(127, 127, 127),
+    ];
+    C[i % C.len()]
+}
+
+fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for x in v.filter(|x| x.is_finite()) {
+        lo = lo.min(x);
+        hi = hi.max(x);
+    }
+    if !lo.is_finite() {
+        return (0.0, 1.0);
+    }
+    let pad = ((hi - lo) * 0.05).max(1e-12 * (1.0 + hi.abs()));
+    (lo - pad, hi + pad)
+}
+
+fn draw_chart<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart, text: bool) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let (x0, x1) = range(c.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let (y0, y1) = range(c.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let mut b = ChartBuilder::on(&root);
+    b.margin(15);
+    if text {
+        b.caption(&c.title, ("sans-serif", 20)).x_label_area_size(45).y_label_area_size(70);
+    }
+    let mut chart = b.build_cartesian_2d(x0..x1, y0..y1)?;
+    if text {
+        chart.configure_mesh().x_desc(&c.x_label).y_desc(&c.y_label).draw()?;
+    } else {
+        chart.configure_mesh().disable_x_mesh().disable_y_mesh().draw()?;
+    }
+    for (i, s) in c.series.iter().enumerate() {
+        let col = colour(i);
+        if matches!(s.style, Style::Line | Style::LineAndPoints) {
+            let a = chart.draw_series(LineSeries::new(s.points.iter().copied(), col.stroke_width(2)))?;
+            if text {
+                a.label(&s.label).legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col));
+            }
+        }
+        if matches!(s.style, Style::Points | Style::LineAndPoints) {
+            let a = chart.draw_series(s.points.iter().map(|&p| Circle::new(p, 4, col.filled())))?;
+            if text && s.style == Style::Points {
+                a.label(&s.label).legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
+            }
+        }
+    }
+    if text && c.series.len() > 1 {
+        chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// One panel of a snapshot: the vorticity on a grid and the bots (and ghosts) over it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Panel {
+    pub title: String,
+    /// Extent (x0, x1, y0, y1) of the grid.
+    pub extent: (f64, f64, f64, f64),
+    /// Row-major vorticity, `nx` per row, rows from y0 up.
+    pub vorticity: Vec<f64>,
+    pub nx: usize,
+    pub bots: Vec<Point<2>>,
+    pub ghosts: Vec<Point<2>>,
+}
+
+fn diverging(v: f64) -> RGBColor {
+    // Blue (−1) – white (0) – red (+1).
+    let t = v.clamp(-1.0, 1.0);
+    let w = |a: f64| (255.0 * (1.0 - a) + 0.5) as u8;
+    if t >= 0.0 {
+        RGBColor(255, w(t * 0.85), w(t * 0.85))
+    } else {
+        RGBColor(w(-t * 0.85), w(-t * 0.85), 255)
+    }
+}
+
+fn draw_panels<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[Panel], text: bool) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let cols = panels.len().clamp(1, 3);
+    let rows = panels.len().div_ceil(cols);
+    let areas = root.split_evenly((rows, cols));
+    for (area, p) in areas.into_iter().zip(panels) {
+        let (x0, x1, y0, y1) = p.extent;
+        let mut b = ChartBuilder::on(&area);
+        b.margin(8);
+        if text {
+            b.caption(&p.title, ("sans-serif", 16));
+        }
+        let mut chart = b.build_cartesian_2d(x0..x1, y0..y1)?;
+        let ny = p.vorticity.len() / p.nx.max(1);
+        let scale = p.vorticity.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-12);
+        let (dx, dy) = ((x1 - x0) / p.nx as f64, (y1 - y0) / ny.max(1) as f64);
+        chart.draw_series((0..ny).flat_map(|j| {
+            (0..p.nx).map(move |i| {
+                let (x, y) = (x0 + i as f64 * dx, y0 + j as f64 * dy);
+                Rectangle::new([(x, y), (x + dx, y + dy)], diverging(p.vorticity[j * p.nx + i] / scale).filled())
+            })
+        }))?;
+        chart.draw_series(p.ghosts.iter().map(|g| Circle::new((g.x, g.y), 2, RGBColor(120, 170, 220).filled())))?;
+        let n = p.bots.len();
+        chart.draw_series((0..n).map(|i| {
+            let (a, b) = (p.bots[i], p.bots[(i + 1) % n]);
+            PathElement::new(vec![(a.x, a.y), (b.x, b.y)], BLACK.stroke_width(1))
+        }))?;
+        chart.draw_series(p.bots.iter().map(|b| Circle::new((b.x, b.y), 3, RGBColor(20, 40, 120).filled())))?;
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// Writes `stem.svg` and `stem.png` for a chart (text drawn if a font loads).
+pub fn chart(stem: &Path, c: &Chart) -> Result<(), ExperimentError> {
+    write(stem, (900, 650), |svg, png, text| match (svg, png) {
+        (Some(a), _) => draw_chart(a, c, text),
+        (_, Some(b)) => draw_chart(b, c, text),
+        _ => Ok(()),
+    })
+}
+
+/// Writes `stem.svg` and `stem.png` for snapshot panels.
+pub fn snapshots(stem: &Path, panels: &[Panel]) -> Result<(), ExperimentError> {
+    let cols = panels.len().clamp(1, 3) as u32;
+    let rows = panels.len().div_ceil(3).max(1) as u32;
+    write(stem, (360 * cols, 380 * rows), |svg, png, text| match (svg, png) {
+        (Some(a), _) => draw_panels(a, panels, text),
+        (_, Some(b)) => draw_panels(b, panels, text),
+        _ => Ok(()),
+    })
+}
+
+type SvgArea<'a> = DrawingArea<SVGBackend<'a>, Shift>;
+type PngArea<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+
+fn write<F>(stem: &Path, size: (u32, u32), draw: F) -> Result<(), ExperimentError>
+where
+    F: Fn(Option<SvgArea<'_>>, Option<PngArea<'_>>, bool) -> DrawResult,
+{
+    let err = |p: &Path, e: Box<dyn std::error::Error>| ExperimentError::Output {
+        path: p.display().to_string(),
+        message: e.to_string(),
+    };
+    let svg = stem.with_extension("svg");
+    let png = stem.with_extension("png");
+    let text = draw(Some(SVGBackend::new(&svg, size).into_drawing_area()), None, true).is_ok();
+    if !text {
+        tracing::warn!(path = %svg.display(), "no usable font: drawing without text");
+        draw(Some(SVGBackend::new(&svg, size).into_drawing_area()), None, false).map_err(|e| err(&svg, e))?;
+    }
+    draw(None, Some(BitMapBackend::new(&png, size).into_drawing_area()), text).map_err(|e| err(&png, e))?;
+    Ok(())
+}

@@ -1,0 +1,318 @@
+//! Fig. 4a: the longitudinal structure function of the non-affine forces,
+//! S_F(r) = ⟨((Fᵢ − Fⱼ)·r̂ᵢⱼ)²⟩ binned by the pair distance r = |rᵢⱼ| (Model B, R_s = 2, L = 40,
+//! N = 128), beside the Eulerian S(r) = ⟨((U(x + r ê) − U(x))·ê)²⟩ of the same flows; and the
+//! error ℰ = ⟨(1 − S_F r^(−2/3) / ⟨S_F r^(−2/3)⟩_r)²⟩_r (main text) against |h_X| at several γ.
+//!
+//! The wind comes from a [`WindFactory`], so another field (e.g. DNS) can be passed to
+//! [`run_with`]. Samples are taken every `sample_every` steps in the second half of each run;
+//! Eulerian samples use `eulerian_points` random base points (uniform in the swarm's window of
+//! half-width 2 R_s around its centre) and random directions.
+
+use std::path::{Path, PathBuf};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use stencil::formation::Point;
+
+use super::plot::{self, Chart, Series, Style};
+use super::{
+    centroid, fit_line, fly, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, SwarmSpec,
+    WindFactory,
+};
+use crate::plant::PlantParams;
+use crate::wind::SyntheticParams;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Config {
+    pub common: Common,
+    pub n_bots: usize,
+    pub radius: f64,
+    pub box_size: f64,
+    pub v0: f64,
+    pub gammas: Vec<f64>,
+    pub abs_h_x: Vec<f64>,
+    pub bins: usize,
+    pub sample_every: usize,
+    pub eulerian_points: usize,
+}
+
+impl Config {
+    pub fn paper() -> Self {
+        Self {
+            common: Common::paper(10),
+            n_bots: 128,
+            radius: 2.0,
+            box_size: 40.0,
+            v0: 1.0,
+            gammas: vec![1.0, 5.0],
+            abs_h_x: vec![1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0],
+            bins: 14,
+            sample_every: 50,
+            eulerian_points: 32,
+        }
+    }
+
+    pub fn quick() -> Self {
+        Self {
+            common: Common { ensembles: 2, steps: 3000, ..Common::paper(2) },
+            abs_h_x: vec![1.0, 5.0, 20.0, 100.0],
+            gammas: vec![1.0],
+            ..Self::paper()
+        }
+    }
+
+    pub fn runs(&self) -> u64 {
+        (self.gammas.len() * self.abs_h_x.len() * self.common.ensembles) as u64
+    }
+
+    /// Log-spaced bin edges from the bots' spacing to the ring's diameter.
+    pub fn edges(&self) -> Vec<f64> {
+        let lo = 0.9 * std::f64::consts::TAU * self.radius / self.n_bots as f64;
+        let hi = 2.0 * self.radius * 1.001;
+        (0..=self.bins).map(|i| lo * (hi / lo).powf(i as f64 / self.bins as f64)).collect()
+    }
+}
+
+/// A binned structure function: (r, S(r)) at bins with samples.
+pub type Profile = Vec<(f64, f64)>;
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Cell {
+    pub gamma: f64,
+    pub abs_h_x: f64,
+    pub forces: Profile,
+    /// ℰ of S_F against the 2/3 law.
+    pub error: f64,
+    /// Log-log slope of S_F(r).
+    pub slope: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Best {
+    pub gamma: f64,
+    pub best_abs_hx: f64,
+    pub error: f64,
+    pub slope_forces: f64,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    pub config: Config,
+    pub wind: String,
+    pub eulerian: Profile,
+    pub slope_eulerian: f64,
+    /// ℰ of the Eulerian S(r) itself (how close the flow is to the 2/3 law on these bins).
+    pub error_eulerian: f64,
+    pub cells: Vec<Cell>,
+    pub best: Vec<Best>,
+    /// Slope of S_F at the overall best (γ, |h_X|).
+    pub slope_forces: f64,
+    pub best_abs_hx: f64,
+}
+
+/// ℰ = ⟨(1 − S r^(−2/3) / ⟨S r^(−2/3)⟩_r)²⟩_r.
+pub fn two_thirds_error(p: &Profile) -> f64 {
+    let c: Vec<f64> = p.iter().map(|(r, s)| s * r.powf(-2.0 / 3.0)).collect();
+    let m = c.iter().sum::<f64>() / c.len().max(1) as f64;
+    c.iter().map(|v| (1.0 - v / m).powi(2)).sum::<f64>() / c.len().max(1) as f64
+}
+
+fn loglog_slope(p: &Profile) -> f64 {
+    let (x, y): (Vec<f64>, Vec<f64>) = p.iter().filter(|q| q.1 > 0.0).map(|(r, s)| (r.ln(), s.ln())).unzip();
+    fit_line(&x, &y).slope
+}
+
+fn bin_of(edges: &[f64], d: f64) -> Option<usize> {
+    if d < edges[0] || d >= edges[edges.len() - 1] {
+        return None;
+    }
+    Some(edges.partition_point(|&e| e <= d) - 1)
+}
+
+#[derive(Clone)]
+struct Sums {
+    s: Vec<f64>,
+    n: Vec<u64>,
+}
+
+impl Sums {
+    fn new(b: usize) -> Self {
+        Self { s: vec![0.0; b], n: vec![0; b] }
+    }
+    fn add(&mut self, o: &Sums) {
+        self.s.iter_mut().zip(&o.s).for_each(|(a, b)| *a += b);
+        self.n.iter_mut().zip(&o.n).for_each(|(a, b)| *a += b);
+    }
+    fn profile(&self, edges: &[f64]) -> Profile {
+        (0..self.s.len())
+            .filter(|&i| self.n[i] > 0)
+            .map(|i| ((edges[i] * edges[i + 1]).sqrt(), self.s[i] / self.n[i] as f64))
+            .collect()
+    }
+}
+
+/// The synthetic-wind experiment.
+pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
+    let c = &cfg.common;
+    let wind =
+        SyntheticParams { v0: cfg.v0, n_modes: c.n_modes, zeta: cfg.box_size, seed: c.seed, ..Default::default() };
+    run_with(cfg, ctx, &synthetic_factory(&wind), c.n_modes, "synthetic")
+}
+
+/// The experiment in any wind (`modes` only feeds the mode-evaluation meter).
+pub fn run_with(
+    cfg: &Config,
+    ctx: &Context<'_>,
+    wind: &WindFactory<'_>,
+    modes: usize,
+    wind_name: &str,
+) -> Result<Summary, ExperimentError> {
+    let c = &cfg.common;
+    let edges = cfg.edges();
+    let b = cfg.bins;
+    let jobs: Vec<(usize, usize, u64)> = (0..cfg.gammas.len())
+        .flat_map(|g| (0..cfg.abs_h_x.len()).flat_map(move |h| (0..c.ensembles as u64).map(move |r| (g, h, r))))
+        .collect();
+    let res: Vec<(usize, usize, Sums, Sums)> = jobs
+        .par_iter()
+        .map(|&(g, h, r)| {
+            let swarm = SwarmSpec {
+                n_bots: cfg.n_bots,
+                radius: cfg.radius,
+                controller: ControllerSpec::Rigid { h_x: -cfg.abs_h_x[h] },
+            };
+            let plant = PlantParams { dt: c.dt, gamma: cfg.gammas[g], ..Default::default() };
+            let (mut sf, mut se) = (Sums::new(b), Sums::new(b));
+            let mut rng = ChaCha8Rng::seed_from_u64(c.seed ^ 0x5eed);
+            rng.set_stream(r);
+            let centres: Vec<f64> = (0..b).map(|i| (edges[i] * edges[i + 1]).sqrt()).collect();
+            let (mut base, mut probe) = (vec![Point::<2>::zeros(); 1], vec![Point::<2>::zeros(); b]);
+            let (mut u0, mut u1) = (vec![Point::<2>::zeros(); 1], vec![Point::<2>::zeros(); b]);
+            let mut extra = 0u64;
+            fly(Flight { swarm: &swarm, plant: &plant, wind, steps: c.steps, modes }, r, ctx.meter, |s, p, w| {
+                if 2 * s <= c.steps || s % cfg.sample_every != 0 {
+                    return;
+                }
+                let (x, f) = (p.positions(), p.forces());
+                for i in 0..x.len() {
+                    for j in i + 1..x.len() {
+                        let d = x[i] - x[j];
+                        let len = d.norm();
+                        if let Some(k) = bin_of(&edges, len) {
+                            sf.s[k] += ((f[i] - f[j]).dot(&d) / len).powi(2);
+                            sf.n[k] += 1;
+                        }
+                    }
+                }
+                let cm = centroid(x);
+                for _ in 0..cfg.eulerian_points {
+                    let hw = 2.0 * cfg.radius;
+                    base[0] = cm + Point::<2>::new(rng.random_range(-hw..hw), rng.random_range(-hw..hw));
+                    let th: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                    let e = Point::<2>::new(th.cos(), th.sin());
+                    for (q, &rc) in probe.iter_mut().zip(&centres) {
+                        *q = base[0] + e * rc;
+                    }
+                    w.velocity(&base, &mut u0);
+                    w.velocity(&probe, &mut u1);
+                    for (k, u) in u1.iter().enumerate() {
+                        se.s[k] += (u - u0[0]).dot(&e).powi(2);
+                        se.n[k] += 1;
+                    }
+                    extra += (1 + b) as u64;
+                }
+            })?;
+            ctx.meter.add(extra * modes as u64);
+            (ctx.progress)(1);
+            Ok((g, h, sf, se))
+        })
+        .collect::<Result<_, ExperimentError>>()?;
+    let mut eul = Sums::new(b);
+    res.iter().for_each(|r| eul.add(&r.3));
+    let eulerian = eul.profile(&edges);
+    let mut cells = Vec::new();
+    for (g, &gamma) in cfg.gammas.iter().enumerate() {
+        for (h, &abs_h_x) in cfg.abs_h_x.iter().enumerate() {
+            let mut sf = Sums::new(b);
+            res.iter().filter(|r| r.0 == g && r.1 == h).for_each(|r| sf.add(&r.2));
+            let forces = sf.profile(&edges);
+            cells.push(Cell { gamma, abs_h_x, error: two_thirds_error(&forces), slope: loglog_slope(&forces), forces });
+        }
+    }
+    let best: Vec<Best> = cfg
+        .gammas
+        .iter()
+        .filter_map(|&gamma| {
+            cells.iter().filter(|c| c.gamma == gamma).min_by(|a, b| a.error.total_cmp(&b.error)).map(|c| Best {
+                gamma,
+                best_abs_hx: c.abs_h_x,
+                error: c.error,
+                slope_forces: c.slope,
+            })
+        })
+        .collect();
+    let overall = best.iter().min_by(|a, b| a.error.total_cmp(&b.error)).cloned();
+    Ok(Summary {
+        config: cfg.clone(),
+        wind: wind_name.into(),
+        slope_eulerian: loglog_slope(&eulerian),
+        error_eulerian: two_thirds_error(&eulerian),
+        eulerian,
+        slope_forces: overall.as_ref().map_or(f64::NAN, |b| b.slope_forces),
+        best_abs_hx: overall.as_ref().map_or(f64::NAN, |b| b.best_abs_hx),
+        cells,
+        best,
+    })
+}
+
+pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
+    let log = |p: &Profile| p.iter().filter(|q| q.1 > 0.0).map(|(r, s)| (r.log10(), s.log10())).collect::<Vec<_>>();
+    // Eulerian curve shifted to meet the best force curve at its first bin (shapes compared).
+    let mut series = Vec::new();
+    for b in &summary.best {
+        if let Some(cell) = summary.cells.iter().find(|c| c.gamma == b.gamma && c.abs_h_x == b.best_abs_hx) {
+            series.push(Series {
+                label: format!("S_F, gamma {} |h_X| {}", b.gamma, b.best_abs_hx),
+                points: log(&cell.forces),
+                style: Style::Points,
+            });
+        }
+    }
+    let mut e = log(&summary.eulerian);
+    if let (Some(first), Some(s0)) = (series.first().and_then(|s| s.points.first()), e.first()) {
+        let shift = first.1 - s0.1;
+        e.iter_mut().for_each(|p| p.1 += shift);
+    }
+    series.push(Series { label: "Eulerian S(r), shifted".into(), points: e, style: Style::Line });
+    let stem = out.join("structure");
+    plot::chart(
+        &stem,
+        &Chart {
+            title: format!(
+                "Model B: S_F(r) vs Eulerian (slopes {:.3} / {:.3})",
+                summary.slope_forces, summary.slope_eulerian
+            ),
+            x_label: "log10 r".into(),
+            y_label: "log10 S(r)".into(),
+            series,
+        },
+    )?;
+    let err: Vec<Series> = summary
+        .config
+        .gammas
+        .iter()
+        .map(|&g| Series {
+            label: format!("gamma = {g}"),
+            points: summary.cells.iter().filter(|c| c.gamma == g).map(|c| (c.abs_h_x.log10(), c.error)).collect(),
+            style: Style::LineAndPoints,
+        })
+        .collect();
+    let stem_e = out.join("structure_error");
+    plot::chart(
+        &stem_e,
+        &Chart { title: "error E vs |h_X|".into(), x_label: "log10 |h_X|".into(), y_label: "E".into(), series: err },
+    )?;
+    Ok(vec![stem.with_extension("png"), stem_e.with_extension("png")])
+}
