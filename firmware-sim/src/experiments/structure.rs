@@ -280,10 +280,24 @@ pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentErr
             });
         }
     }
+    // Eulerian curve shifted (mean log offset) onto the best force curve: shapes are compared.
     let mut e = log(&summary.eulerian);
-    if let (Some(first), Some(s0)) = (series.first().and_then(|s| s.points.first()), e.first()) {
-        let shift = first.1 - s0.1;
+    if let Some(first) = series.first() {
+        let offsets: Vec<f64> = first
+            .points
+            .iter()
+            .filter_map(|p| e.iter().find(|q| (q.0 - p.0).abs() < 1e-9).map(|q| p.1 - q.1))
+            .collect();
+        let shift = offsets.iter().sum::<f64>() / offsets.len().max(1) as f64;
         e.iter_mut().for_each(|p| p.1 += shift);
+    }
+    if let (Some(a), Some(b)) = (e.first().copied(), e.last().copied()) {
+        let mid = (a.1 + b.1) / 2.0 - (a.0 + b.0) / 3.0;
+        series.push(Series {
+            label: "r^(2/3)".into(),
+            points: vec![(a.0, mid + 2.0 / 3.0 * a.0), (b.0, mid + 2.0 / 3.0 * b.0)],
+            style: Style::Line,
+        });
     }
     series.push(Series { label: "Eulerian S(r), shifted".into(), points: e, style: Style::Line });
     let stem = out.join("structure");
