@@ -26,7 +26,7 @@ proptest! {
     #[test]
     fn tangling_is_invariant_under_rigid_motion(
         pts in prop::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 5..14),
-        angle in 0.0f64..6.28,
+        angle in 0.0f64..std::f64::consts::TAU,
         shift in (-5.0f64..5.0, -5.0f64..5.0),
     ) {
         let ring: Vec<Point<2>> = pts.iter().map(|&(x, y)| Point::<2>::new(x, y)).collect();
