@@ -6,7 +6,7 @@ use stencil_sim::experiments::{self, Common, Context, ExperimentError, Meter};
 use stencil_sim::wind::{Uniform, WindField};
 
 fn tiny(ensembles: usize, steps: usize) -> Common {
-    Common { ensembles, steps, seed: 3, dt: 0.001, n_modes: 40 }
+    Common { ensembles, steps, seed: 3, dt: 0.001, n_modes: 40, phase: Default::default() }
 }
 
 #[test]

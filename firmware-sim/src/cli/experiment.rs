@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::experiments::{self, Common, Context, ExperimentError, Meter};
+use crate::wind::synthetic::PhaseMode;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum Name {
@@ -25,6 +26,12 @@ pub enum Name {
     Modes,
     /// Fig. 2: rings over the vorticity at three times.
     Snapshots,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Phase {
+    Literal,
+    Accumulated,
 }
 
 /// Arguments of `stencil-sim experiment`.
@@ -48,6 +55,9 @@ pub struct Args {
     /// Time step (paper: 0.001).
     #[arg(long)]
     pub dt: Option<f64>,
+    /// Time phase of the synthetic field: literal (λω⁰t, the default) or accumulated (smooth).
+    #[arg(long, value_enum)]
+    pub phase: Option<Phase>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -74,6 +84,12 @@ fn apply(common: &mut Common, a: &Args) {
     }
     if let Some(dt) = a.dt {
         common.dt = dt;
+    }
+    if let Some(p) = a.phase {
+        common.phase = match p {
+            Phase::Literal => PhaseMode::Literal,
+            Phase::Accumulated => PhaseMode::Accumulated,
+        };
     }
 }
 

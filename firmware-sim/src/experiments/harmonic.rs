@@ -82,7 +82,14 @@ struct One {
 
 pub fn wind(cfg: &Config) -> SyntheticParams {
     let c = &cfg.common;
-    SyntheticParams { v0: cfg.v0, n_modes: c.n_modes, zeta: cfg.box_size, seed: c.seed, ..Default::default() }
+    SyntheticParams {
+        v0: cfg.v0,
+        n_modes: c.n_modes,
+        zeta: cfg.box_size,
+        seed: c.seed,
+        phase: c.phase,
+        ..Default::default()
+    }
 }
 
 pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {

@@ -22,7 +22,7 @@ use stencil::formation::swarm::{FloppySpec, RigidSpec};
 use stencil::formation::{FormationError, Harmonic, Model, Pattern, Point, Swarm};
 
 use crate::plant::{Controller, Plant, PlantError, PlantParams};
-use crate::wind::synthetic::ParamError;
+use crate::wind::synthetic::{ParamError, PhaseMode};
 use crate::wind::{Synthetic, SyntheticParams, WindField};
 
 /// Why an experiment could not run.
@@ -105,12 +105,15 @@ pub struct Common {
     pub seed: u64,
     pub dt: f64,
     pub n_modes: usize,
+    /// Time phase of the synthetic field (default literal: λω⁰t, jumps at each λ re-draw).
+    #[serde(default)]
+    pub phase: PhaseMode,
 }
 
 impl Common {
     /// The paper's sizes: δt = 0.001, 10⁵ steps, N_k = 500.
     pub fn paper(ensembles: usize) -> Self {
-        Self { ensembles, steps: 100_000, seed: 1, dt: 0.001, n_modes: 500 }
+        Self { ensembles, steps: 100_000, seed: 1, dt: 0.001, n_modes: 500, phase: PhaseMode::Literal }
     }
 }
 

@@ -100,7 +100,14 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
         .par_iter()
         .map(|&(g, m, r)| {
             let n_modes = cfg.modes[m];
-            let wind = SyntheticParams { v0: cfg.v0, n_modes, zeta: cfg.box_size, seed: c.seed, ..Default::default() };
+            let wind = SyntheticParams {
+                v0: cfg.v0,
+                n_modes,
+                zeta: cfg.box_size,
+                seed: c.seed,
+                phase: c.phase,
+                ..Default::default()
+            };
             let swarm = SwarmSpec {
                 n_bots: cfg.n_bots,
                 radius: cfg.radius,

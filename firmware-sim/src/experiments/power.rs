@@ -94,8 +94,14 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
     let n = cfg.n_bots;
     let mut out = Vec::new();
     for case in &cfg.cases {
-        let wind =
-            SyntheticParams { v0: case.v0, n_modes: c.n_modes, zeta: cfg.box_size, seed: c.seed, ..Default::default() };
+        let wind = SyntheticParams {
+            v0: case.v0,
+            n_modes: c.n_modes,
+            zeta: cfg.box_size,
+            seed: c.seed,
+            phase: c.phase,
+            ..Default::default()
+        };
         let factory = synthetic_factory(&wind);
         let swarm = SwarmSpec { n_bots: n, radius: cfg.radius, controller: case.controller };
         let plant = PlantParams { dt: c.dt, gamma: case.gamma, ..Default::default() };

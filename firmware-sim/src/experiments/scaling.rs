@@ -131,6 +131,7 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
                 n_modes: c.n_modes,
                 zeta: cfg.box_size,
                 seed: c.seed,
+                phase: c.phase,
                 ..Default::default()
             };
             let controller = match gp.model {

@@ -93,6 +93,7 @@ impl Config {
                 n_modes: common.n_modes,
                 zeta: 20.0,
                 seed: common.seed,
+                phase: common.phase,
                 lambda: LambdaSpec::constant(1.0),
                 ..Default::default()
             },

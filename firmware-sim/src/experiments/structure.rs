@@ -156,8 +156,14 @@ impl Sums {
 /// The synthetic-wind experiment.
 pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
     let c = &cfg.common;
-    let wind =
-        SyntheticParams { v0: cfg.v0, n_modes: c.n_modes, zeta: cfg.box_size, seed: c.seed, ..Default::default() };
+    let wind = SyntheticParams {
+        v0: cfg.v0,
+        n_modes: c.n_modes,
+        zeta: cfg.box_size,
+        seed: c.seed,
+        phase: c.phase,
+        ..Default::default()
+    };
     run_with(cfg, ctx, &synthetic_factory(&wind), c.n_modes, "synthetic")
 }
 

@@ -533,6 +533,29 @@ mod tests {
         assert_eq!(f.lambda(), 1.0);
     }
 
+    /// Largest one-step change of U at a point over steps 19901..=20000 (five λ re-draws).
+    fn largest_step_change(phase: PhaseMode) -> f64 {
+        let mut f = Synthetic::new(&SyntheticParams { phase, ..Default::default() }, 1).unwrap();
+        let p = Point::<2>::new(0.3, 0.2);
+        (0..19900).for_each(|_| f.advance(0.001));
+        let mut prev = f.velocity_at(&p);
+        let mut worst: f64 = 0.0;
+        for _ in 19900..20000 {
+            f.advance(0.001);
+            let u = f.velocity_at(&p);
+            worst = worst.max((u - prev).norm());
+            prev = u;
+        }
+        worst
+    }
+
+    #[test]
+    fn literal_phase_jumps_at_a_redraw_and_accumulated_stays_smooth() {
+        // Literal: the phase jumps by Δλ ω⁰ₙ t, which grows with t (here t ≈ 20).
+        let (lit, acc) = (largest_step_change(PhaseMode::Literal), largest_step_change(PhaseMode::Accumulated));
+        assert!(lit > 0.3 && acc < 0.05, "literal {lit}, accumulated {acc}");
+    }
+
     #[test]
     fn offset_shifts_the_frame() {
         let base = SyntheticParams { n_modes: 50, ..Default::default() };
