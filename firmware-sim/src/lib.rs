@@ -6,6 +6,7 @@
 pub mod autopilot;
 pub mod cli;
 pub mod experiments;
+pub mod plant;
 pub mod sim;
 pub mod vehicle;
 pub mod wind;

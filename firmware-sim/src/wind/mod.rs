@@ -41,3 +41,5 @@ impl WindField for Uniform {
 }
 
 pub mod dns;
+pub mod synthetic;
+pub use synthetic::{Synthetic, SyntheticParams};
