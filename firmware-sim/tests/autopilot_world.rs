@@ -148,3 +148,30 @@ fn ardupilot_arming_needs_an_arming_mode_and_position() {
     run(&mut w, 10.5, |_, _| {});
     assert!(!w.autopilot(0).is_armed());
 }
+
+#[test]
+fn vehicles_can_fly_in_the_synthetic_turbulent_field_and_truth_reports_it() {
+    use stencil_sim::wind::{Synthetic, SyntheticParams};
+    let params = SyntheticParams { v0: 1.0, c: 0.5, n_modes: 64, zeta: 100.0, seed: 4, ..Default::default() };
+    let mut cfg = SimConfig { vehicles: 4, spacing: 7.0, ..Default::default() };
+    cfg.wind = WindConfig::Synthetic { params: params.clone(), realisation: 2 };
+    cfg.validate().unwrap();
+    let mut w = World::new(&cfg, 1).unwrap();
+    let mut truth = Vec::new();
+    w.truth(&mut truth);
+    // The wind each vehicle feels is the field itself at its horizontal position.
+    let reference = Synthetic::new(&params, 2).unwrap();
+    let pts: Vec<_> = truth.iter().map(|t| stencil::formation::Point::<2>::new(t.pos[0], t.pos[1])).collect();
+    let mut expect = vec![stencil::formation::Point::<2>::zeros(); pts.len()];
+    stencil_sim::wind::WindField::velocity(&reference, &pts, &mut expect);
+    for (t, e) in truth.iter().zip(&expect) {
+        assert!((t.wind[0] - e[0]).abs() < 1e-12 && (t.wind[1] - e[1]).abs() < 1e-12, "{:?} vs {e:?}", t.wind);
+    }
+    assert!(truth.windows(2).any(|p| p[0].wind != p[1].wind), "not uniform");
+    run(&mut w, 0.5, |_, _| {});
+    w.truth(&mut truth);
+    assert!(truth.iter().all(|t| t.wind.iter().all(|c| c.is_finite())));
+
+    cfg.wind = WindConfig::Synthetic { params: SyntheticParams { n_modes: 0, ..params }, realisation: 0 };
+    assert!(cfg.validate().unwrap_err().to_string().contains("wind.params"));
+}

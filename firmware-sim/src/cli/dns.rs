@@ -8,7 +8,6 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Subcommand;
 
-use crate::experiments::dns_spectrum;
 use crate::wind::dns::{state_file, Dns, DnsParams};
 
 /// Arguments of `stencil-sim dns`.
@@ -22,9 +21,6 @@ pub struct Args {
 pub enum Command {
     /// Integrate from a random start (or `--from` a state) and save the state.
     Spinup(SpinupArgs),
-    /// Fig. S7: vorticity picture and energy spectrum with fitted slope (temporary home of
-    /// `experiment dns-spectrum`).
-    Spectrum(dns_spectrum::Args),
     /// Printed step-rate report: median wall time of fixed steps on a random k^(−5/3) field.
     StepRate(StepRateArgs),
     /// Accuracy of the off-grid interpolation against the exact Fourier sum, on a saved state.
@@ -101,11 +97,6 @@ pub fn main(args: Args) -> anyhow::Result<()> {
         Command::Spinup(a) => spinup(a),
         Command::InterpCheck(a) => interp_check(a),
         Command::StepRate(a) => step_rate(a),
-        Command::Spectrum(a) => {
-            let summary = dns_spectrum::run(&a)?;
-            println!("{}", serde_json::to_string_pretty(&summary)?);
-            Ok(())
-        }
     }
 }
 

@@ -10,6 +10,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
 use crate::experiments::{self, Common, Context, ExperimentError, Meter};
+use crate::wind::dns::Evolution;
 use crate::wind::synthetic::PhaseMode;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -26,6 +27,16 @@ pub enum Name {
     Modes,
     /// Fig. 2: rings over the vorticity at three times.
     Snapshots,
+    /// Fig. S7: the DNS's vorticity and energy spectrum with the fitted slope (needs --state).
+    DnsSpectrum,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Wind {
+    /// The synthetic kinematic field of eqs. S1–S5.
+    Synthetic,
+    /// The 2-D DNS of eq. S19, from a spun-up state (--state); `structure` only (Fig. 4b).
+    Dns,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -67,6 +78,26 @@ pub struct Args {
     /// Small sizes: seconds to a few minutes.
     #[arg(long)]
     pub quick: bool,
+    /// The flow: synthetic (default) or dns (`structure`: Fig. 4b).
+    #[arg(long, value_enum, default_value_t = Wind::Synthetic)]
+    pub wind: Wind,
+    /// A spun-up DNS state (`stencil-sim dns spinup --out FILE`), for --wind dns and dns-spectrum.
+    #[arg(long)]
+    pub state: Option<PathBuf>,
+    /// --wind dns: freeze the flow at the state instead of evolving it with the swarm.
+    #[arg(long)]
+    pub frozen: bool,
+    /// dns-spectrum: spectra averaged, the state advanced --interval between them.
+    #[arg(long, default_value_t = 10)]
+    pub samples: usize,
+    /// dns-spectrum: DNS time between averaged spectra.
+    #[arg(long, default_value_t = 10.0)]
+    pub interval: f64,
+    /// dns-spectrum: fit range in k (default k_inj/26 to k_inj/3).
+    #[arg(long)]
+    pub k_lo: Option<usize>,
+    #[arg(long)]
+    pub k_hi: Option<usize>,
 }
 
 fn apply(common: &mut Common, a: &Args) {
@@ -190,8 +221,45 @@ pub fn main(a: Args) -> anyhow::Result<()> {
         Name::Structure => {
             let mut c =
                 if a.quick { experiments::structure::Config::quick() } else { experiments::structure::Config::paper() };
+            if a.wind == Wind::Dns {
+                // Fig. 4b: R_s = π/5 in the 2π-periodic DNS box, N = 128.
+                c.radius = std::f64::consts::PI / 5.0;
+                c.box_size = std::f64::consts::TAU;
+            }
             apply(&mut c.common, &a);
-            go(&name, &out, c.runs(), threads, |x| experiments::structure::run(&c, x), experiments::structure::plot)
+            match a.wind {
+                Wind::Synthetic => go(
+                    &name,
+                    &out,
+                    c.runs(),
+                    threads,
+                    |x| experiments::structure::run(&c, x),
+                    experiments::structure::plot,
+                ),
+                Wind::Dns => {
+                    let state = a.state.as_ref().context("--wind dns needs --state FILE (stencil-sim dns spinup)")?;
+                    let dns = crate::wind::dns::state_file::load(state, None)
+                        .with_context(|| format!("loading {}", state.display()))?;
+                    let evolution = if a.frozen { Evolution::Frozen } else { Evolution::Evolving };
+                    let factory = experiments::dns_factory(dns, evolution, c.common.seed);
+                    let run = |x: &Context<'_>| experiments::structure::run_with(&c, x, &factory, 0, "dns");
+                    go(&name, &out, c.runs(), threads, run, experiments::structure::plot)
+                }
+            }
+        }
+        Name::DnsSpectrum => {
+            let state = a.state.clone().context("dns-spectrum needs --state FILE (stencil-sim dns spinup)")?;
+            let args = experiments::dns_spectrum::Args {
+                state,
+                out: out.clone(),
+                samples: a.samples,
+                interval: a.interval,
+                k_lo: a.k_lo,
+                k_hi: a.k_hi,
+            };
+            let summary = experiments::dns_spectrum::run(&args)?;
+            println!("{}", serde_json::to_string_pretty(&summary)?);
+            Ok(())
         }
         Name::Modes => {
             let mut c = if a.quick { experiments::modes::Config::quick() } else { experiments::modes::Config::paper() };

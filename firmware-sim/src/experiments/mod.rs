@@ -23,8 +23,9 @@ use stencil::formation::swarm::{FloppySpec, RigidSpec};
 use stencil::formation::{FormationError, Harmonic, Model, Pattern, Point, Swarm};
 
 use crate::plant::{Controller, Plant, PlantError, PlantParams};
+use crate::wind::dns::{Dns, DnsWind, Evolution, SiScale};
 use crate::wind::synthetic::{ParamError, PhaseMode};
-use crate::wind::{Synthetic, SyntheticParams, WindField};
+use crate::wind::{Shifted, Synthetic, SyntheticParams, WindField};
 
 /// Why an experiment could not run.
 #[derive(Debug, thiserror::Error)]
@@ -124,6 +125,27 @@ pub type WindFactory<'a> = dyn Fn(u64) -> Result<Box<dyn WindField>, ExperimentE
 /// Synthetic wind with the box centre at the bots' origin.
 pub fn synthetic_centred(params: &SyntheticParams) -> SyntheticParams {
     SyntheticParams { offset: [params.zeta / 2.0, params.zeta / 2.0], ..params.clone() }
+}
+
+/// A factory of DNS realisations (Fig. 4b): the spun-up flow, rescaled so that its r.m.s.
+/// velocity is 1 (the synthetic runs' scale at V₀ = 1, so the same γ and |h_X| grids apply),
+/// seen from a uniformly random offset in its 2π-periodic box for each realisation.
+pub fn dns_factory(
+    dns: Dns,
+    evolution: Evolution,
+    seed: u64,
+) -> impl Fn(u64) -> Result<Box<dyn WindField>, ExperimentError> + Sync {
+    use rand::{Rng, SeedableRng};
+    let u_rms = (2.0 * dns.energy()).sqrt();
+    let scale = SiScale { length_m: 1.0, time_s: u_rms };
+    move |r| {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xd45);
+        rng.set_stream(r);
+        let tau = std::f64::consts::TAU;
+        let offset = Point::<2>::new(rng.random_range(0.0..tau), rng.random_range(0.0..tau));
+        let inner = DnsWind::new(dns.clone(), evolution, scale, 2).boxed();
+        Ok(Box::new(Shifted { inner, offset }) as Box<dyn WindField>)
+    }
 }
 
 /// A factory of synthetic realisations (box-centred).
@@ -260,5 +282,25 @@ mod tests {
         let mut m = SteadyMean::default();
         (1..=10).for_each(|s| m.push(s, 10, s as f64));
         assert_eq!(m.mean(), 8.0);
+    }
+
+    #[test]
+    fn dns_realisations_have_unit_rms_velocity_and_differ_by_their_offset() {
+        let mut dns = Dns::new(crate::wind::dns::DnsParams::scaled(32)).unwrap();
+        dns.set_random_spectrum(3, 1.0, 6.0, -5.0 / 3.0, 2e-3);
+        let factory = dns_factory(dns, Evolution::Frozen, 9);
+        let pts: Vec<Point<2>> = (0..32)
+            .flat_map(|i| (0..32).map(move |j| Point::<2>::new(i as f64, j as f64) * (std::f64::consts::TAU / 32.0)))
+            .collect();
+        let mut u = vec![Point::<2>::zeros(); pts.len()];
+        let mut v = u.clone();
+        factory(0).unwrap().velocity(&pts, &mut u);
+        factory(1).unwrap().velocity(&pts, &mut v);
+        let ms = |w: &[Point<2>]| w.iter().map(|x| x.norm_squared()).sum::<f64>() / w.len() as f64;
+        // The grid average of |U|² over the periodic box is 2E: rescaled to 1 whatever the offset.
+        assert!((ms(&u) - 1.0).abs() < 0.05, "⟨|U|²⟩ = {}", ms(&u));
+        assert!((ms(&v) - 1.0).abs() < 0.05, "⟨|U|²⟩ = {}", ms(&v));
+        let same = u.iter().zip(&v).filter(|(a, b)| (*a - *b).norm() < 1e-9).count();
+        assert!(same < pts.len() / 10, "realisations sample different parts of the flow");
     }
 }

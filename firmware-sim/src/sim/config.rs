@@ -23,6 +23,15 @@ pub enum ConfigError {
 pub enum WindConfig {
     /// Steady uniform wind, m/s (north, east).
     Uniform { velocity: [f64; 2] },
+    /// The synthetic turbulent field of eqs. S1–S5 in SI: lengths (ζ, η, offset) in m, C in
+    /// m^(4/3) s⁻², so U is in m/s at the vehicles' (north, east) positions. `realisation`
+    /// picks the flow (ChaCha8 stream of `params.seed`). For flying, `params.phase =
+    /// "accumulated"` keeps U continuous in time (docs/physics.md).
+    Synthetic {
+        params: crate::wind::SyntheticParams,
+        #[serde(default)]
+        realisation: u64,
+    },
 }
 
 impl Default for WindConfig {
@@ -155,6 +164,9 @@ impl SimConfig {
             if base != 0 && base as u32 + n - 1 > 65535 {
                 return bad(format!("endpoints.{name} = {base} leaves no room for {n} vehicles"));
             }
+        }
+        if let WindConfig::Synthetic { params, .. } = &self.wind {
+            params.validate().map_err(|e| ConfigError::Invalid(format!("wind.params: {e}")))?;
         }
         if !(self.spacing.is_finite() && self.spacing >= 0.0) {
             return bad("spacing must be ≥ 0".into());

@@ -6,19 +6,22 @@ use super::truth::VehicleTruth;
 use crate::autopilot::{self, Autopilot, Event, Outbox};
 use crate::vehicle::estimate::Estimator;
 use crate::vehicle::{Actuation, Plant};
-use crate::wind::{Uniform, WindField};
+use crate::wind::{Synthetic, Uniform, WindField};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::MavHeader;
 use nalgebra::{Vector2, Vector3};
 use stencil::formation::Point;
 
 /// The wind field a configuration names.
-pub fn wind_field(cfg: &WindConfig) -> Box<dyn WindField> {
-    match cfg {
+pub fn wind_field(cfg: &WindConfig) -> Result<Box<dyn WindField>, String> {
+    Ok(match cfg {
         WindConfig::Uniform { velocity } => {
             Box::new(Uniform { velocity: Point::<2>::new(velocity[0], velocity[1]), time: 0.0 })
         }
-    }
+        WindConfig::Synthetic { params, realisation } => {
+            Box::new(Synthetic::new(params, *realisation).map_err(|e| format!("wind.params: {e}"))?)
+        }
+    })
 }
 
 /// Spawn point of vehicle `i` of `n` on a square grid `spacing` apart (NED, on the ground).
@@ -61,7 +64,7 @@ impl World {
             plants,
             estimators,
             autopilots,
-            wind: wind_field(&cfg.wind),
+            wind: wind_field(&cfg.wind)?,
             actuation: vec![Actuation::OFF; n],
             points: vec![Point::<2>::zeros(); n],
             winds: vec![Point::<2>::zeros(); n],

@@ -43,3 +43,63 @@ impl WindField for Uniform {
 pub mod dns;
 pub mod synthetic;
 pub use synthetic::{Synthetic, SyntheticParams};
+
+/// A field seen from shifted coordinates: U'(r) = U(r + offset). On a periodic field (the DNS)
+/// a random offset per realisation samples a different part of the same flow.
+pub struct Shifted {
+    pub inner: Box<dyn WindField>,
+    pub offset: Point<2>,
+}
+
+impl Shifted {
+    fn shift(&self, points: &[Point<2>]) -> Vec<Point<2>> {
+        points.iter().map(|p| p + self.offset).collect()
+    }
+}
+
+impl WindField for Shifted {
+    fn time(&self) -> f64 {
+        self.inner.time()
+    }
+
+    fn advance(&mut self, dt: f64) {
+        self.inner.advance(dt);
+    }
+
+    fn velocity(&self, points: &[Point<2>], out: &mut [Point<2>]) {
+        self.inner.velocity(&self.shift(points), out);
+    }
+
+    fn vorticity(&self, points: &[Point<2>], out: &mut [f64]) {
+        self.inner.vorticity(&self.shift(points), out);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    struct Linear;
+    impl WindField for Linear {
+        fn time(&self) -> f64 {
+            0.0
+        }
+        fn advance(&mut self, _: f64) {}
+        fn velocity(&self, p: &[Point<2>], out: &mut [Point<2>]) {
+            for (o, q) in out.iter_mut().zip(p) {
+                *o = Point::<2>::new(q.y, 0.0);
+            }
+        }
+        fn vorticity(&self, p: &[Point<2>], out: &mut [f64]) {
+            out[..p.len()].fill(-1.0);
+        }
+    }
+
+    #[test]
+    fn shifted_field_is_evaluated_at_the_offset_points() {
+        let s = Shifted { inner: Box::new(Linear), offset: Point::<2>::new(0.0, 2.5) };
+        let mut out = [Point::<2>::zeros(); 1];
+        s.velocity(&[Point::<2>::new(1.0, 1.0)], &mut out);
+        assert_eq!(out[0], Point::<2>::new(3.5, 0.0));
+    }
+}
