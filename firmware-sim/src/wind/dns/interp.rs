@@ -3,7 +3,7 @@
 //! The fields are evaluated on a grid refined `refine`× by zero-padding the (band-limited)
 //! spectrum — exact at the refined nodes — and interpolated between nodes by tensor-product cubic
 //! Lagrange (4×4 nodes). [`exact`] evaluates the Fourier sum itself at the points, the reference
-//! the interpolation is measured against (tests; docs/physics-dns.md).
+//! the interpolation is measured against (tests; docs/physics.md (the DNS section)).
 
 use std::f64::consts::TAU;
 
