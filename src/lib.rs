@@ -5,9 +5,11 @@
 //! - [`config`]: the typed swarm file, validated once at start-up.
 //! - [`inspect`]: `stencil forces`, every bot's χ and force at given positions.
 //! - [`mesh`]: the peer table the daemon's mesh fills (pure state).
+//! - [`daemon`]: `stencil daemon` (flight sequence, control loop, mesh), pure core + tokio shell.
 //! - [`setpoint`]: force → bounded acceleration setpoint (limits, geofence, altitude hold).
 
 pub mod config;
+pub mod daemon;
 pub mod fcu;
 pub mod formation;
 pub mod inspect;

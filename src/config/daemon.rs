@@ -51,6 +51,14 @@ pub struct MeshConfig {
     /// The swarm's MAVLink 2 signing key, 64 hex digits. Without it frames are unsigned.
     #[serde(default)]
     pub key_hex: Option<String>,
+    /// System ids of ground stations whose commands (mode switch, flight sequence) and status
+    /// subscriptions are taken (`stencil mode/status/swarm` use 255, as MAVProxy and QGC do).
+    #[serde(default = "default_ground_ids")]
+    pub ground_ids: Vec<u8>,
+}
+
+fn default_ground_ids() -> Vec<u8> {
+    vec![255]
 }
 
 fn default_mesh_rate() -> f64 {
@@ -93,6 +101,17 @@ pub struct ControlConfig {
     pub rate_hz: f64,
     /// Vehicle mass, kg: the setpoint is F/m.
     pub mass_kg: f64,
+    /// Where the pattern's origin sits in the swarm frame (north, east), m.
+    #[serde(default)]
+    pub centre: [f64; 2],
+    /// `start` first flies each drone to its slot; within this distance (m) the formation
+    /// force takes over.
+    #[serde(default = "default_forming_tolerance")]
+    pub forming_tolerance_m: f64,
+}
+
+fn default_forming_tolerance() -> f64 {
+    0.5
 }
 
 fn default_control_rate() -> f64 {
@@ -102,7 +121,12 @@ fn default_control_rate() -> f64 {
 impl ControlConfig {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         rate("control.rate_hz", self.rate_hz, 1.0, 500.0)?;
-        rate("control.mass_kg", self.mass_kg, 1e-3, 1e3)
+        rate("control.mass_kg", self.mass_kg, 1e-3, 1e3)?;
+        rate("control.forming_tolerance_m", self.forming_tolerance_m, 0.01, 100.0)?;
+        if !self.centre.iter().all(|c| c.is_finite()) {
+            return Err(("control.centre", "must be finite".into()));
+        }
+        Ok(())
     }
 }
 
@@ -115,6 +139,20 @@ pub struct FcuConfig {
     /// No autopilot HEARTBEAT for this long means the link is lost, s.
     #[serde(default = "default_fcu_timeout")]
     pub heartbeat_timeout_s: f64,
+    /// The swarm frame's origin. With it, each vehicle's local frame is placed in the swarm
+    /// frame from its HOME_POSITION (local tangent plane); without it, every vehicle's local
+    /// frame is taken to be the swarm frame (a common EKF origin, docs/deploy.md).
+    #[serde(default)]
+    pub swarm_origin: Option<GeoPoint>,
+}
+
+/// A geodetic point: degrees, degrees, metres above mean sea level.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GeoPoint {
+    pub lat: f64,
+    pub lon: f64,
+    pub alt: f64,
 }
 
 fn default_fcu_timeout() -> f64 {
@@ -128,6 +166,12 @@ impl FcuConfig {
             ["udpin:", "udpout:", "udpbcast:", "tcpin:", "tcpout:", "serial:"].iter().any(|p| self.link.starts_with(p));
         if !ok {
             return Err(("fcu.link", format!("{:?} is not udpin:/udpout:/tcpout:/serial: address", self.link)));
+        }
+        if let Some(o) = &self.swarm_origin {
+            let ok = (-90.0..=90.0).contains(&o.lat) && (-180.0..=180.0).contains(&o.lon) && o.alt.is_finite();
+            if !ok {
+                return Err(("fcu.swarm_origin", format!("{o:?} is not a latitude/longitude/altitude")));
+            }
         }
         Ok(())
     }

@@ -12,7 +12,7 @@ use crate::setpoint::Limits;
 
 pub mod daemon;
 
-pub use daemon::{ControlConfig, FcuConfig, MeshConfig, Roster};
+pub use daemon::{ControlConfig, FcuConfig, GeoPoint, MeshConfig, Roster};
 
 #[derive(Debug, Error)]
 pub enum ConfigError {

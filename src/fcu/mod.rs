@@ -1,5 +1,5 @@
-//! The link to the flight controller, as far as it is pure: which autopilot it is, how its
-//! modes are encoded, when its position estimate is usable. The socket/serial shell comes with
-//! the daemon.
+//! The link to the flight controller: which autopilot it is, how its modes are encoded, when
+//! its position estimate is usable ([`flavour`], pure), and the async link itself ([`link`]).
 
 pub mod flavour;
+pub mod link;

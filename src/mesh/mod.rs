@@ -2,8 +2,9 @@
 //!
 //! Pure parts: [`wire`] (MAVLink frames ↔ messages, signing), [`peers`] (the latest report of
 //! every roster member, staleness, extrapolation), [`mode`] (agreeing on floppy/rigid). The
-//! socket shell that feeds them comes with the daemon.
+//! shell: [`socket`] (UDP fan-out / broadcast).
 
 pub mod mode;
 pub mod peers;
+pub mod socket;
 pub mod wire;

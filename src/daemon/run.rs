@@ -1,0 +1,150 @@
+//! The daemon's async shell: the autopilot link, the mesh socket, the timers, the stats file.
+//! Everything it decides comes from [`super::core::Daemon`].
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use mavlink::MavHeader;
+use thiserror::Error;
+use tokio::time::{interval, MissedTickBehavior};
+
+use super::core::{Daemon, Out, Settings};
+use crate::config::SwarmFile;
+use crate::fcu::link::{Link, LinkError};
+use crate::mesh::socket::MeshSocket;
+use crate::mesh::wire::{Codec, COMPONENT};
+
+#[derive(Debug, Error)]
+pub enum DaemonError {
+    #[error(transparent)]
+    Config(#[from] crate::config::ConfigError),
+    #[error("{0}")]
+    Settings(String),
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    #[error("mesh socket {addr}: {source}")]
+    Mesh { addr: SocketAddr, source: std::io::Error },
+}
+
+/// Command-line choices on top of the swarm file.
+#[derive(Clone, Debug, Default)]
+pub struct Options {
+    pub slot: usize,
+    pub fcu_link: Option<String>,
+    pub mesh_bind: Option<SocketAddr>,
+    /// Write the counters (JSON) here every second and at exit.
+    pub stats: Option<PathBuf>,
+    /// Stop after this many seconds (tests).
+    pub duration: Option<f64>,
+}
+
+pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
+    let swarm = file.build()?;
+    let mut settings = Settings::from_file(&file, swarm.len(), opts.slot).map_err(DaemonError::Settings)?;
+    let unix = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
+    settings.unix_at_zero = unix;
+    let mesh_cfg = file.mesh.clone().expect("checked by Settings");
+    let fcu_cfg = file.fcu.clone().expect("checked by Settings");
+    let sysid = settings.sysid;
+    let control_rate = settings.control_rate;
+    let mut daemon = Daemon::new(settings, swarm).map_err(DaemonError::Settings)?;
+
+    let link_spec = opts.fcu_link.clone().unwrap_or(fcu_cfg.link.clone());
+    let mut link = Link::open(&link_spec).await?;
+    let bind = opts.mesh_bind.unwrap_or(mesh_cfg.bind);
+    let mesh =
+        MeshSocket::bind(bind, &mesh_cfg.send_to).await.map_err(|source| DaemonError::Mesh { addr: bind, source })?;
+    let key = mesh_cfg.key().map_err(DaemonError::Settings)?;
+    let mut codec = Codec::new(sysid, key);
+    tracing::info!(sysid, slot = opts.slot, link = %link_spec, mesh = ?mesh.local_addr().ok(), "stencil daemon up");
+
+    let start = Instant::now();
+    let now = || start.elapsed().as_secs_f64();
+    let tick = |hz: f64| {
+        let mut i = interval(Duration::from_secs_f64(1.0 / hz));
+        i.set_missed_tick_behavior(MissedTickBehavior::Skip);
+        i
+    };
+    let (mut control, mut publish, mut status, mut stats_tick) =
+        (tick(control_rate), tick(mesh_cfg.rate_hz), tick(2.0), tick(1.0));
+    let mut fcu_seq = 0u8;
+    let mut buf = vec![0u8; 2048];
+    let (mut tick_sum, mut ticks) = (0.0f64, 0u64);
+    let deadline = opts.duration.map(|d| start + Duration::from_secs_f64(d));
+    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+
+    loop {
+        let outs = tokio::select! {
+            frames = link.recv() => {
+                let t = now();
+                frames.iter().flat_map(|(h, m)| daemon.on_fcu(t, h, m)).collect::<Vec<_>>()
+            }
+            r = mesh.recv(&mut buf) => match r {
+                Ok((n, from)) => match codec.decode(&buf[..n]) {
+                    Ok((h, m)) => daemon.on_mesh(now(), from, &h, &m),
+                    Err(e) => {
+                        daemon.stats.mesh_malformed += 1;
+                        tracing::debug!(%from, error = %e, "mesh frame dropped");
+                        Vec::new()
+                    }
+                },
+                Err(_) => Vec::new(),
+            },
+            _ = control.tick() => {
+                let t0 = Instant::now();
+                let o = daemon.control(now());
+                let us = t0.elapsed().as_secs_f64() * 1e6;
+                tick_sum += us;
+                ticks += 1;
+                daemon.stats.tick_us_mean = tick_sum / ticks as f64;
+                daemon.stats.tick_us_max = daemon.stats.tick_us_max.max(us);
+                o
+            }
+            _ = publish.tick() => daemon.publish(now()),
+            _ = status.tick() => daemon.status(now()),
+            _ = stats_tick.tick() => {
+                write_stats(&opts.stats, &daemon);
+                if deadline.is_some_and(|d| Instant::now() >= d) {
+                    break;
+                }
+                Vec::new()
+            }
+            _ = tokio::signal::ctrl_c() => break,
+            _ = async { match term.as_mut() { Some(s) => { s.recv().await; } None => std::future::pending().await } } => break,
+        };
+        for o in outs {
+            match o {
+                Out::Fcu(m) => {
+                    let h = MavHeader { system_id: sysid as u32, component_id: COMPONENT, sequence: fcu_seq };
+                    fcu_seq = fcu_seq.wrapping_add(1);
+                    let mut frame = Vec::with_capacity(64);
+                    if mavlink::write_v2_msg(&mut frame, h, &m).is_ok() {
+                        link.send(&frame).await;
+                    }
+                }
+                Out::Mesh(m) => mesh.fan_out(&codec.encode(&m)).await,
+                Out::Reply(to, m) => mesh.send_to(&codec.encode(&m), to).await,
+                Out::Subscribers(m) => {
+                    let frame = codec.encode(&m);
+                    for to in daemon.subscribers().collect::<Vec<_>>() {
+                        mesh.send_to(&frame, to).await;
+                    }
+                }
+            }
+        }
+    }
+    write_stats(&opts.stats, &daemon);
+    tracing::info!(sysid, "stencil daemon stopped");
+    Ok(())
+}
+
+fn write_stats(path: &Option<PathBuf>, d: &Daemon) {
+    let Some(p) = path else { return };
+    let tmp = p.with_extension("tmp");
+    if let Ok(text) = serde_json::to_string(&d.stats) {
+        if std::fs::write(&tmp, text).is_ok() {
+            let _ = std::fs::rename(&tmp, p);
+        }
+    }
+}
