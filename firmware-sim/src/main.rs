@@ -12,6 +12,8 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// The localhost swarm demo: N simulated vehicles, N `stencil daemon`s, floppy → rigid.
+    Demo(cli::demo::Args),
     /// Run one of the paper's batch experiments.
     Experiment(cli::experiment::Args),
     /// Simulate N autopilots (PX4/ArduPilot flavour) behind MAVLink endpoints.
@@ -26,6 +28,7 @@ fn main() -> anyhow::Result<()> {
     match Cli::parse().command {
         Command::Experiment(a) => cli::experiment::main(a),
         Command::Run(a) => cli::run::main(a),
+        Command::Demo(a) => cli::demo::main(a),
         Command::Dns(a) => cli::dns::main(a),
     }
 }

@@ -124,6 +124,9 @@ pub struct Daemon {
     fcu: FcuState,
     hold_at: Option<[f64; 3]>,
     fresh: Vec<bool>,
+    /// Each peer's flight phase from its last HEARTBEAT: only peers flying the formation count
+    /// as members of Ω (one still forming up is treated as missing).
+    peer_phase: Vec<Option<Phase>>,
     subscribers: Vec<(SocketAddr, f64)>,
     last_force: f64,
     pub stats: Stats,
@@ -149,6 +152,7 @@ impl Daemon {
             flight: Flight::new(s.limits.altitude),
             caches: [ReducedCache::new(), ReducedCache::new()],
             fresh: vec![false; n],
+            peer_phase: vec![None; n],
             swarm,
             last_flight_cmd: None,
             fcu: FcuState { last_request: f64::NEG_INFINITY, ..Default::default() },
@@ -349,6 +353,9 @@ impl Daemon {
             }
             cm::MavMessage::HEARTBEAT(hb) if member => {
                 if let Some(b) = Beat::decode(hb) {
+                    if let Some(slot) = self.peers.slot_of(sysid) {
+                        self.peer_phase[slot] = Some(b.phase);
+                    }
                     self.hear_model(now, b.seq, b.model, false, &mut out);
                 }
             }
@@ -494,7 +501,12 @@ impl Daemon {
     }
 
     fn formation_setpoint(&mut self, now: f64, own: Own) -> Out {
-        let bots = self.positions(now);
+        let mut bots = self.positions(now);
+        for (s, b) in bots.iter_mut().enumerate() {
+            if s != self.s.slot && self.peer_phase[s] != Some(Phase::Formation) {
+                *b = None;
+            }
+        }
         let present = bots.iter().filter(|b| b.is_some()).count();
         if present < bots.len() {
             self.stats.reduced_ticks += 1;
