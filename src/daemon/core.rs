@@ -120,7 +120,8 @@ pub struct Daemon {
     peers: Peers<2>,
     agreement: ModeAgreement,
     flight: Flight,
-    last_flight_cmd: Option<u16>,
+    /// The last flight command's identifier and whether it was accepted (repeats get the same answer).
+    last_flight_cmd: Option<(u16, bool)>,
     fcu: FcuState,
     hold_at: Option<[f64; 3]>,
     fresh: Vec<bool>,
@@ -424,16 +425,17 @@ impl Daemon {
     fn hear_flight(&mut self, now: f64, c: &cm::COMMAND_LONG_DATA, out: &mut Vec<Out>) -> bool {
         let Some(req) = Request::from_param(c.param1) else { return false };
         let id = c.param2 as u16;
-        if self.last_flight_cmd == Some(id) {
-            return true;
+        if let Some((last, ok)) = self.last_flight_cmd {
+            if last == id {
+                return ok;
+            }
         }
-        self.last_flight_cmd = Some(id);
         let mut relay = c.clone();
         relay.target_system = 0;
         out.push(Out::Mesh(cm::MavMessage::COMMAND_LONG(relay)));
         self.stats.relayed += 1;
         let view = self.view(now);
-        match self.flight.request(req, now, view.as_ref()) {
+        let ok = match self.flight.request(req, now, view.as_ref()) {
             Ok(()) => {
                 tracing::info!(?req, "flight command");
                 self.advance_flight(now, out);
@@ -443,7 +445,9 @@ impl Daemon {
                 tracing::warn!(?req, why, "flight command refused");
                 false
             }
-        }
+        };
+        self.last_flight_cmd = Some((id, ok));
+        ok
     }
 
     // ---------------------------------------------------------------- ticks

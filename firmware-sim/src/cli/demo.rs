@@ -44,10 +44,10 @@ pub struct Args {
     #[arg(long, default_value_t = 8.0)]
     pub radius: f64,
     /// h_X of Model A (floppy), per unit mass, s⁻².
-    #[arg(long, default_value_t = -2.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = -0.3, allow_hyphen_values = true)]
     pub h_floppy: f64,
     /// h_X of Model B (rigid), per unit mass, s⁻².
-    #[arg(long, default_value_t = -1.0, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = -0.1, allow_hyphen_values = true)]
     pub h_rigid: f64,
     /// Formation altitude, m.
     #[arg(long, default_value_t = 10.0)]
@@ -129,7 +129,7 @@ centre = [{centre}, {centre}]
 
 [fcu]
 link = "udpin:127.0.0.1:14540"
-heartbeat_timeout_s = 1.5
+heartbeat_timeout_s = 3.0
 swarm_origin = {{ lat = {lat}, lon = {lon}, alt = {halt} }}
 "#,
         n = a.vehicles,
@@ -147,9 +147,7 @@ swarm_origin = {{ lat = {lat}, lon = {lon}, alt = {halt} }}
 
 fn status(stencil: &Path, swarm: &Path) -> Vec<serde_json::Value> {
     let out = Command::new(stencil).args(["status", "--once", "--json", "--config"]).arg(swarm).output();
-    out.ok()
-        .and_then(|o| serde_json::from_slice::<Vec<serde_json::Value>>(&o.stdout).ok())
-        .unwrap_or_default()
+    out.ok().and_then(|o| serde_json::from_slice::<Vec<serde_json::Value>>(&o.stdout).ok()).unwrap_or_default()
 }
 
 fn count_phase(rows: &[serde_json::Value], phase: &str) -> usize {
@@ -251,7 +249,10 @@ pub fn main(a: Args) -> Result<()> {
     let AnySwarm::D2(swarm) = any else { bail!("the demo flies a 2-D ring") };
     let n = a.vehicles;
 
-    println!("stencil-sim demo: {n} vehicles ({:?}), wind {:?}, R_s = {} m, h_X floppy {} rigid {} s⁻²", a.autopilot, cfg.wind, a.radius, a.h_floppy, a.h_rigid);
+    println!(
+        "stencil-sim demo: {n} vehicles ({:?}), wind {:?}, R_s = {} m, h_X floppy {} rigid {} s⁻²",
+        a.autopilot, cfg.wind, a.radius, a.h_floppy, a.h_rigid
+    );
     println!("  output in {}", out.display());
     let mut children = Children(Vec::new());
     let mut simc = Command::new(&sim)
@@ -325,9 +326,12 @@ pub fn main(a: Args) -> Result<()> {
     let sum = |k: &str| stats.iter().filter_map(|s| s[k].as_u64()).sum::<u64>();
     let switch_times: Vec<f64> = stats
         .iter()
-        .filter_map(|s| s["model_switches_unix"].as_array()?.iter().filter_map(|e| e[1].as_f64()).find(|t| *t >= unix_switch))
+        .filter_map(|s| {
+            s["model_switches_unix"].as_array()?.iter().filter_map(|e| e[1].as_f64()).find(|t| *t >= unix_switch)
+        })
         .collect();
-    let mode_switch_s = (switch_times.len() == n).then(|| switch_times.iter().fold(0.0f64, |m, t| m.max(t - unix_switch)));
+    let mode_switch_s =
+        (switch_times.len() == n).then(|| switch_times.iter().fold(0.0f64, |m, t| m.max(t - unix_switch)));
     let accel_mean = (floppy.accel_mean * floppy.samples as f64 + rigid.accel_mean * rigid.samples as f64)
         / (floppy.samples + rigid.samples).max(1) as f64;
     let summary = serde_json::json!({

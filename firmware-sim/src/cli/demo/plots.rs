@@ -82,7 +82,9 @@ pub fn snapshots(path: &Path, snaps: &[(String, &Sample)]) -> Res {
         chart.configure_mesh().draw()?;
         let ring: Vec<(f64, f64)> = s.pos.iter().chain(s.pos.first()).map(|p| (p.y, p.x)).collect();
         chart.draw_series(LineSeries::new(ring, BLACK.stroke_width(1)))?;
-        chart.draw_series(s.pos.iter().enumerate().map(|(i, p)| Circle::new((p.y, p.x), 4, Palette99::pick(i).filled())))?;
+        chart.draw_series(
+            s.pos.iter().enumerate().map(|(i, p)| Circle::new((p.y, p.x), 4, Palette99::pick(i).filled())),
+        )?;
     }
     root.present()?;
     Ok(())
