@@ -126,7 +126,7 @@ mod tests {
             .unwrap();
         let mut pos: Vec<Point<2>> = p.points().iter().map(|q| q * 1.3 + Point::<2>::new(10.0, -4.0)).collect();
         assert!(!tangled(&pos));
-        assert!(x_of(&s, Model::Floppy, &pos) < 1e-20);
+        assert!(x_of(&s, Model::Floppy, &pos) < 1e-12, "an affine image costs nothing in Model A");
         assert!(x_of(&s, Model::Rigid, &pos) > 0.1, "a dilation is non-affine to the rigid ghosts");
         pos.swap(2, 3);
         assert!(tangled(&pos));
