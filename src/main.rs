@@ -151,9 +151,10 @@ fn mode(
     timeout: f64,
 ) -> Result<()> {
     let (mut g, n) = ground(config)?;
-    let (seq, secs, switched) = g.mode(model, to, n, std::time::Duration::from_secs_f64(timeout));
-    let line =
-        serde_json::json!({ "model": model.to_string(), "seq": seq, "switched": switched, "of": n, "seconds": secs });
+    let (seq, sent_unix, secs, switched) = g.mode(model, to, n, std::time::Duration::from_secs_f64(timeout));
+    let line = serde_json::json!({
+        "model": model.to_string(), "seq": seq, "switched": switched, "of": n, "seconds": secs, "sent_unix": sent_unix
+    });
     println!("{line}");
     if switched < n {
         anyhow::bail!("only {switched} of {n} daemons confirmed {model} within {timeout} s");

@@ -8,7 +8,7 @@ use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+use std::time::{Duration, Instant};
 
 use mavlink::dialects::common::{MavMessage, LOCAL_POSITION_NED_DATA};
 use mavlink::MavHeader;
@@ -38,10 +38,6 @@ fn bins() -> (PathBuf, PathBuf) {
         sim.display()
     );
     (stencil, sim)
-}
-
-fn unix() -> f64 {
-    SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_secs_f64()
 }
 
 fn swarm_toml(mesh: &[u16]) -> String {
@@ -274,10 +270,11 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     assert!(xf < floppy_bound, "floppy X mean {xf} ≥ {floppy_bound}");
 
     // Mode switch sent to one daemon only: the relay brings everyone within 1 s.
-    let u0 = unix();
     let to: SocketAddr = format!("127.0.0.1:{}", rig.mesh[0]).parse().unwrap();
     let (ok, out) = rig.cli(&["mode", "rigid", "--to", &to.to_string()]);
     assert!(ok, "stencil mode rigid: {out}");
+    let sent: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
+    let u0 = sent["sent_unix"].as_f64().unwrap();
     std::thread::sleep(Duration::from_millis(1500));
     for i in 0..N {
         let s = rig.stats(i);
@@ -288,8 +285,7 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
             .find(|e| e[0] == "rigid")
             .map(|e| e[1].as_f64().unwrap());
         let dt = t.unwrap_or_else(|| panic!("slot {i} never switched: {s}")) - u0;
-        // `stencil mode` first listens 0.7 s for the current sequence number, then sends.
-        assert!(dt <= 0.7 + 1.0, "slot {i} switched {dt:.3} s after the command");
+        assert!((0.0..=1.0).contains(&dt), "slot {i} switched {dt:.3} s after the command was sent");
         assert_eq!(s["model"], "rigid");
     }
 

@@ -142,19 +142,22 @@ impl Ground {
 
     /// Switches the swarm's model. Learns the current sequence number from status first, sends
     /// a newer one (to `to`, or every daemon), and waits until `expect` daemons report the new
-    /// model (by ack or by status). Returns (seq, seconds until all, daemons that switched).
+    /// model (by ack or by status). Returns (seq, UNIX time of the first send, seconds until all,
+    /// daemons that switched).
     pub fn mode(
         &mut self,
         model: Model,
         to: Option<SocketAddr>,
         expect: usize,
         timeout: Duration,
-    ) -> (u16, f64, usize) {
+    ) -> (u16, f64, f64, usize) {
         self.subscribe();
         self.listen(Duration::from_millis(700));
         let seq = self.rows.values().filter_map(|r| r.model_seq).max().unwrap_or(0).wrapping_add(1).max(1);
         self.acks.clear();
         let t0 = Instant::now();
+        let sent_unix =
+            std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
         let mut last_send = t0 - Duration::from_secs(1);
         loop {
             if last_send.elapsed() >= Duration::from_millis(300) {
@@ -172,7 +175,7 @@ impl Ground {
                 })
                 .count();
             if switched >= expect || t0.elapsed() > timeout {
-                return (seq, t0.elapsed().as_secs_f64(), switched);
+                return (seq, sent_unix, t0.elapsed().as_secs_f64(), switched);
             }
         }
     }

@@ -324,6 +324,9 @@ pub fn main(a: Args) -> Result<()> {
         .filter_map(|t| serde_json::from_str(&t).ok())
         .collect();
     let sum = |k: &str| stats.iter().filter_map(|s| s[k].as_u64()).sum::<u64>();
+    // From the moment `stencil mode` first sent the command (it listens 0.7 s before, to learn
+    // the current sequence number) to the last daemon's switch, on the wall clock.
+    let unix_switch = mode_line["sent_unix"].as_f64().unwrap_or(unix_switch);
     let switch_times: Vec<f64> = stats
         .iter()
         .filter_map(|s| {
