@@ -232,7 +232,7 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     let mut swapped = stencil::formation::Pattern::ring(N, RADIUS).unwrap().points().to_vec();
     swapped.swap(0, 1);
     let tangle_x = x_of(&swarm, Model::Rigid, &swapped);
-    let rigid_bound = tangle_x / 20.0;
+    let rigid_bound = tangle_x / 100.0;
 
     // Floppy flight, with strangers talking on the mesh.
     let t0 = rig.sim_time();
@@ -285,7 +285,8 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
             .find(|e| e[0] == "rigid")
             .map(|e| e[1].as_f64().unwrap());
         let dt = t.unwrap_or_else(|| panic!("slot {i} never switched: {s}")) - u0;
-        assert!((0.0..=1.0).contains(&dt), "slot {i} switched {dt:.3} s after the command was sent");
+        // The daemons stamp switches as start-up UNIX time + monotonic time: a few ms of skew.
+        assert!((-0.05..=1.0).contains(&dt), "slot {i} switched {dt:.3} s after the command was sent");
         assert_eq!(s["model"], "rigid");
     }
 
