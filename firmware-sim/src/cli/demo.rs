@@ -44,7 +44,7 @@ pub struct Args {
     #[arg(long, default_value_t = 8.0)]
     pub radius: f64,
     /// h_X of Model A (floppy), per unit mass, s⁻².
-    #[arg(long, default_value_t = -0.3, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = -0.15, allow_hyphen_values = true)]
     pub h_floppy: f64,
     /// h_X of Model B (rigid), per unit mass, s⁻².
     #[arg(long, default_value_t = -0.1, allow_hyphen_values = true)]
@@ -334,7 +334,7 @@ pub fn main(a: Args) -> Result<()> {
         })
         .collect();
     let mode_switch_s =
-        (switch_times.len() == n).then(|| switch_times.iter().fold(0.0f64, |m, t| m.max(t - unix_switch)));
+        (switch_times.len() == n).then(|| switch_times.iter().fold(0.0f64, |m, t| m.max(t - unix_switch).max(0.0)));
     let accel_mean = (floppy.accel_mean * floppy.samples as f64 + rigid.accel_mean * rigid.samples as f64)
         / (floppy.samples + rigid.samples).max(1) as f64;
     let summary = serde_json::json!({
