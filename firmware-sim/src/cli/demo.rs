@@ -330,7 +330,7 @@ pub fn main(a: Args) -> Result<()> {
     let switch_times: Vec<f64> = stats
         .iter()
         .filter_map(|s| {
-            s["model_switches_unix"].as_array()?.iter().filter_map(|e| e[1].as_f64()).find(|t| *t >= unix_switch)
+            s["model_switches_unix"].as_array()?.iter().filter_map(|e| e[1].as_f64()).find(|t| *t >= unix_switch - 0.05)
         })
         .collect();
     let mode_switch_s =
