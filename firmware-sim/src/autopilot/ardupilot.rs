@@ -306,7 +306,7 @@ impl ArduPilot {
         if self.mode != Mode::Guided {
             return;
         }
-        let (g, yaw, yaw_rate) = match setpoint::ardupilot(m, &self.core.est) {
+        let (g, yaw, yaw_rate) = match setpoint::ardupilot(m, &self.core.est, self.core.origin) {
             Ok(v) => v,
             Err(reason) => {
                 if self.last_reject.is_none_or(|(r, t)| r != reason || now - t >= 1.0) {

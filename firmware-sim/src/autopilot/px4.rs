@@ -390,7 +390,7 @@ impl Autopilot for Px4 {
             MavMessage::SET_POSITION_TARGET_LOCAL_NED(m)
                 if self.core.addressed(m.target_system, m.target_component) =>
             {
-                match setpoint::px4(m, &self.core.est) {
+                match setpoint::px4(m, &self.core.est, self.core.origin) {
                     Ok(t) => {
                         self.prev_sp = self.last_sp;
                         self.last_sp = now;

@@ -33,8 +33,13 @@ fn yaw_parts(m: &SET_POSITION_TARGET_LOCAL_NED_DATA) -> (Option<f64>, Option<f64
     (yaw, rate)
 }
 
-/// PX4: the target, or why the message is dropped.
-pub fn px4(m: &SET_POSITION_TARGET_LOCAL_NED_DATA, est: &Estimate) -> Result<Target, &'static str> {
+/// PX4: the target, or why the message is dropped. MAV_FRAME_LOCAL_NED positions are in the
+/// vehicle's local frame, whose origin (where its estimator started) is `origin` in the world.
+pub fn px4(
+    m: &SET_POSITION_TARGET_LOCAL_NED_DATA,
+    est: &Estimate,
+    origin: Vector3<f64>,
+) -> Result<Target, &'static str> {
     let body = match m.coordinate_frame {
         MavFrame::MAV_FRAME_LOCAL_NED => false,
         MavFrame::MAV_FRAME_BODY_NED => true,
@@ -65,6 +70,10 @@ pub fn px4(m: &SET_POSITION_TARGET_LOCAL_NED_DATA, est: &Estimate) -> Result<Tar
             pos[1] = pos[1].map(|p| p + est.pos.y);
         }
         pos[2] = pos[2].map(|p| p + est.pos.z);
+    } else {
+        for (i, p) in pos.iter_mut().enumerate() {
+            *p = p.map(|v| v + origin[i]);
+        }
     }
     let axes = [0, 1, 2].map(|i| Axis { pos: pos[i], vel: vel[i], acc: acc[i] });
     if axes.iter().any(Axis::is_empty) {
@@ -87,9 +96,11 @@ pub enum Guided {
 }
 
 /// ArduPilot Copter: the GUIDED target with yaw and yaw rate, or why the message is ignored.
+/// MAV_FRAME_LOCAL_NED positions are relative to the vehicle's local origin, `origin` in the world.
 pub fn ardupilot(
     m: &SET_POSITION_TARGET_LOCAL_NED_DATA,
     est: &Estimate,
+    origin: Vector3<f64>,
 ) -> Result<(Guided, Option<f64>, Option<f64>), &'static str> {
     let (body, offset) = match m.coordinate_frame {
         MavFrame::MAV_FRAME_LOCAL_NED => (false, false),
@@ -120,6 +131,8 @@ pub fn ardupilot(
     }
     if offset {
         pos += est.pos;
+    } else {
+        pos += origin;
     }
     let g = match (pos_ignore, vel_ignore, acc_ignore) {
         (false, false, _) => Guided::PosVel(pos, vel),
@@ -158,7 +171,7 @@ mod tests {
     fn px4_reads_per_axis_accel_xy_with_altitude_held() {
         // Ignore x/y position, all velocity, z acceleration, yaw rate.
         let mask = 0b011 | VEL_IGNORE | (1 << 8) | YAW_RATE_IGNORE;
-        let t = px4(&msg(mask, MavFrame::MAV_FRAME_LOCAL_NED), &Estimate::default()).unwrap();
+        let t = px4(&msg(mask, MavFrame::MAV_FRAME_LOCAL_NED), &Estimate::default(), Vector3::zeros()).unwrap();
         assert_eq!(t.axes[0], Axis { pos: None, vel: None, acc: Some(0.5) });
         assert_eq!(t.axes[1], Axis { pos: None, vel: None, acc: Some(-0.5) });
         assert_eq!(t.axes[2], Axis { pos: Some(-3.0), vel: None, acc: None });
@@ -167,23 +180,26 @@ mod tests {
     #[test]
     fn px4_drops_force_other_frames_nan_and_empty_axes() {
         let e = Estimate::default();
-        assert!(px4(&msg(POS_IGNORE | VEL_IGNORE | FORCE_SET, MavFrame::MAV_FRAME_LOCAL_NED), &e).is_err());
-        assert!(px4(&msg(POS_IGNORE | VEL_IGNORE, MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT), &e).is_err());
-        assert!(px4(&msg(POS_IGNORE | ACC_IGNORE | VEL_IGNORE, MavFrame::MAV_FRAME_LOCAL_NED), &e).is_err());
+        assert!(px4(&msg(POS_IGNORE | VEL_IGNORE | FORCE_SET, MavFrame::MAV_FRAME_LOCAL_NED), &e, Vector3::zeros())
+            .is_err());
+        assert!(px4(&msg(POS_IGNORE | VEL_IGNORE, MavFrame::MAV_FRAME_GLOBAL_RELATIVE_ALT_INT), &e, Vector3::zeros())
+            .is_err());
+        assert!(px4(&msg(POS_IGNORE | ACC_IGNORE | VEL_IGNORE, MavFrame::MAV_FRAME_LOCAL_NED), &e, Vector3::zeros())
+            .is_err());
         let mut m = msg(POS_IGNORE | VEL_IGNORE, MavFrame::MAV_FRAME_LOCAL_NED);
         m.afx = f32::NAN;
-        assert!(px4(&m, &e).is_err(), "NaN on the only x component leaves x without a setpoint");
+        assert!(px4(&m, &e, Vector3::zeros()).is_err(), "NaN on the only x component leaves x without a setpoint");
     }
 
     #[test]
     fn ardupilot_needs_whole_groups() {
         let e = Estimate::default();
-        let g = |mask| ardupilot(&msg(mask, MavFrame::MAV_FRAME_LOCAL_NED), &e).unwrap().0;
+        let g = |mask| ardupilot(&msg(mask, MavFrame::MAV_FRAME_LOCAL_NED), &e, Vector3::zeros()).unwrap().0;
         assert!(matches!(g(POS_IGNORE | VEL_IGNORE), Guided::Accel(a) if a == Vector3::new(0.5, -0.5, 0.0)));
         // A partial ignore mask does not ignore the group: all three axes are flown, z included.
         let mut m = msg(POS_IGNORE | VEL_IGNORE | (1 << 8), MavFrame::MAV_FRAME_LOCAL_NED);
         m.afz = -1.0;
-        assert!(matches!(ardupilot(&m, &e).unwrap().0, Guided::Accel(a) if a.z == -1.0));
+        assert!(matches!(ardupilot(&m, &e, Vector3::zeros()).unwrap().0, Guided::Accel(a) if a.z == -1.0));
         // Position z with acceleration x/y: pos+acc is not an accepted combination → stop.
         assert_eq!(g(0b011 | VEL_IGNORE | (1 << 8)), Guided::Stop);
         assert_eq!(g(POS_IGNORE | VEL_IGNORE | FORCE_SET), Guided::Stop);
@@ -194,9 +210,26 @@ mod tests {
     #[test]
     fn body_frame_rotates_by_heading() {
         let e = Estimate { yaw: std::f64::consts::FRAC_PI_2, ..Default::default() };
-        let t = px4(&msg(POS_IGNORE | VEL_IGNORE, MavFrame::MAV_FRAME_BODY_NED), &e).unwrap();
+        let t = px4(&msg(POS_IGNORE | VEL_IGNORE, MavFrame::MAV_FRAME_BODY_NED), &e, Vector3::zeros()).unwrap();
         // Body forward 0.5, right −0.5 while facing east → north 0.5, east 0.5.
         assert!((t.axes[0].acc.unwrap() - 0.5).abs() < 1e-9);
         assert!((t.axes[1].acc.unwrap() - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn local_ned_positions_are_in_the_vehicles_own_frame_not_the_worlds() {
+        // A vehicle that started 10 m north, 5 m east of home: its LOCAL_NED (0, 0, −3) is 3 m
+        // above where it started, as LOCAL_POSITION_NED reports it.
+        let origin = Vector3::new(10.0, 5.0, 0.0);
+        let mut m = msg(VEL_IGNORE | ACC_IGNORE, MavFrame::MAV_FRAME_LOCAL_NED);
+        (m.x, m.y, m.z) = (0.0, 0.0, -3.0);
+        let t = px4(&m, &Estimate::default(), origin).unwrap();
+        assert_eq!(t.axes.map(|a| a.pos), [Some(10.0), Some(5.0), Some(-3.0)]);
+        let (g, _, _) = ardupilot(&m, &Estimate::default(), origin).unwrap();
+        assert_eq!(g, Guided::Pos(Vector3::new(10.0, 5.0, -3.0)));
+        m.coordinate_frame = MavFrame::MAV_FRAME_LOCAL_OFFSET_NED;
+        let e = Estimate { pos: Vector3::new(1.0, 1.0, -2.0), ..Estimate::default() };
+        let (g, _, _) = ardupilot(&m, &e, origin).unwrap();
+        assert_eq!(g, Guided::Pos(Vector3::new(1.0, 1.0, -5.0)), "offsets are from the vehicle");
     }
 }

@@ -199,7 +199,9 @@ pub fn build(id: u32, s: &Snapshot) -> Option<MavMessage> {
             throttle: s.throttle,
         }),
         EKF_STATUS_REPORT => {
-            let ok = if s.position_ok { 0x1ff } else { 0 };
+            // Healthy ArduPilot EKF: attitude, velocities, positions (rel/abs/vert/AGL) and predicted
+            // positions, 0x37f; never EKF_CONST_POS_MODE (0x80), which means no usable position.
+            let ok = if s.position_ok { 0x37f } else { 0 };
             MavMessage::EKF_STATUS_REPORT(EKF_STATUS_REPORT_DATA {
                 velocity_variance: 0.02,
                 pos_horiz_variance: 0.02,
