@@ -29,7 +29,7 @@ pub struct Args {
     /// Seconds flown in each mode (floppy, then rigid).
     #[arg(long, default_value_t = 30.0)]
     pub duration: f64,
-    /// Wind strength, m/s (the uniform placeholder: its speed; a turbulent field: its V_0 scale).
+    /// R.m.s. speed of the turbulent wind, m/s.
     #[arg(long, default_value_t = 0.5)]
     pub speed: f64,
     /// Output directory (summary.json, pictures, logs, ground truth).
@@ -54,11 +54,29 @@ pub struct Args {
     pub altitude: f64,
 }
 
-/// ======== LEAD: the synthetic turbulent wind plugs in HERE (the only place). ========
-/// The demo's wind when no `--sim-config` names one: replace the body with the synthetic field's
-/// `WindConfig` variant scaled by `speed` (e.g. `WindConfig::Synthetic { v0: …, .. }`).
-fn demo_wind(speed: f64) -> WindConfig {
-    WindConfig::Uniform { velocity: [speed, 0.0] }
+/// The demo's wind when no `--sim-config` names one: the paper's synthetic turbulent field
+/// (eqs. S1–S5) in SI, scaled from the paper's set-up: box ζ = 20 R_s, N_k = 200 modes down to
+/// η = ζ/N_k, C = 0.5 m^(4/3) s⁻², λ re-drawn from N(1, 0.25) with the *accumulated* phase (U
+/// continuous in time, as real wind is), and V₀ chosen so that the r.m.s. wind speed
+/// √(V₀² Σ E(kₙ)Δkₙ) is `speed` m/s. The field's origin (a special point of the literal S2)
+/// is put at the box corner, away from the swarm.
+fn demo_wind(speed: f64, radius: f64) -> WindConfig {
+    use crate::wind::synthetic::{delta_k, PhaseMode};
+    use crate::wind::SyntheticParams;
+    let zeta = 20.0 * radius;
+    let base = SyntheticParams {
+        v0: 1.0,
+        c: 0.5,
+        n_modes: 200,
+        zeta,
+        phase: PhaseMode::Accumulated,
+        seed: 2026,
+        offset: [zeta / 2.0, zeta / 2.0],
+        ..SyntheticParams::default()
+    };
+    let k = base.wavenumbers();
+    let variance: f64 = k.iter().zip(delta_k(&k)).map(|(k, dk)| base.c * k.powf(-5.0 / 3.0) * dk).sum();
+    WindConfig::Synthetic { params: SyntheticParams { v0: speed / variance.sqrt(), ..base }, realisation: 0 }
 }
 
 /// Kills the children (by their ids) when the demo ends, however it ends.
@@ -224,7 +242,7 @@ pub fn main(a: Args) -> Result<()> {
     let truth = out.join("truth.jsonl");
     let mut cfg = match &a.sim_config {
         Some(p) => SimConfig::from_file(p)?,
-        None => SimConfig { wind: demo_wind(a.speed), ..Default::default() },
+        None => SimConfig { wind: demo_wind(a.speed, a.radius), ..Default::default() },
     };
     cfg.vehicles = a.vehicles;
     // WORKAROUND (simulator): `stencil-sim run` flies LOCAL_NED position setpoints relative to
