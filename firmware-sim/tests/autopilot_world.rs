@@ -175,3 +175,27 @@ fn vehicles_can_fly_in_the_synthetic_turbulent_field_and_truth_reports_it() {
     cfg.wind = WindConfig::Synthetic { params: SyntheticParams { n_modes: 0, ..params }, realisation: 0 };
     assert!(cfg.validate().unwrap_err().to_string().contains("wind.params"));
 }
+
+#[test]
+fn vehicles_can_fly_in_a_saved_dns_flow() {
+    use stencil_sim::wind::dns::{state_file, Dns, DnsParams};
+    let mut dns = Dns::new(DnsParams::scaled(32)).unwrap();
+    // Populate the forcing shell (k_inj = 8 at 32²): the seed's forcing divides by its energy.
+    dns.set_random_spectrum(5, 1.0, 9.5, -5.0 / 3.0, 2e-3);
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("flow.state");
+    state_file::save(&dns, &path).unwrap();
+    let mut cfg = SimConfig { vehicles: 4, spacing: 7.0, ..Default::default() };
+    cfg.wind = WindConfig::Dns { state: path, box_m: 200.0, u_rms_m_s: 1.5, frozen: false };
+    cfg.validate().unwrap();
+    let mut w = World::new(&cfg, 1).unwrap();
+    let mut truth = Vec::new();
+    w.truth(&mut truth);
+    run(&mut w, 1.0, |_, _| {});
+    w.truth(&mut truth);
+    let speeds: Vec<f64> = truth.iter().map(|t| t.wind[0].hypot(t.wind[1])).collect();
+    assert!(speeds.iter().all(|s| s.is_finite() && *s < 10.0), "{speeds:?}");
+    assert!(truth.windows(2).any(|p| p[0].wind != p[1].wind), "the DNS wind varies in space");
+    cfg.wind = WindConfig::Dns { state: dir.path().join("missing.state"), box_m: 200.0, u_rms_m_s: 1.5, frozen: true };
+    assert!(World::new(&cfg, 1).err().unwrap().contains("missing.state"));
+}

@@ -32,6 +32,16 @@ pub enum WindConfig {
         #[serde(default)]
         realisation: u64,
     },
+    /// The 2-D DNS flow from a spun-up state (`stencil-sim dns spinup --out FILE`), its 2π box
+    /// mapped onto `box_m` metres and its r.m.s. velocity onto `u_rms_m_s`; evolving with the
+    /// vehicles unless `frozen`.
+    Dns {
+        state: PathBuf,
+        box_m: f64,
+        u_rms_m_s: f64,
+        #[serde(default)]
+        frozen: bool,
+    },
 }
 
 impl Default for WindConfig {
@@ -167,6 +177,11 @@ impl SimConfig {
         }
         if let WindConfig::Synthetic { params, .. } = &self.wind {
             params.validate().map_err(|e| ConfigError::Invalid(format!("wind.params: {e}")))?;
+        }
+        if let WindConfig::Dns { box_m, u_rms_m_s, .. } = &self.wind {
+            if !(box_m.is_finite() && *box_m > 0.0 && u_rms_m_s.is_finite() && *u_rms_m_s > 0.0) {
+                return bad(format!("wind: box_m = {box_m}, u_rms_m_s = {u_rms_m_s} (both > 0)"));
+            }
         }
         if !(self.spacing.is_finite() && self.spacing >= 0.0) {
             return bad("spacing must be ≥ 0".into());

@@ -21,6 +21,15 @@ pub fn wind_field(cfg: &WindConfig) -> Result<Box<dyn WindField>, String> {
         WindConfig::Synthetic { params, realisation } => {
             Box::new(Synthetic::new(params, *realisation).map_err(|e| format!("wind.params: {e}"))?)
         }
+        WindConfig::Dns { state, box_m, u_rms_m_s, frozen } => {
+            let dns = crate::wind::dns::state_file::load(state, None)
+                .map_err(|e| format!("wind.state {}: {e}", state.display()))?;
+            let u_rms = (2.0 * dns.energy()).sqrt();
+            let scale = crate::wind::dns::SiScale::matching(*box_m, *u_rms_m_s, u_rms);
+            let evolution =
+                if *frozen { crate::wind::dns::Evolution::Frozen } else { crate::wind::dns::Evolution::Evolving };
+            crate::wind::dns::DnsWind::new(dns, evolution, scale, 2).boxed()
+        }
     })
 }
 
