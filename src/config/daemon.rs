@@ -108,6 +108,22 @@ pub struct ControlConfig {
     /// force takes over.
     #[serde(default = "default_forming_tolerance")]
     pub forming_tolerance_m: f64,
+    /// What flies the slot in formation: the non-affine force (the product) or, as the baseline
+    /// of docs/results.md, the autopilot's own position hold at the slot.
+    #[serde(default)]
+    pub law: ControlLaw,
+}
+
+/// The control law in formation flight.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ControlLaw {
+    /// Acceleration setpoints F_i/m from the non-affine force of the current model.
+    #[default]
+    Stencil,
+    /// Position setpoints at the slot's fixed place in the swarm frame (per-drone absolute
+    /// position hold through the autopilot; no mesh information used).
+    PositionHold,
 }
 
 fn default_forming_tolerance() -> f64 {
@@ -144,6 +160,27 @@ pub struct FcuConfig {
     /// frame is taken to be the swarm frame (a common EKF origin, docs/deploy.md).
     #[serde(default)]
     pub swarm_origin: Option<GeoPoint>,
+    /// Autopilot streams the daemon does not use, turned off on its link at start-up
+    /// (MAV_CMD_SET_MESSAGE_INTERVAL −1) to save wake-ups. Message names of the ardupilotmega
+    /// dialect; empty keeps the autopilot's defaults (e.g. when other software shares the link).
+    #[serde(default = "default_unused_streams")]
+    pub unused_streams: Vec<String>,
+}
+
+fn default_unused_streams() -> Vec<String> {
+    ["ATTITUDE", "ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "ALTITUDE", "VFR_HUD"].map(String::from).to_vec()
+}
+
+/// Message ids of `names` (ardupilotmega dialect); the first unknown name is the error.
+pub fn message_ids(names: &[String]) -> Result<Vec<u32>, String> {
+    use mavlink::Message;
+    names
+        .iter()
+        .map(|n| {
+            mavlink::dialects::ardupilotmega::MavMessage::message_id_from_name(n)
+                .ok_or_else(|| format!("{n:?} is not a MAVLink message name"))
+        })
+        .collect()
 }
 
 /// A geodetic point: degrees, degrees, metres above mean sea level.
@@ -166,6 +203,19 @@ impl FcuConfig {
             ["udpin:", "udpout:", "udpbcast:", "tcpin:", "tcpout:", "serial:"].iter().any(|p| self.link.starts_with(p));
         if !ok {
             return Err(("fcu.link", format!("{:?} is not udpin:/udpout:/tcpout:/serial: address", self.link)));
+        }
+        let ids = message_ids(&self.unused_streams).map_err(|e| ("fcu.unused_streams", e))?;
+        // The daemon's own inputs cannot be turned off.
+        const NEEDED: [(u32, &str); 6] = [
+            (0, "HEARTBEAT"),
+            (1, "SYS_STATUS"),
+            (24, "GPS_RAW_INT"),
+            (32, "LOCAL_POSITION_NED"),
+            (193, "EKF_STATUS_REPORT"),
+            (242, "HOME_POSITION"),
+        ];
+        if let Some((_, n)) = NEEDED.iter().find(|(id, _)| ids.contains(id)) {
+            return Err(("fcu.unused_streams", format!("{n} is what the daemon flies by; it cannot be turned off")));
         }
         if let Some(o) = &self.swarm_origin {
             let ok = (-90.0..=90.0).contains(&o.lat) && (-180.0..=180.0).contains(&o.lon) && o.alt.is_finite();

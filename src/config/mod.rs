@@ -270,6 +270,18 @@ mod tests {
             (("h_x = -1.0\nneighbours", "h_x = nan\nneighbours"), "floppy.h_x"),
             (("bind = \"127.0.0.1:15000\"", "bind = \"not an address\""), "bind"),
             (("mass_kg = 1.5", "mass_kg = 1.5\nmas_kg = 2"), "mas_kg"),
+            (("mass_kg = 1.5", "mass_kg = 1.5\nlaw = \"hover\""), "law"),
+            (
+                ("link = \"udpin:0.0.0.0:14540\"", "link = \"udpin:0.0.0.0:14540\"\nunused_streams = [\"ATTITUD\"]"),
+                "fcu.unused_streams",
+            ),
+            (
+                (
+                    "link = \"udpin:0.0.0.0:14540\"",
+                    "link = \"udpin:0.0.0.0:14540\"\nunused_streams = [\"LOCAL_POSITION_NED\"]",
+                ),
+                "fcu.unused_streams",
+            ),
         ];
         for ((from, to), field) in cases {
             let e = error_of("", (from, to));

@@ -11,6 +11,7 @@ use mavlink::MavHeader;
 use super::flight::{Action, FcuView, Flight, Phase, Request};
 use super::frame::FrameOffset;
 use super::status::{self, Beat, Stats};
+use crate::config::daemon::ControlLaw;
 use crate::config::{AnySwarm, GeoPoint, SwarmFile};
 use crate::fcu::flavour::{self, Flavour, FlightMode};
 use crate::formation::{Ghosts, Model, Point, ReducedCache, Swarm};
@@ -43,6 +44,9 @@ pub struct Settings {
     pub centre: [f64; 2],
     pub forming_tolerance: f64,
     pub ground_ids: Vec<u8>,
+    pub law: ControlLaw,
+    /// Autopilot streams to turn off (message ids).
+    pub unused_streams: Vec<u32>,
     /// UNIX time at the shell's `now` = 0 (for the stats file only).
     pub unix_at_zero: f64,
 }
@@ -69,6 +73,8 @@ impl Settings {
             centre: control.centre,
             forming_tolerance: control.forming_tolerance_m,
             ground_ids: mesh.ground_ids,
+            law: control.law,
+            unused_streams: crate::config::daemon::message_ids(&fcu.unused_streams)?,
             unix_at_zero: 0.0,
         })
     }
@@ -109,6 +115,9 @@ struct FcuState {
     offset: Option<FrameOffset>,
     home_alt_m: Option<f64>,
     streams_set: bool,
+    /// SET_MESSAGE_INTERVAL commands in the last batch, and how many were accepted since.
+    stream_batch: usize,
+    streams_accepted: usize,
     last_request: f64,
 }
 
@@ -214,6 +223,8 @@ impl Daemon {
         if h.system_id != self.s.sysid as u32 {
             return out;
         }
+        self.stats.fcu_in += 1;
+        self.stats.fcu_streams_set = self.fcu.streams_set;
         match msg {
             apm::MavMessage::HEARTBEAT(hb) => {
                 let Some(flavour) = flavour::Flavour::detect(hb) else { return out };
@@ -257,7 +268,9 @@ impl Daemon {
                 if a.command == apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
                     && a.result == apm::MavResult::MAV_RESULT_ACCEPTED
                 {
-                    self.fcu.streams_set = true;
+                    // The ack does not say which message: the batch is done when all are in.
+                    self.fcu.streams_accepted += 1;
+                    self.fcu.streams_set |= self.fcu.streams_accepted >= self.fcu.stream_batch;
                 }
                 tracing::debug!(command = ?a.command, result = ?a.result, "autopilot ack");
             }
@@ -267,7 +280,8 @@ impl Daemon {
         out
     }
 
-    /// Asks for LOCAL_POSITION_NED at the control rate and for HOME_POSITION, until answered.
+    /// Asks for LOCAL_POSITION_NED at the control rate, turns the unused streams off, and asks
+    /// for HOME_POSITION, until answered.
     fn request_streams(&mut self, now: f64, out: &mut Vec<Out>) {
         if now - self.fcu.last_request < 2.0 || (self.fcu.streams_set && self.fcu.offset.is_some()) {
             return;
@@ -275,10 +289,15 @@ impl Daemon {
         self.fcu.last_request = now;
         let interval_us = 1e6 / self.s.control_rate;
         if !self.fcu.streams_set {
-            out.push(self.command(
-                apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
-                [32.0, interval_us as f32, 0.0, 0.0, 0.0, 0.0, 0.0],
-            ));
+            let set = |id: u32, us: f64| [id as f32, us as f32, 0.0, 0.0, 0.0, 0.0, 0.0];
+            let batch: Vec<[f32; 7]> = std::iter::once(set(32, interval_us))
+                .chain(self.s.unused_streams.iter().map(|&id| set(id, -1.0)))
+                .collect();
+            self.fcu.stream_batch = batch.len();
+            self.fcu.streams_accepted = 0;
+            for p in batch {
+                out.push(self.command(apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p));
+            }
         }
         if self.fcu.offset.is_none() {
             out.push(self.command(apm::MavCmd::MAV_CMD_REQUEST_MESSAGE, [242.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]));
@@ -496,6 +515,10 @@ impl Daemon {
                 if d < self.s.forming_tolerance && speed < 0.5 && (own.pos[2] - alt).abs() < 0.5 {
                     self.flight.formed(now);
                 }
+                self.position_setpoint([slot.x, slot.y, alt])
+            }
+            _ if self.s.law == ControlLaw::PositionHold => {
+                let slot = self.slot_point(self.s.slot);
                 self.position_setpoint([slot.x, slot.y, alt])
             }
             _ => self.formation_setpoint(now, own),

@@ -9,7 +9,10 @@ use mavlink::MavHeader;
 use thiserror::Error;
 use tokio::time::{interval, MissedTickBehavior};
 
+use mavlink::dialects::ardupilotmega::MavMessage;
+
 use super::core::{Daemon, Out, Settings};
+use super::latency::Latency;
 use crate::config::SwarmFile;
 use crate::fcu::link::{Link, LinkError};
 use crate::mesh::socket::MeshSocket;
@@ -53,8 +56,7 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
     let link_spec = opts.fcu_link.clone().unwrap_or(fcu_cfg.link.clone());
     let mut link = Link::open(&link_spec).await?;
     let bind = opts.mesh_bind.unwrap_or(mesh_cfg.bind);
-    let mesh =
-        MeshSocket::bind(bind, &mesh_cfg.send_to).await.map_err(|source| DaemonError::Mesh { addr: bind, source })?;
+    let mesh = MeshSocket::bind(bind, &mesh_cfg.send_to).map_err(|source| DaemonError::Mesh { addr: bind, source })?;
     let key = mesh_cfg.key().map_err(DaemonError::Settings)?;
     let mut codec = Codec::new(sysid, key);
     tracing::info!(sysid, slot = opts.slot, link = %link_spec, mesh = ?mesh.local_addr().ok(), "stencil daemon up");
@@ -66,8 +68,15 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
         i.set_missed_tick_behavior(MissedTickBehavior::Skip);
         i
     };
+    // Control runs when the own position arrives (the autopilot streams it at the control
+    // rate), so a setpoint is never older than the measurement it uses; the timer only keeps
+    // the setpoint stream alive when positions stop (PX4 leaves OFFBOARD below 2 Hz).
+    let period = 1.0 / control_rate;
     let (mut control, mut publish, mut status, mut stats_tick) =
-        (tick(control_rate), tick(mesh_cfg.rate_hz), tick(2.0), tick(1.0));
+        (tick(control_rate / 1.5), tick(mesh_cfg.rate_hz), tick(2.0), tick(1.0));
+    let mut last_control = f64::NEG_INFINITY;
+    let mut latency = Latency::default();
+    let mut last_drain = 0.0;
     let mut fcu_seq = 0u8;
     let mut buf = vec![0u8; 2048];
     let (mut tick_sum, mut ticks) = (0.0f64, 0u64);
@@ -75,35 +84,41 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
     let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
 
     loop {
+        let mut sensed: Option<Instant> = None;
         let outs = tokio::select! {
             frames = link.recv() => {
+                let read = Instant::now();
                 let t = now();
-                frames.iter().flat_map(|(h, m)| daemon.on_fcu(t, h, m)).collect::<Vec<_>>()
-            }
-            r = mesh.recv(&mut buf) => match r {
-                Ok((n, from)) => match codec.decode(&buf[..n]) {
-                    Ok((h, m)) => daemon.on_mesh(now(), from, &h, &m),
-                    Err(e) => {
-                        daemon.stats.mesh_malformed += 1;
-                        tracing::debug!(%from, error = %e, "mesh frame dropped");
-                        Vec::new()
+                let mut o: Vec<Out> = frames.iter().flat_map(|(h, m)| daemon.on_fcu(t, h, m)).collect();
+                let position = frames.iter().any(|(_, m)| matches!(m, MavMessage::LOCAL_POSITION_NED(_)));
+                // At most one tick per half period, if positions come faster than asked.
+                if position && t - last_control >= 0.5 * period {
+                    last_control = t;
+                    o.extend(drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, t));
+                    let c = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
+                    if !c.is_empty() {
+                        sensed = Some(read);
                     }
-                },
-                Err(_) => Vec::new(),
-            },
-            _ = control.tick() => {
-                let t0 = Instant::now();
-                let o = daemon.control(now());
-                let us = t0.elapsed().as_secs_f64() * 1e6;
-                tick_sum += us;
-                ticks += 1;
-                daemon.stats.tick_us_mean = tick_sum / ticks as f64;
-                daemon.stats.tick_us_max = daemon.stats.tick_us_max.max(us);
+                    o.extend(c);
+                    control.reset();
+                }
                 o
             }
-            _ = publish.tick() => daemon.publish(now()),
+            _ = control.tick() => {
+                last_control = now();
+                let mut o = drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, last_control);
+                o.extend(timed_control(&mut daemon, last_control, &mut tick_sum, &mut ticks));
+                o
+            }
+            _ = publish.tick() => {
+                let t = now();
+                let mut o = drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, t);
+                o.extend(daemon.publish(t));
+                o
+            }
             _ = status.tick() => daemon.status(now()),
             _ = stats_tick.tick() => {
+                daemon.stats.sense_to_setpoint = latency.summary();
                 write_stats(&opts.stats, &daemon);
                 if deadline.is_some_and(|d| Instant::now() >= d) {
                     break;
@@ -123,20 +138,62 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
                         link.send(&frame).await;
                     }
                 }
-                Out::Mesh(m) => mesh.fan_out(&codec.encode(&m)).await,
-                Out::Reply(to, m) => mesh.send_to(&codec.encode(&m), to).await,
+                Out::Mesh(m) => mesh.fan_out(&codec.encode(&m)),
+                Out::Reply(to, m) => mesh.send_to(&codec.encode(&m), to),
                 Out::Subscribers(m) => {
                     let frame = codec.encode(&m);
                     for to in daemon.subscribers().collect::<Vec<_>>() {
-                        mesh.send_to(&frame, to).await;
+                        mesh.send_to(&frame, to);
                     }
                 }
             }
         }
+        if let Some(read) = sensed {
+            latency.record(read.elapsed().as_secs_f64() * 1e6);
+        }
     }
+    daemon.stats.sense_to_setpoint = latency.summary();
     write_stats(&opts.stats, &daemon);
     tracing::info!(sysid, "stencil daemon stopped");
     Ok(())
+}
+
+/// Everything waiting on the mesh socket, handed to the daemon. A datagram arrived somewhere
+/// since the last drain: it is dated at the middle of that interval (error ≤ half a control
+/// period, ≤ 10 ms at 50 Hz, against the velocity extrapolation of docs/physics.md).
+fn drain_mesh(
+    mesh: &MeshSocket,
+    codec: &mut Codec,
+    daemon: &mut Daemon,
+    buf: &mut [u8],
+    last_drain: &mut f64,
+    t: f64,
+) -> Vec<Out> {
+    let arrived = 0.5 * (*last_drain + t);
+    *last_drain = t;
+    let mut out = Vec::new();
+    while let Some((n, from)) = mesh.try_recv(buf) {
+        match codec.decode(&buf[..n]) {
+            Ok((h, m)) => out.extend(daemon.on_mesh(arrived.max(t - 0.05), from, &h, &m)),
+            Err(e) => {
+                daemon.stats.mesh_malformed += 1;
+                tracing::debug!(%from, error = %e, "mesh frame dropped");
+            }
+        }
+    }
+    out
+}
+
+/// One control tick, its compute time added to the stats.
+fn timed_control(daemon: &mut Daemon, t: f64, sum: &mut f64, n: &mut u64) -> Vec<Out> {
+    let t0 = Instant::now();
+    let o = daemon.control(t);
+    let us = t0.elapsed().as_secs_f64() * 1e6;
+    *sum += us;
+    *n += 1;
+    daemon.stats.tick_us_mean = *sum / *n as f64;
+    daemon.stats.tick_us_max = daemon.stats.tick_us_max.max(us);
+    o
 }
 
 fn write_stats(path: &Option<PathBuf>, d: &Daemon) {

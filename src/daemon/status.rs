@@ -97,12 +97,18 @@ pub struct Stats {
     pub fcu_link_losses: u64,
     pub fcu_reconnects: u64,
     pub fcu_flavour: Option<String>,
+    /// Messages from the own autopilot, and whether it accepted the stream requests (the
+    /// control-rate LOCAL_POSITION_NED and the unused streams turned off).
+    pub fcu_in: u64,
+    pub fcu_streams_set: bool,
     pub last_force: f64,
     pub last_chi: Option<f64>,
     pub last_x: Option<f64>,
     /// Control-tick compute time (µs): mean and max since start.
     pub tick_us_mean: f64,
     pub tick_us_max: f64,
+    /// Sense-to-setpoint latency of the live loop (LOCAL_POSITION_NED read → setpoint written).
+    pub sense_to_setpoint: super::latency::LatencySummary,
 }
 
 #[cfg(test)]

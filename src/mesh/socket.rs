@@ -1,11 +1,14 @@
 //! The mesh's UDP socket: bound to the configured address, sending every frame to each
 //! configured peer address (fan-out on one machine, no root needed) or to a broadcast /
 //! multicast address between hosts. Own frames that come back are dropped by system id.
+//!
+//! The socket is *polled*, not awaited: the daemon drains it at each control and publish tick.
+//! A swarm of N sends a daemon 20·(N−1) datagrams a second; waking for each one cost more CPU
+//! than the whole control loop (docs/performance-daemon.md), while the control tick needs only
+//! the newest report of each neighbour. The kernel's receive buffer holds them meanwhile.
 
 use std::io;
-use std::net::SocketAddr;
-
-use tokio::net::UdpSocket;
+use std::net::{SocketAddr, UdpSocket};
 
 pub struct MeshSocket {
     sock: UdpSocket,
@@ -13,13 +16,14 @@ pub struct MeshSocket {
 }
 
 impl MeshSocket {
-    pub async fn bind(bind: SocketAddr, send_to: &[SocketAddr]) -> io::Result<Self> {
-        let sock = UdpSocket::bind(bind).await?;
+    pub fn bind(bind: SocketAddr, send_to: &[SocketAddr]) -> io::Result<Self> {
+        let sock = UdpSocket::bind(bind)?;
+        sock.set_nonblocking(true)?;
         sock.set_broadcast(true)?;
         for a in send_to {
             if let (SocketAddr::V4(m), std::net::IpAddr::V4(ifc)) = (a, bind.ip()) {
                 if m.ip().is_multicast() {
-                    sock.join_multicast_v4(*m.ip(), ifc)?;
+                    sock.join_multicast_v4(m.ip(), &ifc)?;
                 }
             }
         }
@@ -32,18 +36,50 @@ impl MeshSocket {
         self.sock.local_addr()
     }
 
-    pub async fn recv(&self, buf: &mut [u8]) -> io::Result<(usize, SocketAddr)> {
-        self.sock.recv_from(buf).await
-    }
-
-    /// To every peer; errors (a peer not up yet) are ignored.
-    pub async fn fan_out(&self, frame: &[u8]) {
-        for p in &self.peers {
-            let _ = self.sock.send_to(frame, p).await;
+    /// The next waiting datagram, or `None` when the buffer is empty (or the socket failed:
+    /// a UDP socket has no state to lose, the next tick tries again).
+    pub fn try_recv(&self, buf: &mut [u8]) -> Option<(usize, SocketAddr)> {
+        match self.sock.recv_from(buf) {
+            Ok(r) => Some(r),
+            Err(e) => {
+                if e.kind() != io::ErrorKind::WouldBlock {
+                    tracing::debug!(error = %e, "mesh receive failed");
+                }
+                None
+            }
         }
     }
 
-    pub async fn send_to(&self, frame: &[u8], to: SocketAddr) {
-        let _ = self.sock.send_to(frame, to).await;
+    /// To every peer; errors (a peer not up yet, a full send buffer) drop the frame: the next
+    /// publish replaces it.
+    pub fn fan_out(&self, frame: &[u8]) {
+        for p in &self.peers {
+            let _ = self.sock.send_to(frame, p);
+        }
+    }
+
+    pub fn send_to(&self, frame: &[u8], to: SocketAddr) {
+        let _ = self.sock.send_to(frame, to);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn datagrams_wait_in_the_buffer_until_drained() {
+        let any: SocketAddr = "127.0.0.1:0".parse().unwrap();
+        let a = MeshSocket::bind(any, &[]).unwrap();
+        let b = MeshSocket::bind(any, &[a.local_addr().unwrap()]).unwrap();
+        let mut buf = [0u8; 64];
+        assert!(a.try_recv(&mut buf).is_none(), "nothing sent yet");
+        for k in 0..5u8 {
+            b.fan_out(&[k; 3]);
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+        let got: Vec<u8> = std::iter::from_fn(|| a.try_recv(&mut buf).map(|(n, _)| buf[..n][0])).collect();
+        assert_eq!(got, vec![0, 1, 2, 3, 4]);
+        assert!(a.try_recv(&mut buf).is_none());
     }
 }

@@ -52,6 +52,33 @@ pub struct Args {
     /// Formation altitude, m.
     #[arg(long, default_value_t = 10.0)]
     pub altitude: f64,
+    /// Ground spacing of the vehicles' spawn grid, m (each has its own home and local frame).
+    #[arg(long, default_value_t = 5.0)]
+    pub spacing: f64,
+    /// What flies the slots: the non-affine force, or the baseline of per-drone absolute
+    /// position hold (the autopilot holding each fixed slot).
+    #[arg(long, value_enum, default_value = "stencil")]
+    pub law: Law,
+    /// After the flight, fly the same swarm in the same wind with position hold, judge both over
+    /// the same time windows, and write `comparison.json` (docs/results.md).
+    #[arg(long)]
+    pub compare: bool,
+}
+
+/// `--law`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Law {
+    Stencil,
+    PositionHold,
+}
+
+impl Law {
+    fn toml(self) -> &'static str {
+        match self {
+            Law::Stencil => "stencil",
+            Law::PositionHold => "position_hold",
+        }
+    }
 }
 
 /// The demo's wind when no `--sim-config` names one: the paper's synthetic turbulent field
@@ -108,9 +135,8 @@ fn reserve_ports(n: usize) -> Result<Vec<u16>> {
 }
 
 /// The swarm file the daemons fly (a ring of `n` on loopback mesh ports).
-pub fn swarm_toml(a: &Args, mesh_ports: &[u16], origin: (f64, f64, f64)) -> String {
+pub fn swarm_toml(a: &Args, law: Law, mesh_ports: &[u16], origin: (f64, f64, f64), centre: [f64; 2]) -> String {
     let peers: Vec<String> = mesh_ports.iter().map(|p| format!("\"127.0.0.1:{p}\"")).collect();
-    let centre = 0.0;
     format!(
         r#"# Written by `stencil-sim demo`.
 [swarm]
@@ -143,7 +169,8 @@ stale_after_s = 0.5
 [control]
 rate_hz = 50.0
 mass_kg = 1.0
-centre = [{centre}, {centre}]
+centre = [{c0}, {c1}]
+law = "{law}"
 
 [fcu]
 link = "udpin:127.0.0.1:14540"
@@ -157,6 +184,9 @@ swarm_origin = {{ lat = {lat}, lon = {lon}, alt = {halt} }}
         alt = a.altitude,
         p0 = mesh_ports[0],
         peers = peers.join(", "),
+        c0 = centre[0],
+        c1 = centre[1],
+        law = law.toml(),
         lat = origin.0,
         lon = origin.1,
         halt = origin.2,
@@ -232,23 +262,77 @@ fn truth_time(path: &Path) -> f64 {
         .unwrap_or(0.0)
 }
 
-pub fn main(a: Args) -> Result<()> {
-    if a.vehicles < 5 {
-        bail!("--vehicles must be at least 5 (a ring's Ω needs i±2)");
+/// CPU seconds and resident memory of each child process, sampled at two moments.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+struct ProcReport {
+    /// Wall seconds between the two samples.
+    wall_s: f64,
+    /// Percent of one core per daemon over that time: mean and max.
+    daemon_cpu_percent_mean: f64,
+    daemon_cpu_percent_max: f64,
+    /// Resident memory per daemon at the end (VmRSS), MiB: mean and max.
+    daemon_rss_mib_mean: f64,
+    daemon_rss_mib_max: f64,
+    /// The simulator (all vehicles), percent of one core.
+    sim_cpu_percent: f64,
+    /// Simulated seconds per wall second over the same time (1 = real time).
+    sim_realtime_factor: f64,
+}
+
+fn cpu_of(children: &Children) -> Vec<Option<f64>> {
+    children.0.iter().map(|c| super::procstat::cpu_seconds(&c.id().to_string())).collect()
+}
+
+fn proc_report(children: &Children, cpu0: &[Option<f64>], wall_s: f64, sim_s: f64) -> ProcReport {
+    let cpu1 = cpu_of(children);
+    let pct: Vec<f64> =
+        cpu0.iter().zip(&cpu1).map(|(a, b)| b.zip(*a).map_or(f64::NAN, |(b, a)| 100.0 * (b - a) / wall_s)).collect();
+    let rss: Vec<f64> = children.0[1..]
+        .iter()
+        .filter_map(|c| super::procstat::memory_bytes(&c.id().to_string(), "VmRSS"))
+        .map(|b| b as f64 / (1024.0 * 1024.0))
+        .collect();
+    let daemons = &pct[1..];
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(*x));
+    ProcReport {
+        wall_s,
+        daemon_cpu_percent_mean: mean(daemons),
+        daemon_cpu_percent_max: max(daemons),
+        daemon_rss_mib_mean: mean(&rss),
+        daemon_rss_mib_max: max(&rss),
+        sim_cpu_percent: pct[0],
+        sim_realtime_factor: sim_s / wall_s,
     }
+}
+
+/// What one flight left behind for judging.
+struct Flown {
+    /// Simulator times: formation reached, mode command, end of the flight.
+    t_floppy: f64,
+    t_switch: f64,
+    t_end: f64,
+    samples: Vec<judge::Sample>,
+    stats: Vec<serde_json::Value>,
+    mode_line: serde_json::Value,
+    unix_switch: f64,
+    landed: bool,
+    procs: ProcReport,
+    cfg: SimConfig,
+}
+
+/// Runs the simulator and N daemons flying `law`, the whole command sequence, into `out`. With
+/// `until`, keeps flying after the rigid phase until the simulator's clock reaches it.
+fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown> {
     let (stencil, sim) = binaries()?;
-    std::fs::create_dir_all(&a.out)?;
-    let out = a.out.canonicalize()?;
+    std::fs::create_dir_all(out)?;
     let truth = out.join("truth.jsonl");
     let mut cfg = match &a.sim_config {
         Some(p) => SimConfig::from_file(p)?,
         None => SimConfig { wind: demo_wind(a.speed, a.radius), ..Default::default() },
     };
     cfg.vehicles = a.vehicles;
-    // WORKAROUND (simulator): `stencil-sim run` flies LOCAL_NED position setpoints relative to
-    // home while it reports LOCAL_POSITION_NED relative to each spawn point; with every vehicle
-    // spawned at home the two agree. The daemons still place each local frame by HOME_POSITION.
-    cfg.spacing = 0.0;
+    cfg.spacing = a.spacing;
     cfg.autopilot.flavour = a.autopilot;
     cfg.autopilot.readiness_delay = cfg.autopilot.readiness_delay.min(2.0);
     cfg.endpoints.onboard_bind = "127.0.0.1".into();
@@ -260,18 +344,15 @@ pub fn main(a: Args) -> Result<()> {
     cfg.validate()?;
     std::fs::write(out.join("sim.toml"), toml::to_string(&cfg)?)?;
     let home = cfg.autopilot.home;
-    let mesh_ports = reserve_ports(a.vehicles)?;
-    let swarm_path = out.join("swarm.toml");
-    std::fs::write(&swarm_path, swarm_toml(&a, &mesh_ports, (home.lat, home.lon, home.alt)))?;
-    let (file, any) = SwarmFile::open(&swarm_path)?;
-    let AnySwarm::D2(swarm) = any else { bail!("the demo flies a 2-D ring") };
     let n = a.vehicles;
+    let mesh_ports = reserve_ports(n)?;
+    let swarm_path = out.join("swarm.toml");
+    std::fs::write(
+        &swarm_path,
+        swarm_toml(a, law, &mesh_ports, (home.lat, home.lon, home.alt), grid_centre(n, a.spacing)),
+    )?;
 
-    println!(
-        "stencil-sim demo: {n} vehicles ({:?}), wind {:?}, R_s = {} m, h_X floppy {} rigid {} s⁻²",
-        a.autopilot, cfg.wind, a.radius, a.h_floppy, a.h_rigid
-    );
-    println!("  output in {}", out.display());
+    println!("flying {n} vehicles with {law:?} ({:?}), output in {}", a.autopilot, out.display());
     let mut children = Children(Vec::new());
     let mut simc = Command::new(&sim)
         .args(["run", "--config"])
@@ -294,7 +375,7 @@ pub fn main(a: Args) -> Result<()> {
     if ports.len() != n {
         bail!("the simulator reported {} endpoints for {n} vehicles", ports.len());
     }
-    let budget = 4.0 * a.duration + 240.0;
+    let budget = 6.0 * a.duration + 300.0;
     for (i, p) in ports.iter().enumerate() {
         let c = Command::new(&stencil)
             .args(["daemon", "--slot", &i.to_string(), "--fcu-link", &format!("udpout:127.0.0.1:{p}")])
@@ -314,8 +395,9 @@ pub fn main(a: Args) -> Result<()> {
     swarm_cmd(&stencil, &swarm_path, "takeoff", Duration::from_secs(10))?;
     wait_phase(&stencil, &swarm_path, "hovering", n, Duration::from_secs(40))?;
     swarm_cmd(&stencil, &swarm_path, "start", Duration::from_secs(10))?;
-    wait_phase(&stencil, &swarm_path, "formation", n, Duration::from_secs(60))?;
+    wait_phase(&stencil, &swarm_path, "formation", n, Duration::from_secs(90))?;
     let t_floppy = truth_time(&truth);
+    let (wall0, cpu0) = (Instant::now(), cpu_of(&children));
     println!("flying floppy (Model A) for {} s", a.duration);
     fly(&stencil, &swarm_path, a.duration, n);
     let t_switch = truth_time(&truth);
@@ -325,27 +407,87 @@ pub fn main(a: Args) -> Result<()> {
     println!("  stencil mode rigid: {}", String::from_utf8_lossy(&o.stdout).trim());
     println!("flying rigid (Model B) for {} s", a.duration);
     fly(&stencil, &swarm_path, a.duration, n);
+    if let Some(t) = until {
+        let left = t - truth_time(&truth);
+        if left > 0.0 {
+            fly(&stencil, &swarm_path, left + 0.5, n);
+        }
+    }
     let t_end = truth_time(&truth);
+    let procs = proc_report(&children, &cpu0, wall0.elapsed().as_secs_f64(), t_end - t_floppy);
     swarm_cmd(&stencil, &swarm_path, "land", Duration::from_secs(10))?;
     let landed = wait_phase(&stencil, &swarm_path, "idle", n, Duration::from_secs(60)).is_ok();
     std::thread::sleep(Duration::from_millis(1500));
     drop(children);
-
-    // ---- judge from the ground truth
-    let text = std::fs::read_to_string(&truth)?;
-    let samples = judge::samples(&text, n);
-    let (floppy, sf) = judge::phase(&swarm, Model::Floppy, &samples, t_floppy, t_switch);
-    // The first second after the command is the switch itself; judge rigid flight after it.
-    let (rigid, sr) = judge::phase(&swarm, Model::Rigid, &samples, t_switch + 1.0, t_end);
-    let stats: Vec<serde_json::Value> = (0..n)
+    let samples = judge::samples(&std::fs::read_to_string(&truth)?, n);
+    let stats = (0..n)
         .filter_map(|i| std::fs::read_to_string(out.join(format!("stats-{i}.json"))).ok())
         .filter_map(|t| serde_json::from_str(&t).ok())
         .collect();
-    let sum = |k: &str| stats.iter().filter_map(|s| s[k].as_u64()).sum::<u64>();
+    Ok(Flown { t_floppy, t_switch, t_end, samples, stats, mode_line, unix_switch, landed, procs, cfg })
+}
+
+/// The centre of the spawn grid (north, east), where the ring is flown.
+fn grid_centre(n: usize, spacing: f64) -> [f64; 2] {
+    let far = (0..n)
+        .map(|i| crate::sim::world::spawn(i, n, spacing))
+        .fold([0.0f64; 2], |m, p| [m[0].max(p.x), m[1].max(p.y)]);
+    [far[0] / 2.0, far[1] / 2.0]
+}
+
+/// The fixed slot places in the swarm frame (ring around the grid centre).
+fn slots(swarm: &stencil::formation::Swarm<2>, centre: [f64; 2]) -> Vec<stencil::formation::Point<2>> {
+    let c = stencil::formation::Point::<2>::new(centre[0], centre[1]);
+    swarm.formation(Model::Floppy).reference().iter().map(|r| r + c).collect()
+}
+
+fn sum_stat(stats: &[serde_json::Value], k: &str) -> u64 {
+    stats.iter().filter_map(|s| s[k].as_u64()).sum()
+}
+
+/// Live sense-to-setpoint latency over all daemons: count, the median of the daemons' p50, the
+/// worst daemon's p99 and max, µs.
+fn latency_of(stats: &[serde_json::Value]) -> serde_json::Value {
+    let l: Vec<&serde_json::Value> = stats.iter().map(|s| &s["sense_to_setpoint"]).collect();
+    let mut p50: Vec<f64> = l.iter().filter_map(|v| v["p50_us"].as_f64()).collect();
+    p50.sort_by(f64::total_cmp);
+    let worst = |k: &str| l.iter().filter_map(|v| v[k].as_f64()).fold(0.0f64, f64::max);
+    serde_json::json!({
+        "count": l.iter().filter_map(|v| v["count"].as_u64()).sum::<u64>(),
+        "p50_us_median_daemon": p50.get(p50.len() / 2).copied().unwrap_or(f64::NAN),
+        "p99_us_worst_daemon": worst("p99_us"),
+        "max_us_worst_daemon": worst("max_us"),
+    })
+}
+
+pub fn main(a: Args) -> Result<()> {
+    if a.vehicles < 5 {
+        bail!("--vehicles must be at least 5 (a ring's Ω needs i±2)");
+    }
+    if !(a.spacing.is_finite() && a.spacing >= 0.0) {
+        bail!("--spacing must be ≥ 0 m");
+    }
+    std::fs::create_dir_all(&a.out)?;
+    let out = a.out.canonicalize()?;
+    let n = a.vehicles;
+    println!(
+        "stencil-sim demo: {n} vehicles ({:?}), {:.2} m/s r.m.s. wind, R_s = {} m, h_X floppy {} rigid {} s⁻², law {:?}",
+        a.autopilot, a.speed, a.radius, a.h_floppy, a.h_rigid, a.law
+    );
+    let f = fly_swarm(&a, a.law, &out, None)?;
+    let (_, any) = SwarmFile::open(&out.join("swarm.toml"))?;
+    let AnySwarm::D2(swarm) = any else { bail!("the demo flies a 2-D ring") };
+    let slot_pts = slots(&swarm, grid_centre(n, a.spacing));
+
+    // ---- judge from the ground truth
+    let (floppy, sf) = judge::phase(&swarm, Model::Floppy, &slot_pts, &f.samples, f.t_floppy, f.t_switch);
+    // The first second after the command is the switch itself; judge rigid flight after it.
+    let (rigid, sr) = judge::phase(&swarm, Model::Rigid, &slot_pts, &f.samples, f.t_switch + 1.0, f.t_end);
     // From the moment `stencil mode` first sent the command (it listens 0.7 s before, to learn
     // the current sequence number) to the last daemon's switch, on the wall clock.
-    let unix_switch = mode_line["sent_unix"].as_f64().unwrap_or(unix_switch);
-    let switch_times: Vec<f64> = stats
+    let unix_switch = f.mode_line["sent_unix"].as_f64().unwrap_or(f.unix_switch);
+    let switch_times: Vec<f64> = f
+        .stats
         .iter()
         .filter_map(|s| {
             s["model_switches_unix"].as_array()?.iter().filter_map(|e| e[1].as_f64()).find(|t| *t >= unix_switch - 0.05)
@@ -355,10 +497,12 @@ pub fn main(a: Args) -> Result<()> {
         (switch_times.len() == n).then(|| switch_times.iter().fold(0.0f64, |m, t| m.max(t - unix_switch).max(0.0)));
     let accel_mean = (floppy.accel_mean * floppy.samples as f64 + rigid.accel_mean * rigid.samples as f64)
         / (floppy.samples + rigid.samples).max(1) as f64;
+    let sum = |k: &str| sum_stat(&f.stats, k);
     let summary = serde_json::json!({
         "vehicles": n,
         "autopilot": format!("{:?}", a.autopilot),
-        "wind": cfg.wind,
+        "law": a.law.toml(),
+        "wind": f.cfg.wind,
         "radius_m": a.radius,
         "h_x": { "floppy": a.h_floppy, "rigid": a.h_rigid },
         "phases": { "floppy": floppy, "rigid": rigid },
@@ -366,7 +510,7 @@ pub fn main(a: Args) -> Result<()> {
         "x_max": { "floppy": floppy.x_max, "rigid": rigid.x_max },
         "tangles": floppy.tangles + rigid.tangles,
         "mode_switch_s": mode_switch_s,
-        "mode_command": mode_line,
+        "mode_command": f.mode_line,
         "accel_mean": accel_mean,
         "accel_max": floppy.accel_max.max(rigid.accel_max),
         "setpoints_clamped": sum("setpoints_clamped"),
@@ -375,67 +519,125 @@ pub fn main(a: Args) -> Result<()> {
         "stale_neighbour_events": sum("stale_neighbour_events"),
         "mesh_unknown_system": sum("mesh_unknown_system"),
         "mesh_malformed": sum("mesh_malformed"),
-        "landed": landed,
+        "sense_to_setpoint": latency_of(&f.stats),
+        "processes": f.procs,
+        "landed": f.landed,
     });
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    pictures(&out, &f, (sf, sr))?;
 
-    let flown: Vec<judge::Sample> = samples.iter().filter(|s| s.t >= t_floppy && s.t <= t_end).cloned().collect();
-    let mut wind = crate::sim::world::wind_field(&cfg.wind).map_err(anyhow::Error::msg)?;
-    wind.advance(t_end);
+    // ---- the verdict
+    let switch_ok = mode_switch_s.is_some_and(|s| s <= 1.0);
+    let ok = floppy.tangles + rigid.tangles == 0 && switch_ok && f.landed;
+    println!("\n================ stencil-sim demo: verdict ================");
+    println!("vehicles {n}, law {:?}, wind {:.2} m/s r.m.s., judged from the simulator's ground truth", a.law, a.speed);
+    print_phases(&[("A", &floppy), ("B", &rigid)]);
+    println!("mode switch: all {n} rigid within {:?} s of `stencil mode rigid` (target ≤ 1 s)", mode_switch_s);
+    println!(
+        "setpoints clamped {} of {}, stale-neighbour events {}, landed: {}",
+        sum("setpoints_clamped"),
+        sum("setpoints_sent"),
+        sum("stale_neighbour_events"),
+        f.landed
+    );
+    let l = &summary["sense_to_setpoint"];
+    println!(
+        "sense-to-setpoint: p50 {:.0} µs (median daemon), p99 {:.0} µs (worst daemon); CPU per daemon {:.2} % mean, {:.2} % max; RSS {:.1} MiB max; simulator real-time factor {:.4}",
+        l["p50_us_median_daemon"].as_f64().unwrap_or(f64::NAN),
+        l["p99_us_worst_daemon"].as_f64().unwrap_or(f64::NAN),
+        f.procs.daemon_cpu_percent_mean,
+        f.procs.daemon_cpu_percent_max,
+        f.procs.daemon_rss_mib_max,
+        f.procs.sim_realtime_factor
+    );
+    println!("files: summary.json trajectories.svg ring.svg x_t.svg truth.jsonl daemon-*.log in {}", out.display());
+    let mut ok_all = ok;
+    if a.compare {
+        ok_all &= compare(&a, &out, &swarm, &slot_pts, &f, [&floppy, &rigid])?;
+    }
+    println!("VERDICT: {}", if ok_all { "PASS — the ring held in both modes" } else { "FAIL — see above" });
+    if !ok_all {
+        bail!("demo verdict: FAIL");
+    }
+    Ok(())
+}
+
+fn print_phases(rows: &[(&str, &judge::PhaseStats)]) {
+    println!(
+        "phase    model   samples   X mean (m²)   X max (m²)  tangles  |a| mean  |a| max (m/s²)  |a·v| (W/kg)  slot r.m.s. (m)"
+    );
+    for (name, p) in rows {
+        println!(
+            "{:<8} {:<7} {:>7}   {:>11.5}   {:>10.5}  {:>7}  {:>8.3}  {:>7.3}         {:>8.3}      {:>8.2}",
+            name, p.model, p.samples, p.x_mean, p.x_max, p.tangles, p.accel_mean, p.accel_max, p.power_mean, p.slot_rms
+        );
+    }
+}
+
+/// Flies the baseline (position hold) in the same wind, judges it over the Stencil flight's own
+/// time windows, writes `comparison.json`. True when the baseline flew without tangles.
+fn compare(
+    a: &Args,
+    out: &Path,
+    swarm: &stencil::formation::Swarm<2>,
+    slot_pts: &[stencil::formation::Point<2>],
+    f: &Flown,
+    stencil_phases: [&judge::PhaseStats; 2],
+) -> Result<bool> {
+    println!("\n---- the same swarm in the same wind with per-drone position hold");
+    let h = fly_swarm(a, Law::PositionHold, &out.join("position-hold"), Some(f.t_end))?;
+    let hold_formation = h.t_floppy;
+    let w0 = f.t_floppy.max(hold_formation);
+    let (hf, _) = judge::phase(swarm, Model::Floppy, slot_pts, &h.samples, w0, f.t_switch);
+    let (hr, _) = judge::phase(swarm, Model::Rigid, slot_pts, &h.samples, f.t_switch + 1.0, f.t_end);
+    let cmp = serde_json::json!({
+        "note": "Both flights judged from the simulator's ground truth over the same simulator-time windows (the same wind). X of both models, r.m.s. distance from the fixed slots, and the horizontal thrust effort.",
+        "windows": { "floppy": [w0, f.t_switch], "rigid": [f.t_switch + 1.0, f.t_end] },
+        "stencil": { "floppy": stencil_phases[0], "rigid": stencil_phases[1] },
+        "position_hold": { "floppy_window": hf, "rigid_window": hr },
+        "position_hold_processes": h.procs,
+        "position_hold_landed": h.landed,
+    });
+    std::fs::write(out.join("comparison.json"), serde_json::to_string_pretty(&cmp)?)?;
+    println!("\n================ Stencil against per-drone position hold ================");
+    println!(
+        "window [{w0:.1}, {:.1}] s (floppy) and [{:.1}, {:.1}] s (rigid), the same wind",
+        f.t_switch,
+        f.t_switch + 1.0,
+        f.t_end
+    );
+    println!("X columns are X of the model in the row's label (A: Model A's measure, B: Model B's).");
+    print_phases(&[("Stencil", stencil_phases[0]), ("hold", &hf), ("Stencil", stencil_phases[1]), ("hold", &hr)]);
+    println!("written: {}", out.join("comparison.json").display());
+    Ok(hf.tangles + hr.tangles == 0 && h.landed)
+}
+
+/// X(t) of a phase: (simulator time, X).
+type XSeries = Vec<(f64, f64)>;
+
+fn pictures(out: &Path, f: &Flown, (sf, sr): (XSeries, XSeries)) -> Result<()> {
+    let flown: Vec<judge::Sample> = f.samples.iter().filter(|s| s.t >= f.t_floppy && s.t <= f.t_end).cloned().collect();
+    let mut wind = crate::sim::world::wind_field(&f.cfg.wind).map_err(anyhow::Error::msg)?;
+    wind.advance(f.t_end);
+    let at = |t: f64| f.samples.iter().min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()));
+    let snaps: Vec<(String, &judge::Sample)> = [
+        ("floppy start", f.t_floppy),
+        ("before switch", f.t_switch),
+        ("rigid +5 s", f.t_switch + 5.0),
+        ("rigid end", f.t_end),
+    ]
+    .iter()
+    .filter_map(|(l, t)| at(*t).map(|s| (format!("{l} (t = {:.0} s)", s.t), s)))
+    .collect();
     let pics = [
         plots::trajectories(&out.join("trajectories.svg"), &flown, wind.as_ref()),
-        {
-            let at = |t: f64| samples.iter().min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()));
-            let snaps: Vec<(String, &judge::Sample)> = [
-                ("floppy start", t_floppy),
-                ("before switch", t_switch),
-                ("rigid +5 s", t_switch + 5.0),
-                ("rigid end", t_end),
-            ]
-            .iter()
-            .filter_map(|(l, t)| at(*t).map(|s| (format!("{l} (t = {:.0} s)", s.t), s)))
-            .collect();
-            plots::snapshots(&out.join("ring.svg"), &snaps)
-        },
-        plots::x_of_t(&out.join("x_t.svg"), &[("floppy".into(), sf), ("rigid".into(), sr)], Some(t_switch)),
+        plots::snapshots(&out.join("ring.svg"), &snaps),
+        plots::x_of_t(&out.join("x_t.svg"), &[("floppy".into(), sf), ("rigid".into(), sr)], Some(f.t_switch)),
     ];
     for p in pics {
         if let Err(e) = p {
             eprintln!("picture failed: {e}");
         }
-    }
-    let _ = file;
-
-    // ---- the verdict
-    let switch_ok = mode_switch_s.is_some_and(|s| s <= 1.0);
-    let ok = floppy.tangles + rigid.tangles == 0 && switch_ok && landed;
-    println!("\n================ stencil-sim demo: verdict ================");
-    println!("vehicles {n}, wind {:?}, judged from the simulator's ground truth", cfg.wind);
-    println!("phase    model   samples   X mean (m²)   X max (m²)  tangles  |a| mean  |a| max (m/s²)");
-    for p in [&floppy, &rigid] {
-        println!(
-            "{:<8} {:<7} {:>7}   {:>11.5}   {:>10.5}  {:>7}  {:>8.3}  {:>7.3}",
-            if p.model == "floppy" { "A" } else { "B" },
-            p.model,
-            p.samples,
-            p.x_mean,
-            p.x_max,
-            p.tangles,
-            p.accel_mean,
-            p.accel_max
-        );
-    }
-    println!("mode switch: all {n} rigid within {:?} s of `stencil mode rigid` (target ≤ 1 s)", mode_switch_s);
-    println!(
-        "setpoints clamped {} of {}, stale-neighbour events {}, landed: {landed}",
-        sum("setpoints_clamped"),
-        sum("setpoints_sent"),
-        sum("stale_neighbour_events")
-    );
-    println!("files: summary.json trajectories.svg ring.svg x_t.svg truth.jsonl daemon-*.log in {}", out.display());
-    println!("VERDICT: {}", if ok { "PASS — the ring held in both modes" } else { "FAIL — see above" });
-    if !ok {
-        bail!("demo verdict: FAIL");
     }
     Ok(())
 }

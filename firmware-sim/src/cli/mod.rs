@@ -3,4 +3,5 @@
 pub mod demo;
 pub mod dns;
 pub mod experiment;
+pub mod procstat;
 pub mod run;

@@ -166,17 +166,7 @@ pub fn config(args: &RunArgs) -> anyhow::Result<SimConfig> {
 
 /// CPU time (user + system) of this process, s, and peak resident memory, bytes (Linux /proc).
 fn cpu_and_rss() -> (Option<f64>, Option<u64>) {
-    let cpu = std::fs::read_to_string("/proc/self/stat").ok().and_then(|s| {
-        let rest = &s[s.rfind(')')? + 2..];
-        let f: Vec<&str> = rest.split_whitespace().collect();
-        let ticks: f64 = f.get(11)?.parse::<f64>().ok()? + f.get(12)?.parse::<f64>().ok()?;
-        Some(ticks / 100.0)
-    });
-    let rss = std::fs::read_to_string("/proc/self/status").ok().and_then(|s| {
-        let line = s.lines().find(|l| l.starts_with("VmHWM:"))?;
-        Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
-    });
-    (cpu, rss)
+    (super::procstat::cpu_seconds("self"), super::procstat::memory_bytes("self", "VmHWM"))
 }
 
 pub fn main(args: Args) -> anyhow::Result<()> {

@@ -5,13 +5,14 @@
 use serde::Serialize;
 use stencil::formation::{Ghosts, Model, Point, Swarm};
 
-/// One ground-truth state sample: time and every vehicle's horizontal position and delivered
-/// horizontal acceleration, in slot order.
+/// One ground-truth state sample: time and every vehicle's horizontal position, velocity and
+/// delivered horizontal thrust acceleration (beyond hover), in slot order.
 #[derive(Clone, Debug)]
 pub struct Sample {
     pub t: f64,
     pub pos: Vec<Point<2>>,
-    pub acc: Vec<f64>,
+    pub vel: Vec<Point<2>>,
+    pub acc: Vec<Point<2>>,
 }
 
 /// Parses `state` lines (vehicles are system ids 1..=N, slot = id − 1).
@@ -27,18 +28,22 @@ pub fn samples(text: &str, n: usize) -> Vec<Sample> {
             continue;
         }
         let mut pos = vec![Point::<2>::zeros(); n];
-        let mut acc = vec![0.0; n];
+        let mut vel = vec![Point::<2>::zeros(); n];
+        let mut acc = vec![Point::<2>::zeros(); n];
         for veh in vs {
             let id = veh["id"].as_u64().unwrap_or(0) as usize;
             if id == 0 || id > n {
                 continue;
             }
-            let p = &veh["pos"];
-            pos[id - 1] = Point::<2>::new(p[0].as_f64().unwrap_or(f64::NAN), p[1].as_f64().unwrap_or(f64::NAN));
-            let a = &veh["acc"];
-            acc[id - 1] = a[0].as_f64().unwrap_or(0.0).hypot(a[1].as_f64().unwrap_or(0.0));
+            let xy = |k: &str, missing: f64| {
+                let v = &veh[k];
+                Point::<2>::new(v[0].as_f64().unwrap_or(missing), v[1].as_f64().unwrap_or(missing))
+            };
+            pos[id - 1] = xy("pos", f64::NAN);
+            vel[id - 1] = xy("vel", 0.0);
+            acc[id - 1] = xy("acc", 0.0);
         }
-        out.push(Sample { t, pos, acc });
+        out.push(Sample { t, pos, vel, acc });
     }
     out
 }
@@ -75,40 +80,70 @@ pub struct PhaseStats {
     /// Samples whose angular order is broken, and how many separate episodes.
     pub tangled_samples: usize,
     pub tangles: usize,
+    /// Horizontal thrust acceleration |a| per vehicle-sample, m/s².
     pub accel_mean: f64,
     pub accel_max: f64,
-    /// Mean square delivered horizontal acceleration (a control-energy rate per unit mass).
+    /// Mean square |a|², m² s⁻⁴ (the usual quadratic control-effort measure per unit mass).
     pub accel_sq_mean: f64,
+    /// Mean mechanical power of the horizontal thrust, |a·v| per unit mass, W/kg (energy spent
+    /// per second per kilogram, counting braking as spent).
+    pub power_mean: f64,
+    /// X of Model A and of Model B at the same samples, whatever was flown, m².
+    pub x_floppy_mean: f64,
+    pub x_rigid_mean: f64,
+    /// R.m.s. distance of each vehicle from its fixed slot in the swarm frame, m.
+    pub slot_rms: f64,
 }
 
-pub fn phase(swarm: &Swarm<2>, model: Model, samples: &[Sample], t0: f64, t1: f64) -> (PhaseStats, Vec<(f64, f64)>) {
+/// The verdict numbers of `model`'s flight over `[t0, t1]`; `slots` are the fixed slot places
+/// (swarm frame) for the absolute-position error. Also returns X(t) of `model`.
+pub fn phase(
+    swarm: &Swarm<2>,
+    model: Model,
+    slots: &[Point<2>],
+    samples: &[Sample],
+    t0: f64,
+    t1: f64,
+) -> (PhaseStats, Vec<(f64, f64)>) {
     let mut s = PhaseStats { model: model.to_string(), t_start: t0, t_end: t1, ..Default::default() };
     let mut series = Vec::new();
     let mut was = false;
-    let (mut asum, mut asq, mut an) = (0.0, 0.0, 0usize);
+    let (mut asum, mut asq, mut psum, mut dsq, mut an) = (0.0, 0.0, 0.0, 0.0, 0usize);
     for smp in samples.iter().filter(|s| s.t >= t0 && s.t <= t1) {
-        let x = x_of(swarm, model, &smp.pos);
+        let (xa, xb) = (x_of(swarm, Model::Floppy, &smp.pos), x_of(swarm, Model::Rigid, &smp.pos));
+        let x = if model == Model::Floppy { xa } else { xb };
         series.push((smp.t, x));
         s.samples += 1;
         s.x_mean += x;
+        s.x_floppy_mean += xa;
+        s.x_rigid_mean += xb;
         s.x_max = s.x_max.max(x);
         let t = tangled(&smp.pos);
         s.tangled_samples += t as usize;
         s.tangles += (t && !was) as usize;
         was = t;
-        for a in &smp.acc {
-            asum += a;
-            asq += a * a;
+        for (i, a) in smp.acc.iter().enumerate() {
+            let m = a.norm();
+            asum += m;
+            asq += m * m;
+            psum += a.dot(&smp.vel[i]).abs();
+            dsq += slots.get(i).map_or(0.0, |q| (smp.pos[i] - q).norm_squared());
             an += 1;
-            s.accel_max = s.accel_max.max(*a);
+            s.accel_max = s.accel_max.max(m);
         }
     }
     if s.samples > 0 {
-        s.x_mean /= s.samples as f64;
+        let k = s.samples as f64;
+        s.x_mean /= k;
+        s.x_floppy_mean /= k;
+        s.x_rigid_mean /= k;
     }
     if an > 0 {
-        s.accel_mean = asum / an as f64;
-        s.accel_sq_mean = asq / an as f64;
+        let k = an as f64;
+        s.accel_mean = asum / k;
+        s.accel_sq_mean = asq / k;
+        s.power_mean = psum / k;
+        s.slot_rms = (dsq / k).sqrt();
     }
     (s, series)
 }
@@ -131,5 +166,30 @@ mod tests {
         pos.swap(2, 3);
         assert!(tangled(&pos));
         assert!(x_of(&s, Model::Floppy, &pos) > 0.1);
+    }
+
+    #[test]
+    fn phase_numbers_follow_from_the_samples() {
+        let p = Pattern::ring(8, 5.0).unwrap();
+        let s = Swarm::new(&p, &FloppySpec { h_x: -1.0, neighbours: None }, &RigidSpec::with_h_x(-1.0), Model::Floppy)
+            .unwrap();
+        let slots = p.points().to_vec();
+        // The ring 3 m east of its slots, every vehicle at v = (0, 2) with a = (0.5, 0) → |a·v| = 0.
+        let shifted: Vec<Point<2>> = slots.iter().map(|q| q + Point::<2>::new(0.0, 3.0)).collect();
+        let smp = |t: f64, a: Point<2>| Sample {
+            t,
+            pos: shifted.clone(),
+            vel: vec![Point::<2>::new(0.0, 2.0); 8],
+            acc: vec![a; 8],
+        };
+        let samples =
+            [smp(0.0, Point::<2>::new(0.5, 0.0)), smp(1.0, Point::<2>::new(0.0, 1.5)), smp(9.0, Point::<2>::zeros())];
+        let (st, series) = phase(&s, Model::Rigid, &slots, &samples, 0.0, 1.0);
+        assert_eq!((st.samples, series.len(), st.tangles), (2, 2, 0));
+        assert!((st.slot_rms - 3.0).abs() < 1e-12);
+        assert!((st.accel_mean - 1.0).abs() < 1e-12 && (st.accel_max - 1.5).abs() < 1e-12);
+        assert!((st.accel_sq_mean - (0.25 + 2.25) / 2.0).abs() < 1e-12);
+        assert!((st.power_mean - 1.5).abs() < 1e-12, "only the second sample's a is along v");
+        assert!(st.x_floppy_mean < 1e-12 && st.x_rigid_mean < 1e-12, "a translation is affine and rigid");
     }
 }
