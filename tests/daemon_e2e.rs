@@ -54,8 +54,8 @@ fn swarm_toml(mesh: &[u16]) -> String {
 }
 
 fn sim_toml(truth: &Path) -> String {
-    // spacing = 0: the simulator flies LOCAL_NED position setpoints relative to home but reports
-    // LOCAL_POSITION_NED relative to the spawn point; spawning everyone at home makes them agree.
+    // Vehicles spawn 5 m apart, each with its own home and local frame: the daemons place their
+    // local frames in the swarm frame from HOME_POSITION and the swarm origin.
     format!(
         "vehicles = {N}\nspacing = 0.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
          [autopilot.params]\nCOM_OF_LOSS_T = 1.0\n[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\

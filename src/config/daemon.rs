@@ -55,6 +55,19 @@ pub struct MeshConfig {
     /// subscriptions are taken (`stencil mode/status/swarm` use 255, as MAVProxy and QGC do).
     #[serde(default = "default_ground_ids")]
     pub ground_ids: Vec<u8>,
+    /// Several daemons on one host bind the same port (SO_REUSEADDR) and all hear the
+    /// multicast or broadcast frames sent to it: one send per report whatever the swarm size.
+    /// Only with multicast or broadcast `send_to` (unicast would reach just one of them).
+    #[serde(default)]
+    pub shared_port: bool,
+}
+
+/// A multicast or (directed or limited) broadcast IPv4 address.
+pub fn is_group(a: &SocketAddr) -> bool {
+    match a.ip() {
+        std::net::IpAddr::V4(ip) => ip.is_multicast() || ip.is_broadcast() || ip.octets()[3] == 255,
+        std::net::IpAddr::V6(ip) => ip.is_multicast(),
+    }
 }
 
 fn default_ground_ids() -> Vec<u8> {
@@ -74,6 +87,9 @@ impl MeshConfig {
         rate("mesh.stale_after_s", self.stale_after_s, 0.01, 60.0)?;
         if self.send_to.is_empty() {
             return Err(("mesh.send_to", "needs at least one address".into()));
+        }
+        if self.shared_port && !self.send_to.iter().all(is_group) {
+            return Err(("mesh.shared_port", "needs multicast or broadcast addresses in mesh.send_to".into()));
         }
         self.key().map(|_| ()).map_err(|m| ("mesh.key_hex", m))
     }
@@ -112,6 +128,22 @@ pub struct ControlConfig {
     /// of docs/results.md, the autopilot's own position hold at the slot.
     #[serde(default)]
     pub law: ControlLaw,
+    /// Non-affine velocity damping c, s⁻¹ (per unit mass), for Model A and Model B: the force
+    /// −c ∇χ(v) of the same stencil applied to the members' velocities (docs/physics.md, "The
+    /// daemon"). Not in the paper (0, the default, is its literal force); a real airframe's lag
+    /// needs it for any useful stiffness.
+    #[serde(default)]
+    pub damping: Damping,
+}
+
+/// `control.damping`, s⁻¹.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Damping {
+    #[serde(default)]
+    pub floppy: f64,
+    #[serde(default)]
+    pub rigid: f64,
 }
 
 /// The control law in formation flight.
@@ -139,6 +171,8 @@ impl ControlConfig {
         rate("control.rate_hz", self.rate_hz, 1.0, 500.0)?;
         rate("control.mass_kg", self.mass_kg, 1e-3, 1e3)?;
         rate("control.forming_tolerance_m", self.forming_tolerance_m, 0.01, 100.0)?;
+        rate("control.damping.floppy", self.damping.floppy, 0.0, 100.0)?;
+        rate("control.damping.rigid", self.damping.rigid, 0.0, 100.0)?;
         if !self.centre.iter().all(|c| c.is_finite()) {
             return Err(("control.centre", "must be finite".into()));
         }

@@ -271,6 +271,7 @@ mod tests {
             (("bind = \"127.0.0.1:15000\"", "bind = \"not an address\""), "bind"),
             (("mass_kg = 1.5", "mass_kg = 1.5\nmas_kg = 2"), "mas_kg"),
             (("mass_kg = 1.5", "mass_kg = 1.5\nlaw = \"hover\""), "law"),
+            (("mass_kg = 1.5", "mass_kg = 1.5\ndamping = { rigid = -1.0 }"), "control.damping.rigid"),
             (
                 ("link = \"udpin:0.0.0.0:14540\"", "link = \"udpin:0.0.0.0:14540\"\nunused_streams = [\"ATTITUD\"]"),
                 "fcu.unused_streams",

@@ -45,6 +45,7 @@ pub struct Settings {
     pub forming_tolerance: f64,
     pub ground_ids: Vec<u8>,
     pub law: ControlLaw,
+    pub damping: crate::config::daemon::Damping,
     /// Autopilot streams to turn off (message ids).
     pub unused_streams: Vec<u32>,
     /// UNIX time at the shell's `now` = 0 (for the stats file only).
@@ -74,6 +75,7 @@ impl Settings {
             forming_tolerance: control.forming_tolerance_m,
             ground_ids: mesh.ground_ids,
             law: control.law,
+            damping: control.damping,
             unused_streams: crate::config::daemon::message_ids(&fcu.unused_streams)?,
             unix_at_zero: 0.0,
         })
@@ -553,6 +555,7 @@ impl Daemon {
         }
         let cache = &mut self.caches[model as usize];
         let f = self.swarm.formation(model).force_on_partial(self.s.slot, &bots, self.swarm.ghosts(), cache);
+        let f = f.map(|f| f + self.damping_force(now, model, &bots, own.vel));
         let accel = match &f {
             Ok(f) => Some([f.x / self.s.mass, f.y / self.s.mass]),
             Err(why) => {
@@ -578,6 +581,26 @@ impl Daemon {
                 self.position_setpoint(h)
             }
         }
+    }
+
+    /// Non-affine velocity damping (`control.damping`, `formation::damping`) from the velocities
+    /// of the members present in `bots`; zero when it cannot be computed.
+    fn damping_force(&mut self, now: f64, model: Model, bots: &[Option<Point<2>>], own_vel: [f64; 3]) -> Point<2> {
+        let c = match model {
+            Model::Floppy => self.s.damping.floppy,
+            Model::Rigid => self.s.damping.rigid,
+        };
+        if c == 0.0 {
+            return Point::<2>::zeros();
+        }
+        let mut vel = self.peers.velocities_at(now);
+        vel[self.s.slot] = Some(Point::<2>::new(own_vel[0], own_vel[1]));
+        let vel: Vec<Option<Point<2>>> = bots.iter().zip(vel).map(|(b, v)| b.and(v)).collect();
+        let cache = &mut self.caches[model as usize];
+        self.swarm
+            .formation(model)
+            .damping_on_partial(self.s.slot, &vel, c, cache)
+            .unwrap_or_else(|_| Point::<2>::zeros())
     }
 
     fn target(&self, mask: u16, pos: [f64; 3], acc: [f64; 3]) -> Out {

@@ -56,7 +56,8 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
     let link_spec = opts.fcu_link.clone().unwrap_or(fcu_cfg.link.clone());
     let mut link = Link::open(&link_spec).await?;
     let bind = opts.mesh_bind.unwrap_or(mesh_cfg.bind);
-    let mesh = MeshSocket::bind(bind, &mesh_cfg.send_to).map_err(|source| DaemonError::Mesh { addr: bind, source })?;
+    let mesh = MeshSocket::bind(bind, &mesh_cfg.send_to, mesh_cfg.shared_port)
+        .map_err(|source| DaemonError::Mesh { addr: bind, source })?;
     let key = mesh_cfg.key().map_err(DaemonError::Settings)?;
     let mut codec = Codec::new(sysid, key);
     tracing::info!(sysid, slot = opts.slot, link = %link_spec, mesh = ?mesh.local_addr().ok(), "stencil daemon up");

@@ -4,8 +4,10 @@
 //! [`pattern`] (reference) → [`neighbourhood`] (Ω(i)) → [`projection`] (P, eq. S10) →
 //! [`force`] (χ, X, F; eqs. S9, S11), with [`ghosts`] supplying Model B's virtual stencil,
 //! [`reduced`] handling neighbours that are missing, [`swarm`] switching floppy ↔ rigid, and
-//! [`harmonic`] the spring controller of eq. S15 that the paper shows failing.
+//! [`harmonic`] the spring controller of eq. S15 that the paper shows failing, and [`damping`]
+//! the daemon's optional non-affine velocity damping.
 
+pub mod damping;
 pub mod error;
 pub mod force;
 pub mod ghosts;

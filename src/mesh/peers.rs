@@ -91,6 +91,11 @@ impl<const D: usize> Peers<D> {
             .collect()
     }
 
+    /// Every slot's last reported velocity; stale or unheard → None.
+    pub fn velocities_at(&self, now: f64) -> Vec<Option<Point<D>>> {
+        (0..self.latest.len()).map(|s| self.fresh(s, now).map(|r| r.velocity)).collect()
+    }
+
     /// Slots that have been heard but are now stale.
     pub fn stale(&self, now: f64) -> Vec<usize> {
         (0..self.latest.len()).filter(|&s| self.latest[s].is_some() && self.fresh(s, now).is_none()).collect()

@@ -16,8 +16,13 @@ pub struct MeshSocket {
 }
 
 impl MeshSocket {
-    pub fn bind(bind: SocketAddr, send_to: &[SocketAddr]) -> io::Result<Self> {
-        let sock = UdpSocket::bind(bind)?;
+    /// `shared`: SO_REUSEADDR, so that daemons on one host share the port of a multicast or
+    /// broadcast mesh (`mesh.shared_port`).
+    pub fn bind(bind: SocketAddr, send_to: &[SocketAddr], shared: bool) -> io::Result<Self> {
+        let s = socket2::Socket::new(socket2::Domain::for_address(bind), socket2::Type::DGRAM, None)?;
+        s.set_reuse_address(shared)?;
+        s.bind(&bind.into())?;
+        let sock: UdpSocket = s.into();
         sock.set_nonblocking(true)?;
         sock.set_broadcast(true)?;
         for a in send_to {
@@ -70,8 +75,8 @@ mod tests {
     #[test]
     fn datagrams_wait_in_the_buffer_until_drained() {
         let any: SocketAddr = "127.0.0.1:0".parse().unwrap();
-        let a = MeshSocket::bind(any, &[]).unwrap();
-        let b = MeshSocket::bind(any, &[a.local_addr().unwrap()]).unwrap();
+        let a = MeshSocket::bind(any, &[], false).unwrap();
+        let b = MeshSocket::bind(any, &[a.local_addr().unwrap()], false).unwrap();
         let mut buf = [0u8; 64];
         assert!(a.try_recv(&mut buf).is_none(), "nothing sent yet");
         for k in 0..5u8 {

@@ -49,6 +49,12 @@ pub struct Args {
     /// h_X of Model B (rigid), per unit mass, s⁻².
     #[arg(long, default_value_t = -0.1, allow_hyphen_values = true)]
     pub h_rigid: f64,
+    /// Non-affine velocity damping of Model A, s⁻¹ (`control.damping`; 0 = the paper's force).
+    #[arg(long, default_value_t = 0.0)]
+    pub damping_floppy: f64,
+    /// Non-affine velocity damping of Model B, s⁻¹.
+    #[arg(long, default_value_t = 0.0)]
+    pub damping_rigid: f64,
     /// Formation altitude, m.
     #[arg(long, default_value_t = 10.0)]
     pub altitude: f64,
@@ -63,6 +69,47 @@ pub struct Args {
     /// the same time windows, and write `comparison.json` (docs/results.md).
     #[arg(long)]
     pub compare: bool,
+    /// How the daemons' mesh is wired on this machine.
+    #[arg(long, value_enum, default_value = "fanout")]
+    pub mesh: MeshKind,
+}
+
+/// `--mesh`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MeshKind {
+    /// Each daemon on its own loopback port, sending to every peer (no set-up, no root).
+    Fanout,
+    /// One multicast group (239.255.42.1) on a shared port, as between hosts on a radio
+    /// network: one send per report. Needs an interface with multicast and a route for
+    /// 224.0.0.0/4 — e.g. run the demo inside `unshare -rn` with `lo` set up (docs/deploy.md).
+    Multicast,
+}
+
+/// Where the daemons bind and send.
+pub struct MeshPlan {
+    pub binds: Vec<std::net::SocketAddr>,
+    pub send_to: Vec<std::net::SocketAddr>,
+    pub shared: bool,
+}
+
+impl MeshPlan {
+    fn new(kind: MeshKind, n: usize) -> Result<Self> {
+        Ok(match kind {
+            MeshKind::Fanout => {
+                let a: Vec<std::net::SocketAddr> =
+                    reserve_ports(n)?.into_iter().map(|p| std::net::SocketAddr::from(([127, 0, 0, 1], p))).collect();
+                Self { binds: a.clone(), send_to: a, shared: false }
+            }
+            MeshKind::Multicast => {
+                let p = reserve_ports(1)?[0];
+                Self {
+                    binds: vec![std::net::SocketAddr::from(([0, 0, 0, 0], p)); n],
+                    send_to: vec![std::net::SocketAddr::from(([239, 255, 42, 1], p))],
+                    shared: true,
+                }
+            }
+        })
+    }
 }
 
 /// `--law`.
@@ -135,8 +182,8 @@ fn reserve_ports(n: usize) -> Result<Vec<u16>> {
 }
 
 /// The swarm file the daemons fly (a ring of `n` on loopback mesh ports).
-pub fn swarm_toml(a: &Args, law: Law, mesh_ports: &[u16], origin: (f64, f64, f64), centre: [f64; 2]) -> String {
-    let peers: Vec<String> = mesh_ports.iter().map(|p| format!("\"127.0.0.1:{p}\"")).collect();
+pub fn swarm_toml(a: &Args, law: Law, mesh: &MeshPlan, origin: (f64, f64, f64), centre: [f64; 2]) -> String {
+    let peers: Vec<String> = mesh.send_to.iter().map(|p| format!("\"{p}\"")).collect();
     format!(
         r#"# Written by `stencil-sim demo`.
 [swarm]
@@ -161,8 +208,9 @@ altitude = {alt}
 geofence_radius = 200.0
 
 [mesh]
-bind = "127.0.0.1:{p0}"
+bind = "{bind0}"
 send_to = [{peers}]
+shared_port = {shared}
 rate_hz = 20.0
 stale_after_s = 0.5
 
@@ -171,6 +219,7 @@ rate_hz = 50.0
 mass_kg = 1.0
 centre = [{c0}, {c1}]
 law = "{law}"
+damping = {{ floppy = {cf}, rigid = {cr} }}
 
 [fcu]
 link = "udpin:127.0.0.1:14540"
@@ -182,11 +231,14 @@ swarm_origin = {{ lat = {lat}, lon = {lon}, alt = {halt} }}
         hf = a.h_floppy,
         hr = a.h_rigid,
         alt = a.altitude,
-        p0 = mesh_ports[0],
+        bind0 = mesh.binds[0],
+        shared = mesh.shared,
         peers = peers.join(", "),
         c0 = centre[0],
         c1 = centre[1],
         law = law.toml(),
+        cf = a.damping_floppy,
+        cr = a.damping_rigid,
         lat = origin.0,
         lon = origin.1,
         halt = origin.2,
@@ -345,12 +397,9 @@ fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown
     std::fs::write(out.join("sim.toml"), toml::to_string(&cfg)?)?;
     let home = cfg.autopilot.home;
     let n = a.vehicles;
-    let mesh_ports = reserve_ports(n)?;
+    let mesh = MeshPlan::new(a.mesh, n)?;
     let swarm_path = out.join("swarm.toml");
-    std::fs::write(
-        &swarm_path,
-        swarm_toml(a, law, &mesh_ports, (home.lat, home.lon, home.alt), grid_centre(n, a.spacing)),
-    )?;
+    std::fs::write(&swarm_path, swarm_toml(a, law, &mesh, (home.lat, home.lon, home.alt), grid_centre(n, a.spacing)))?;
 
     println!("flying {n} vehicles with {law:?} ({:?}), output in {}", a.autopilot, out.display());
     let mut children = Children(Vec::new());
@@ -379,7 +428,7 @@ fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown
     for (i, p) in ports.iter().enumerate() {
         let c = Command::new(&stencil)
             .args(["daemon", "--slot", &i.to_string(), "--fcu-link", &format!("udpout:127.0.0.1:{p}")])
-            .args(["--mesh-bind", &format!("127.0.0.1:{}", mesh_ports[i]), "--duration", &budget.to_string()])
+            .args(["--mesh-bind", &mesh.binds[i].to_string(), "--duration", &budget.to_string()])
             .arg("--stats")
             .arg(out.join(format!("stats-{i}.json")))
             .arg("--config")
@@ -505,6 +554,7 @@ pub fn main(a: Args) -> Result<()> {
         "wind": f.cfg.wind,
         "radius_m": a.radius,
         "h_x": { "floppy": a.h_floppy, "rigid": a.h_rigid },
+        "damping": { "floppy": a.damping_floppy, "rigid": a.damping_rigid },
         "phases": { "floppy": floppy, "rigid": rigid },
         "x_mean": { "floppy": floppy.x_mean, "rigid": rigid.x_mean },
         "x_max": { "floppy": floppy.x_max, "rigid": rigid.x_max },
