@@ -44,8 +44,8 @@ fn swarm_toml(mesh: &[u16]) -> String {
     let peers: Vec<String> = mesh.iter().map(|p| format!("\"127.0.0.1:{p}\"")).collect();
     format!(
         "[swarm]\nmodel = \"floppy\"\n[pattern]\nshape = \"ring\"\nbots = {N}\nradius = {RADIUS}\n[floppy]\nh_x = -0.3\n\
-         [rigid]\nh_x = -0.1\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 6.0\ngeofence_radius = 200.0\n\
-         [mesh]\nbind = \"127.0.0.1:{}\"\nsend_to = [{}]\n[control]\nmass_kg = 1.0\n\
+         [rigid]\nh_x = -0.3\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 6.0\ngeofence_radius = 200.0\n\
+         [mesh]\nbind = \"127.0.0.1:{}\"\nsend_to = [{}]\n[control]\nmass_kg = 1.0\ndamping = {{ floppy = 0.5, rigid = 0.5 }}\n\
          [fcu]\nlink = \"udpin:127.0.0.1:14540\"\nheartbeat_timeout_s = 3.0\n\
          swarm_origin = {{ lat = 47.397742, lon = 8.545594, alt = 488.0 }}\n",
         mesh[0],
@@ -57,7 +57,7 @@ fn sim_toml(truth: &Path) -> String {
     // Vehicles spawn 5 m apart, each with its own home and local frame: the daemons place their
     // local frames in the swarm frame from HOME_POSITION and the swarm origin.
     format!(
-        "vehicles = {N}\nspacing = 0.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
+        "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
          [autopilot.params]\nCOM_OF_LOSS_T = 1.0\n[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
          [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"127.0.0.1\"\n\
          onboard_port = 0\nonboard_remote_port = 0\ngcs = false\n[truth]\npath = {:?}\nrate_hz = 10.0\n",
@@ -227,14 +227,18 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     // its non-affine part, which is zero, so what is left is the sensing floor — each χ_i sums
     // N_Ω = 4 squared position errors of σ = 0.02 m — with a factor 5 for control latency.
     // Model B also restores the radius the floppy flight let drift (an affine mode Model A does
-    // not resist); its bound is a fraction of what one tangle (two neighbours swapped) costs.
+    // not resist); once that transient is over, the same floor holds (with the non-affine
+    // velocity damping, `control.damping`; without it Model B rang for tens of seconds).
     let floppy_bound = 5.0 * 4.0 * SIGMA_POS * SIGMA_POS;
     let mut swapped = stencil::formation::Pattern::ring(N, RADIUS).unwrap().points().to_vec();
     swapped.swap(0, 1);
     let tangle_x = x_of(&swarm, Model::Rigid, &swapped);
-    let rigid_bound = tangle_x / 100.0;
+    let rigid_bound = floppy_bound;
+    assert!(rigid_bound < tangle_x / 1000.0, "the bound is far below one tangle ({tangle_x} m²)");
 
-    // Floppy flight, with strangers talking on the mesh.
+    // Floppy flight, with strangers talking on the mesh; judged after 3 s of settling: form-up
+    // hands over within `forming_tolerance_m` (0.5 m) of each slot, so the ring starts off-shape.
+    std::thread::sleep(Duration::from_secs(3));
     let t0 = rig.sim_time();
     std::thread::sleep(Duration::from_secs(4));
     let before: Vec<u64> = all.iter().map(|&i| rig.stats(i)["mesh_unknown_system"].as_u64().unwrap()).collect();

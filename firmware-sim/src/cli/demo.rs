@@ -44,16 +44,16 @@ pub struct Args {
     #[arg(long, default_value_t = 8.0)]
     pub radius: f64,
     /// h_X of Model A (floppy), per unit mass, s⁻².
-    #[arg(long, default_value_t = -0.15, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = -0.5, allow_hyphen_values = true)]
     pub h_floppy: f64,
     /// h_X of Model B (rigid), per unit mass, s⁻².
-    #[arg(long, default_value_t = -0.1, allow_hyphen_values = true)]
+    #[arg(long, default_value_t = -0.3, allow_hyphen_values = true)]
     pub h_rigid: f64,
     /// Non-affine velocity damping of Model A, s⁻¹ (`control.damping`; 0 = the paper's force).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.5)]
     pub damping_floppy: f64,
     /// Non-affine velocity damping of Model B, s⁻¹.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.5)]
     pub damping_rigid: f64,
     /// Formation altitude, m.
     #[arg(long, default_value_t = 10.0)]
@@ -397,9 +397,6 @@ fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown
     std::fs::write(out.join("sim.toml"), toml::to_string(&cfg)?)?;
     let home = cfg.autopilot.home;
     let n = a.vehicles;
-    let mesh = MeshPlan::new(a.mesh, n)?;
-    let swarm_path = out.join("swarm.toml");
-    std::fs::write(&swarm_path, swarm_toml(a, law, &mesh, (home.lat, home.lon, home.alt), grid_centre(n, a.spacing)))?;
 
     println!("flying {n} vehicles with {law:?} ({:?}), output in {}", a.autopilot, out.display());
     let mut children = Children(Vec::new());
@@ -424,6 +421,11 @@ fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown
     if ports.len() != n {
         bail!("the simulator reported {} endpoints for {n} vehicles", ports.len());
     }
+    // Mesh ports only now, while the simulator holds its own: a port reserved (and released)
+    // earlier could be handed to one of the simulator's sockets.
+    let mesh = MeshPlan::new(a.mesh, n)?;
+    let swarm_path = out.join("swarm.toml");
+    std::fs::write(&swarm_path, swarm_toml(a, law, &mesh, (home.lat, home.lon, home.alt), grid_centre(n, a.spacing)))?;
     let budget = 6.0 * a.duration + 300.0;
     for (i, p) in ports.iter().enumerate() {
         let c = Command::new(&stencil)
@@ -474,6 +476,11 @@ fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown
         .filter_map(|t| serde_json::from_str(&t).ok())
         .collect();
     Ok(Flown { t_floppy, t_switch, t_end, samples, stats, mode_line, unix_switch, landed, procs, cfg })
+}
+
+/// Start of the settled rigid window: 10 s after the switch, or half the rigid phase if shorter.
+fn settle_from(f: &Flown) -> f64 {
+    f.t_switch + (0.5 * (f.t_end - f.t_switch)).min(10.0)
 }
 
 /// The centre of the spawn grid (north, east), where the ring is flown.
@@ -532,6 +539,8 @@ pub fn main(a: Args) -> Result<()> {
     let (floppy, sf) = judge::phase(&swarm, Model::Floppy, &slot_pts, &f.samples, f.t_floppy, f.t_switch);
     // The first second after the command is the switch itself; judge rigid flight after it.
     let (rigid, sr) = judge::phase(&swarm, Model::Rigid, &slot_pts, &f.samples, f.t_switch + 1.0, f.t_end);
+    // And the rigid flight after the switch transient (the sheared floppy ring made round).
+    let (settled, _) = judge::phase(&swarm, Model::Rigid, &slot_pts, &f.samples, settle_from(&f), f.t_end);
     // From the moment `stencil mode` first sent the command (it listens 0.7 s before, to learn
     // the current sequence number) to the last daemon's switch, on the wall clock.
     let unix_switch = f.mode_line["sent_unix"].as_f64().unwrap_or(f.unix_switch);
@@ -555,7 +564,7 @@ pub fn main(a: Args) -> Result<()> {
         "radius_m": a.radius,
         "h_x": { "floppy": a.h_floppy, "rigid": a.h_rigid },
         "damping": { "floppy": a.damping_floppy, "rigid": a.damping_rigid },
-        "phases": { "floppy": floppy, "rigid": rigid },
+        "phases": { "floppy": floppy, "rigid": rigid, "rigid_settled": settled },
         "x_mean": { "floppy": floppy.x_mean, "rigid": rigid.x_mean },
         "x_max": { "floppy": floppy.x_max, "rigid": rigid.x_max },
         "tangles": floppy.tangles + rigid.tangles,
@@ -581,7 +590,7 @@ pub fn main(a: Args) -> Result<()> {
     let ok = floppy.tangles + rigid.tangles == 0 && switch_ok && f.landed;
     println!("\n================ stencil-sim demo: verdict ================");
     println!("vehicles {n}, law {:?}, wind {:.2} m/s r.m.s., judged from the simulator's ground truth", a.law, a.speed);
-    print_phases(&[("A", &floppy), ("B", &rigid)]);
+    print_phases(&[("A", &floppy), ("B", &rigid), ("B settled", &settled)]);
     println!("mode switch: all {n} rigid within {:?} s of `stencil mode rigid` (target ≤ 1 s)", mode_switch_s);
     println!(
         "setpoints clamped {} of {}, stale-neighbour events {}, landed: {}",
@@ -603,7 +612,7 @@ pub fn main(a: Args) -> Result<()> {
     println!("files: summary.json trajectories.svg ring.svg x_t.svg truth.jsonl daemon-*.log in {}", out.display());
     let mut ok_all = ok;
     if a.compare {
-        ok_all &= compare(&a, &out, &swarm, &slot_pts, &f, [&floppy, &rigid])?;
+        ok_all &= compare(&a, &out, &swarm, &slot_pts, &f, [&floppy, &rigid, &settled])?;
     }
     println!("VERDICT: {}", if ok_all { "PASS — the ring held in both modes" } else { "FAIL — see above" });
     if !ok_all {
@@ -614,11 +623,11 @@ pub fn main(a: Args) -> Result<()> {
 
 fn print_phases(rows: &[(&str, &judge::PhaseStats)]) {
     println!(
-        "phase    model   samples   X mean (m²)   X max (m²)  tangles  |a| mean  |a| max (m/s²)  |a·v| (W/kg)  slot r.m.s. (m)"
+        "phase            model   samples   X mean (m²)   X max (m²)  tangles  |a| mean  |a| max (m/s²)  |a·v| (W/kg)  slot r.m.s. (m)"
     );
     for (name, p) in rows {
         println!(
-            "{:<8} {:<7} {:>7}   {:>11.5}   {:>10.5}  {:>7}  {:>8.3}  {:>7.3}         {:>8.3}      {:>8.2}",
+            "{:<16} {:<7} {:>7}   {:>11.5}   {:>10.5}  {:>7}  {:>8.3}  {:>7.3}         {:>8.3}      {:>8.2}",
             name, p.model, p.samples, p.x_mean, p.x_max, p.tangles, p.accel_mean, p.accel_max, p.power_mean, p.slot_rms
         );
     }
@@ -632,7 +641,7 @@ fn compare(
     swarm: &stencil::formation::Swarm<2>,
     slot_pts: &[stencil::formation::Point<2>],
     f: &Flown,
-    stencil_phases: [&judge::PhaseStats; 2],
+    stencil_phases: [&judge::PhaseStats; 3],
 ) -> Result<bool> {
     println!("\n---- the same swarm in the same wind with per-drone position hold");
     let h = fly_swarm(a, Law::PositionHold, &out.join("position-hold"), Some(f.t_end))?;
@@ -640,11 +649,12 @@ fn compare(
     let w0 = f.t_floppy.max(hold_formation);
     let (hf, _) = judge::phase(swarm, Model::Floppy, slot_pts, &h.samples, w0, f.t_switch);
     let (hr, _) = judge::phase(swarm, Model::Rigid, slot_pts, &h.samples, f.t_switch + 1.0, f.t_end);
+    let (hs, _) = judge::phase(swarm, Model::Rigid, slot_pts, &h.samples, settle_from(f), f.t_end);
     let cmp = serde_json::json!({
         "note": "Both flights judged from the simulator's ground truth over the same simulator-time windows (the same wind). X of both models, r.m.s. distance from the fixed slots, and the horizontal thrust effort.",
-        "windows": { "floppy": [w0, f.t_switch], "rigid": [f.t_switch + 1.0, f.t_end] },
-        "stencil": { "floppy": stencil_phases[0], "rigid": stencil_phases[1] },
-        "position_hold": { "floppy_window": hf, "rigid_window": hr },
+        "windows": { "floppy": [w0, f.t_switch], "rigid": [f.t_switch + 1.0, f.t_end], "rigid_settled": [settle_from(f), f.t_end] },
+        "stencil": { "floppy": stencil_phases[0], "rigid": stencil_phases[1], "rigid_settled": stencil_phases[2] },
+        "position_hold": { "floppy_window": hf, "rigid_window": hr, "rigid_settled_window": hs },
         "position_hold_processes": h.procs,
         "position_hold_landed": h.landed,
     });
@@ -657,7 +667,14 @@ fn compare(
         f.t_end
     );
     println!("X columns are X of the model in the row's label (A: Model A's measure, B: Model B's).");
-    print_phases(&[("Stencil", stencil_phases[0]), ("hold", &hf), ("Stencil", stencil_phases[1]), ("hold", &hr)]);
+    print_phases(&[
+        ("Stencil", stencil_phases[0]),
+        ("hold", &hf),
+        ("Stencil", stencil_phases[1]),
+        ("hold", &hr),
+        ("Stencil settled", stencil_phases[2]),
+        ("hold", &hs),
+    ]);
     println!("written: {}", out.join("comparison.json").display());
     Ok(hf.tangles + hr.tangles == 0 && h.landed)
 }
