@@ -1,7 +1,8 @@
 //! Per-tick compute of one daemon flying its slot of a 16-drone ring (Model A and Model B):
 //! `Daemon::control` with a full peer table (extrapolation, Model B ghost fit, force, clamp,
 //! setpoint message), and the sense-to-setpoint path (a LOCAL_POSITION_NED in, then the tick).
-//! The daemon is driven into formation flight through its real message handlers.
+//! The daemon is driven into formation flight through its real message handlers; the demo's
+//! gains and non-affine velocity damping (so each tick evaluates the stencil twice).
 
 use std::net::SocketAddr;
 
@@ -19,9 +20,10 @@ const N: usize = 16;
 
 fn file(model: &str) -> SwarmFile {
     let text = format!(
-        "[swarm]\nmodel = \"{model}\"\n[pattern]\nshape = \"ring\"\nbots = {N}\nradius = 8.0\n[floppy]\nh_x = -0.3\n\
-         [rigid]\nh_x = -0.1\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 10.0\ngeofence_radius = 200.0\n\
+        "[swarm]\nmodel = \"{model}\"\n[pattern]\nshape = \"ring\"\nbots = {N}\nradius = 8.0\n[floppy]\nh_x = -0.5\n\
+         [rigid]\nh_x = -0.3\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 10.0\ngeofence_radius = 200.0\n\
          [mesh]\nbind = \"127.0.0.1:15000\"\nsend_to = [\"127.0.0.1:15001\"]\n[control]\nmass_kg = 1.0\n\
+         damping = {{ floppy = 0.5, rigid = 0.5 }}\n\
          [fcu]\nlink = \"udpin:127.0.0.1:14540\"\n"
     );
     SwarmFile::parse(&text, std::path::Path::new("bench.toml")).unwrap()
