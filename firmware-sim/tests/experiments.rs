@@ -82,6 +82,78 @@ fn saturation_fit_recovers_a_two_thirds_law() {
 }
 
 #[test]
+fn table_si_rows_are_as_printed() {
+    let t = experiments::modes::table_si();
+    let a: Vec<_> = t.iter().filter(|r| r.model == Model::Floppy).collect();
+    let b: Vec<_> = t.iter().filter(|r| r.model == Model::Rigid).collect();
+    assert_eq!((a.len(), b.len()), (8, 7));
+    let row = |r: &experiments::modes::Row| (r.v0, -r.h_x, r.gamma, r.c, r.box_size, r.radius, r.n_bots);
+    assert_eq!(row(a[1]), (0.6, 600.0, 1.0, 0.5, 20.0, 1.0, 32));
+    assert_eq!(row(a[4]), (0.2, 600.0, 5.0, 0.5, 20.0, 1.0, 32));
+    assert_eq!(row(a[7]), (0.2, 800.0, 1.0, 1.0, 40.0, 2.0, 128));
+    assert_eq!(row(b[2]), (1.0, 1.0, 5.0, 1.0, 20.0, 1.0, 32));
+    assert_eq!(row(b[3]), (1.0, 3.0, 2.0, 0.5, 20.0, 1.0, 32));
+    assert_eq!(row(b[6]), (1.0, 1.0, 1.0, 1.0, 40.0, 2.0, 128));
+    assert_eq!((a[0].label.as_str(), b[6].label.as_str()), ("A1", "B7"));
+}
+
+#[test]
+fn modes_fly_each_distinct_row_once_and_summarise_per_model() {
+    let t = experiments::modes::table_si();
+    let cfg = experiments::modes::Config {
+        common: tiny(2, 300),
+        // S4 at γ = 1 is Table SI's B2: flown once, reported twice.
+        rows: vec![experiments::modes::s4_row(1.0), t[0].clone(), t[9].clone()],
+        modes: vec![2, 10, 40],
+    };
+    assert_eq!(cfg.runs(), 2 * 3 * 2);
+    let meter = Meter::default();
+    let s = experiments::modes::run(&cfg, &Context::silent(&meter)).unwrap();
+    assert_eq!(meter.total(), 2 * 2 * 301 * 32 * (2 + 10 + 40));
+    assert_eq!((s.curves.len(), s.table_si.len(), s.models.len()), (1, 2, 2));
+    assert_eq!(s.curves[0].points, s.table_si[1].points);
+    assert_eq!(s.table_si[0].row.label, "A1");
+    for c in s.curves.iter().chain(&s.table_si) {
+        assert_eq!(c.points.len(), 3);
+        assert!(c.points.iter().all(|p| p.1 > 0.0 && p.2 >= 0.0), "{:?}", c.points);
+        assert_eq!(c.delta_x.len(), 3);
+    }
+    assert_eq!((s.models[0].model, s.models[0].rows), (Model::Floppy, 1));
+    assert_eq!(s.models[1].exponent, s.table_si[1].exponent);
+    assert_eq!(s.exponent, (s.table_si[0].exponent + s.table_si[1].exponent) / 2.0);
+    let dir = std::env::temp_dir().join(format!("stencil-sim-modes-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let files = experiments::modes::plot(&s, &dir).unwrap();
+    assert_eq!(files.len(), 4, "{files:?}");
+    assert!(files.iter().all(|f| std::fs::metadata(f).map(|m| m.len() > 1000).unwrap_or(false)));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn mode_sums_the_variance_saturates_as_two_thirds_and_the_neighbour_difference_later() {
+    use experiments::modes::{bessel_j0, fit_saturation, mode_sums};
+    assert!((bessel_j0(0.0) - 1.0).abs() < 1e-12);
+    assert!(bessel_j0(2.404825557695773).abs() < 1e-9);
+    assert!((bessel_j0(10.0) + 0.2459357644513483).abs() < 1e-9);
+    assert!((bessel_j0(60.0) + 0.091471804089).abs() < 1e-9);
+    let n = [2usize, 5, 10, 20, 50, 100, 200, 500];
+    let a = 2.0 * (std::f64::consts::PI / 32.0).sin();
+    let sums: Vec<(f64, f64)> = n.iter().map(|&m| mode_sums(0.5, 20.0, m, a)).collect();
+    let nf: Vec<f64> = n.iter().map(|&m| m as f64).collect();
+    let (_, _, pv) = fit_saturation(&nf, &sums.iter().map(|s| s.0).collect::<Vec<_>>());
+    assert!((pv + 2.0 / 3.0).abs() < 0.05, "variance exponent {pv}");
+    assert!(sums.windows(2).all(|w| w[1].0 > w[0].0 && w[1].1 > w[0].1));
+    assert!(sums.iter().all(|s| s.1 > 0.0 && s.1 < 2.0 * s.0));
+    // Against the n → ∞ limits: Σ E Δk is S17's V*², δ ∝ n^(−2/3); across a neighbour spacing
+    // (k_c a = 31 at n = 500) the small scales are still being added, so δ falls more slowly.
+    let m = experiments::modes::row_mode_sums(&experiments::modes::s4_row(1.0), &n);
+    assert!((m.spacing - a).abs() < 1e-12 && (m.kc_spacing_max - 30.79).abs() < 0.01);
+    assert!((m.variance_delta_slope + 2.0 / 3.0).abs() < 0.05, "{m:?}");
+    assert!(m.neighbour_delta_slope > m.variance_delta_slope + 0.15, "{m:?}");
+    assert!(m.neighbour_saturation > 0.8 && m.neighbour_saturation < 0.95, "{m:?}");
+}
+
+#[test]
 fn snapshots_picture_three_times_per_model_and_write_figures() {
     let mut cfg = experiments::snapshots::Config::sized(tiny(1, 100));
     cfg.panels.iter_mut().for_each(|p| p.grid = 12);

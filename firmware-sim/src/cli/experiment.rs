@@ -225,6 +225,10 @@ pub fn main(a: Args) -> anyhow::Result<()> {
                 // Fig. 4b: R_s = π/5 in the 2π-periodic DNS box, N = 128.
                 c.radius = std::f64::consts::PI / 5.0;
                 c.box_size = std::f64::consts::TAU;
+                // The optimum sat at the grid's smallest |h_X| = 1 here: extend the grid below it.
+                if !a.quick {
+                    c.abs_h_x = vec![0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0];
+                }
             }
             apply(&mut c.common, &a);
             match a.wind {

@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 
 use super::fft2::{wavenumber, Fft2, Fft2Scratch};
-use super::forcing::{add_forcing, add_noise};
+use super::forcing::{add_forcing, add_noise, reseed_empty_shell};
 use super::params::{DnsParams, ForcingNorm, ParamsError};
 
 /// Precomputed wavenumber tables (immutable during a run).
@@ -116,6 +116,8 @@ pub struct Dns {
     work: Work,
     stages: Stages,
     factors: Option<Factors>,
+    /// Steps at whose start the literal forcing's shell was empty and was re-seeded.
+    shell_reseeds: u64,
 }
 
 /// Result of one right-hand-side evaluation.
@@ -202,6 +204,7 @@ impl Dns {
             },
             stages: Stages { a: zc.clone(), b: zc.clone(), c: zc.clone(), d: zc.clone(), y: zc },
             factors: None,
+            shell_reseeds: 0,
         })
     }
 
@@ -295,6 +298,31 @@ impl Dns {
     }
 
     /// Σ over the full forcing shell of |Γ̂_k|².
+    /// Steps at whose start the forcing shell was below the literal forcing's floor and was
+    /// re-seeded with random phases (see `forcing::shell_norm`; 0 in a forced, spun-up flow).
+    pub fn shell_reseeds(&self) -> u64 {
+        self.shell_reseeds
+    }
+
+    /// Σ_shell |Γ̂_k|² (full plane), the literal forcing's normaliser.
+    pub fn shell_enstrophy(&self) -> f64 {
+        self.shell_sum()
+    }
+
+    /// The guard of the literal forcing: re-seeds an empty shell before a step.
+    fn guard_shell(&mut self) {
+        if reseed_empty_shell(&self.ops, &self.params, &mut self.omega, self.steps) {
+            self.shell_reseeds += 1;
+            if self.shell_reseeds == 1 {
+                tracing::warn!(
+                    step = self.steps,
+                    time = self.time,
+                    "DNS forcing shell empty: re-seeded with random phases"
+                );
+            }
+        }
+    }
+
     fn shell_sum(&self) -> f64 {
         self.ops.shell.iter().map(|&(i, w, _)| w * self.omega[i].norm_sqr()).sum()
     }
@@ -312,6 +340,7 @@ impl Dns {
 
     /// Advances one step no longer than `h_limit` (and the CFL / ladder step). Returns the step taken.
     pub fn step_at_most(&mut self, h_limit: f64) -> f64 {
+        self.guard_shell();
         let Self { fft, ops, work, stages, omega, params, .. } = self;
         let info = rhs(fft, ops, params, omega, &mut stages.a, work);
         let dx = 2.0 * std::f64::consts::PI / ops.n as f64;
@@ -333,6 +362,7 @@ impl Dns {
 
     /// Advances one step of exactly `h` (no CFL check; for tests and benchmarks).
     pub fn step_fixed(&mut self, h: f64) {
+        self.guard_shell();
         let Self { fft, ops, work, stages, omega, params, .. } = self;
         rhs(fft, ops, params, omega, &mut stages.a, work);
         if self.factors.as_ref().map(|f| f.h) != Some(h) {
