@@ -82,6 +82,22 @@ fn saturation_fit_recovers_a_two_thirds_law() {
 }
 
 #[test]
+fn structure_chord_bins_flag_the_bins_without_a_reference_chord() {
+    let cfg = experiments::structure::Config::paper();
+    let keep = cfg.chord_bins();
+    let e = cfg.edges();
+    assert_eq!(keep.len(), cfg.bins);
+    // R_s = 2, N = 128: chords 0.098 (bin 0), 0.196 (bin 2, just below the edge 0.2001); bin 1
+    // [0.116, 0.152) and bin 3 [0.2001, 0.263) hold none; every larger bin holds some.
+    assert!(e[2] < 0.19630 && 0.19630 < e[3] && e[3] < 0.2002, "{e:?}");
+    assert_eq!(keep.iter().filter(|k| !**k).count(), 2);
+    assert!(!keep[1] && !keep[3] && keep[0] && keep[2] && keep[4..].iter().all(|k| *k));
+    // Scale-free: the DNS geometry (R_s = π/5) has the same bins.
+    let dns = experiments::structure::Config { radius: std::f64::consts::PI / 5.0, ..cfg };
+    assert_eq!(dns.chord_bins(), keep);
+}
+
+#[test]
 fn table_si_rows_are_as_printed() {
     let t = experiments::modes::table_si();
     let a: Vec<_> = t.iter().filter(|r| r.model == Model::Floppy).collect();

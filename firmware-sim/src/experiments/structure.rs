@@ -73,6 +73,17 @@ impl Config {
         let hi = 2.0 * self.radius * 1.001;
         (0..=self.bins).map(|i| lo * (hi / lo).powf(i as f64 / self.bins as f64)).collect()
     }
+
+    /// Whether each bin holds a chord 2R_s sin(πm/N) of the reference ring. A bin with none
+    /// (e.g. one starting just above a chord) collects only pairs deformed away from their
+    /// reference distance, whose force differences are much larger than the rest.
+    pub fn chord_bins(&self) -> Vec<bool> {
+        let e = self.edges();
+        let chords: Vec<f64> = (1..=self.n_bots / 2)
+            .map(|m| 2.0 * self.radius * (std::f64::consts::PI * m as f64 / self.n_bots as f64).sin())
+            .collect();
+        (0..self.bins).map(|i| chords.iter().any(|&c| c >= e[i] && c < e[i + 1])).collect()
+    }
 }
 
 /// A binned structure function: (r, S(r)) at bins with samples.
@@ -87,6 +98,9 @@ pub struct Cell {
     pub error: f64,
     /// Log-log slope of S_F(r).
     pub slope: f64,
+    /// ℰ and slope over the bins holding a reference chord only ([`Config::chord_bins`]).
+    pub error_chords: f64,
+    pub slope_chords: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -95,6 +109,10 @@ pub struct Best {
     pub best_abs_hx: f64,
     pub error: f64,
     pub slope_forces: f64,
+    /// The same choice by ℰ over the chord bins.
+    pub best_abs_hx_chords: f64,
+    pub error_chords: f64,
+    pub slope_chords: f64,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -105,6 +123,10 @@ pub struct Summary {
     pub slope_eulerian: f64,
     /// ℰ of the Eulerian S(r) itself (how close the flow is to the 2/3 law on these bins).
     pub error_eulerian: f64,
+    /// Centres of the bins without a reference chord (left out of `*_chords`).
+    pub chordless_bins: Vec<f64>,
+    pub slope_eulerian_chords: f64,
+    pub error_eulerian_chords: f64,
     pub cells: Vec<Cell>,
     pub best: Vec<Best>,
     /// Slope of S_F at the overall best (γ, |h_X|).
@@ -122,6 +144,11 @@ pub fn two_thirds_error(p: &Profile) -> f64 {
 fn loglog_slope(p: &Profile) -> f64 {
     let (x, y): (Vec<f64>, Vec<f64>) = p.iter().filter(|q| q.1 > 0.0).map(|(r, s)| (r.ln(), s.ln())).unzip();
     fit_line(&x, &y).slope
+}
+
+/// The profile's points in bins marked true (profiles list only bins with samples).
+fn select(p: &Profile, edges: &[f64], keep: &[bool]) -> Profile {
+    p.iter().filter(|(r, _)| bin_of(edges, *r).is_some_and(|k| keep[k])).copied().collect()
 }
 
 fn bin_of(edges: &[f64], d: f64) -> Option<usize> {
@@ -238,24 +265,41 @@ pub fn run_with(
     let mut eul = Sums::new(b);
     res.iter().for_each(|r| eul.add(&r.3));
     let eulerian = eul.profile(&edges);
+    let chords = cfg.chord_bins();
+    let eulerian_chords = select(&eulerian, &edges, &chords);
     let mut cells = Vec::new();
     for (g, &gamma) in cfg.gammas.iter().enumerate() {
         for (h, &abs_h_x) in cfg.abs_h_x.iter().enumerate() {
             let mut sf = Sums::new(b);
             res.iter().filter(|r| r.0 == g && r.1 == h).for_each(|r| sf.add(&r.2));
             let forces = sf.profile(&edges);
-            cells.push(Cell { gamma, abs_h_x, error: two_thirds_error(&forces), slope: loglog_slope(&forces), forces });
+            let kept = select(&forces, &edges, &chords);
+            cells.push(Cell {
+                gamma,
+                abs_h_x,
+                error: two_thirds_error(&forces),
+                slope: loglog_slope(&forces),
+                error_chords: two_thirds_error(&kept),
+                slope_chords: loglog_slope(&kept),
+                forces,
+            });
         }
     }
     let best: Vec<Best> = cfg
         .gammas
         .iter()
         .filter_map(|&gamma| {
-            cells.iter().filter(|c| c.gamma == gamma).min_by(|a, b| a.error.total_cmp(&b.error)).map(|c| Best {
+            let of = || cells.iter().filter(|c| c.gamma == gamma);
+            let a = of().min_by(|a, b| a.error.total_cmp(&b.error))?;
+            let b = of().min_by(|a, b| a.error_chords.total_cmp(&b.error_chords))?;
+            Some(Best {
                 gamma,
-                best_abs_hx: c.abs_h_x,
-                error: c.error,
-                slope_forces: c.slope,
+                best_abs_hx: a.abs_h_x,
+                error: a.error,
+                slope_forces: a.slope,
+                best_abs_hx_chords: b.abs_h_x,
+                error_chords: b.error_chords,
+                slope_chords: b.slope_chords,
             })
         })
         .collect();
@@ -265,6 +309,9 @@ pub fn run_with(
         wind: wind_name.into(),
         slope_eulerian: loglog_slope(&eulerian),
         error_eulerian: two_thirds_error(&eulerian),
+        chordless_bins: (0..b).filter(|&i| !chords[i]).map(|i| (edges[i] * edges[i + 1]).sqrt()).collect(),
+        slope_eulerian_chords: loglog_slope(&eulerian_chords),
+        error_eulerian_chords: two_thirds_error(&eulerian_chords),
         eulerian,
         slope_forces: overall.as_ref().map_or(f64::NAN, |b| b.slope_forces),
         best_abs_hx: overall.as_ref().map_or(f64::NAN, |b| b.best_abs_hx),
