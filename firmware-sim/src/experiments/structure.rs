@@ -47,7 +47,7 @@ impl Config {
             box_size: 40.0,
             v0: 1.0,
             gammas: vec![1.0, 5.0],
-            abs_h_x: vec![1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0],
+            abs_h_x: vec![1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0],
             bins: 14,
             sample_every: 50,
             eulerian_points: 32,
