@@ -71,6 +71,13 @@ fn structure_functions_vanish_in_a_uniform_wind_via_the_factory_hook() {
     // In the synthetic flow both are positive.
     let s = experiments::structure::run(&cfg, &Context::silent(&Meter::default())).unwrap();
     assert!(s.eulerian.iter().all(|p| p.1 > 0.0) && s.cells[0].forces.iter().all(|p| p.1 > 0.0));
+    // The chord-bin statistics leave out exactly the two chord-free bins (when they hold samples).
+    assert_eq!(s.chordless_bins.len(), 2);
+    let c = &s.cells[0];
+    assert!(c.error_chords.is_finite() && c.error_chords >= 0.0 && c.slope_chords.is_finite());
+    let kept = c.forces.iter().filter(|p| s.chordless_bins.iter().all(|b| (b - p.0).abs() > 1e-9)).count();
+    assert!(kept >= 10 && kept <= c.forces.len(), "{kept} of {}", c.forces.len());
+    assert_eq!(s.best[0].best_abs_hx_chords, 5.0);
 }
 
 #[test]
