@@ -199,10 +199,20 @@ pub struct FcuConfig {
     /// dialect; empty keeps the autopilot's defaults (e.g. when other software shares the link).
     #[serde(default = "default_unused_streams")]
     pub unused_streams: Vec<String>,
+    /// Rate asked for the readiness streams the daemon reads (SYS_STATUS, GPS_RAW_INT,
+    /// EKF_STATUS_REPORT), Hz; 0 leaves the autopilot's rates alone.
+    #[serde(default = "default_readiness_rate")]
+    pub readiness_rate_hz: f64,
 }
 
 fn default_unused_streams() -> Vec<String> {
-    ["ATTITUDE", "ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "ALTITUDE", "VFR_HUD"].map(String::from).to_vec()
+    ["ATTITUDE", "ATTITUDE_QUATERNION", "GLOBAL_POSITION_INT", "ALTITUDE", "VFR_HUD", "EXTENDED_SYS_STATE"]
+        .map(String::from)
+        .to_vec()
+}
+
+fn default_readiness_rate() -> f64 {
+    2.0
 }
 
 /// Message ids of `names` (ardupilotmega dialect); the first unknown name is the error.
@@ -237,6 +247,9 @@ impl FcuConfig {
             ["udpin:", "udpout:", "udpbcast:", "tcpin:", "tcpout:", "serial:"].iter().any(|p| self.link.starts_with(p));
         if !ok {
             return Err(("fcu.link", format!("{:?} is not udpin:/udpout:/tcpout:/serial: address", self.link)));
+        }
+        if !(self.readiness_rate_hz == 0.0 || (0.2..=50.0).contains(&self.readiness_rate_hz)) {
+            return Err(("fcu.readiness_rate_hz", format!("must be 0 or 0.2 … 50, got {}", self.readiness_rate_hz)));
         }
         let ids = message_ids(&self.unused_streams).map_err(|e| ("fcu.unused_streams", e))?;
         // The daemon's own inputs cannot be turned off.

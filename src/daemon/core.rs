@@ -48,6 +48,8 @@ pub struct Settings {
     pub damping: crate::config::daemon::Damping,
     /// Autopilot streams to turn off (message ids).
     pub unused_streams: Vec<u32>,
+    /// Rate of SYS_STATUS, GPS_RAW_INT, EKF_STATUS_REPORT, Hz (0: not asked).
+    pub readiness_rate: f64,
     /// UNIX time at the shell's `now` = 0 (for the stats file only).
     pub unix_at_zero: f64,
 }
@@ -77,6 +79,7 @@ impl Settings {
             law: control.law,
             damping: control.damping,
             unused_streams: crate::config::daemon::message_ids(&fcu.unused_streams)?,
+            readiness_rate: fcu.readiness_rate_hz,
             unix_at_zero: 0.0,
         })
     }
@@ -292,7 +295,10 @@ impl Daemon {
         let interval_us = 1e6 / self.s.control_rate;
         if !self.fcu.streams_set {
             let set = |id: u32, us: f64| [id as f32, us as f32, 0.0, 0.0, 0.0, 0.0, 0.0];
+            // SYS_STATUS (PX4 health), GPS_RAW_INT + EKF_STATUS_REPORT (ArduPilot readiness).
+            let readiness: &[u32] = if self.s.readiness_rate > 0.0 { &[1, 24, 193] } else { &[] };
             let batch: Vec<[f32; 7]> = std::iter::once(set(32, interval_us))
+                .chain(readiness.iter().map(|&id| set(id, 1e6 / self.s.readiness_rate)))
                 .chain(self.s.unused_streams.iter().map(|&id| set(id, -1.0)))
                 .collect();
             self.fcu.stream_batch = batch.len();

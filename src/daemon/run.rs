@@ -70,11 +70,16 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
         i
     };
     // Control runs when the own position arrives (the autopilot streams it at the control
-    // rate), so a setpoint is never older than the measurement it uses; the timer only keeps
-    // the setpoint stream alive when positions stop (PX4 leaves OFFBOARD below 2 Hz).
+    // rate), so a setpoint is never older than the measurement it uses; the watchdog only keeps
+    // the setpoint stream alive when positions stop.
     let period = 1.0 / control_rate;
-    let (mut control, mut publish, mut status, mut stats_tick) =
-        (tick(control_rate / 1.5), tick(mesh_cfg.rate_hz), tick(2.0), tick(1.0));
+    // The watchdog runs at 5 Hz and is never reset: tokio wakes for a reset timer's old
+    // deadline anyway, which at 50 resets a second doubled the daemon's wake-ups.
+    let (mut watchdog, mut status, mut stats_tick) = (tick(5.0), tick(2.0), tick(1.0));
+    // The mesh report goes out on the position that just arrived, every 1/rate (to within a
+    // control period): no timer of its own, no extra wake-up.
+    let publish_every = 1.0 / mesh_cfg.rate_hz - 0.5 * period;
+    let mut last_publish = f64::NEG_INFINITY;
     let mut last_control = f64::NEG_INFINITY;
     let mut latency = Latency::default();
     let mut last_drain = 0.0;
@@ -90,32 +95,40 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
             frames = link.recv() => {
                 let read = Instant::now();
                 let t = now();
-                let mut o: Vec<Out> = frames.iter().flat_map(|(h, m)| daemon.on_fcu(t, h, m)).collect();
+                let handled: Vec<Out> = frames.iter().flat_map(|(h, m)| daemon.on_fcu(t, h, m)).collect();
                 let position = frames.iter().any(|(_, m)| matches!(m, MavMessage::LOCAL_POSITION_NED(_)));
                 // At most one tick per half period, if positions come faster than asked.
                 if position && t - last_control >= 0.5 * period {
                     last_control = t;
-                    o.extend(drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, t));
-                    let c = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
-                    if !c.is_empty() {
+                    let drained = drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, t);
+                    // The setpoint goes out first; the latency is taken when it has been written.
+                    let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
+                    if !o.is_empty() {
                         sensed = Some(read);
                     }
-                    o.extend(c);
-                    control.reset();
+                    o.extend(handled);
+                    o.extend(drained);
+                    if t - last_publish >= publish_every {
+                        last_publish = t;
+                        o.extend(daemon.publish(t));
+                    }
+                    o
+                } else {
+                    handled
                 }
-                o
             }
-            _ = control.tick() => {
-                last_control = now();
-                let mut o = drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, last_control);
-                o.extend(timed_control(&mut daemon, last_control, &mut tick_sum, &mut ticks));
-                o
-            }
-            _ = publish.tick() => {
+            _ = watchdog.tick() => {
+                // No position for 1.5 periods: tick anyway (the daemon holds or stops streaming;
+                // PX4 leaves OFFBOARD below 2 Hz of setpoints).
                 let t = now();
-                let mut o = drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, t);
-                o.extend(daemon.publish(t));
-                o
+                if t - last_control < 1.5 * period {
+                    Vec::new()
+                } else {
+                    last_control = t;
+                    let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
+                    o.extend(drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, t));
+                    o
+                }
             }
             _ = status.tick() => daemon.status(now()),
             _ = stats_tick.tick() => {
@@ -138,6 +151,9 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
                     if mavlink::write_v2_msg(&mut frame, h, &m).is_ok() {
                         link.send(&frame).await;
                     }
+                    if let Some(read) = sensed.take() {
+                        latency.record(read.elapsed().as_secs_f64() * 1e6);
+                    }
                 }
                 Out::Mesh(m) => mesh.fan_out(&codec.encode(&m)),
                 Out::Reply(to, m) => mesh.send_to(&codec.encode(&m), to),
@@ -148,9 +164,6 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
                     }
                 }
             }
-        }
-        if let Some(read) = sensed {
-            latency.record(read.elapsed().as_secs_f64() * 1e6);
         }
     }
     daemon.stats.sense_to_setpoint = latency.summary();

@@ -322,6 +322,8 @@ struct ProcReport {
     /// Percent of one core per daemon over that time: mean and max.
     daemon_cpu_percent_mean: f64,
     daemon_cpu_percent_max: f64,
+    /// Each daemon's, in slot order.
+    daemon_cpu_percent: Vec<f64>,
     /// Resident memory per daemon at the end (VmRSS), MiB: mean and max.
     daemon_rss_mib_mean: f64,
     daemon_rss_mib_max: f64,
@@ -351,6 +353,7 @@ fn proc_report(children: &Children, cpu0: &[Option<f64>], wall_s: f64, sim_s: f6
         wall_s,
         daemon_cpu_percent_mean: mean(daemons),
         daemon_cpu_percent_max: max(daemons),
+        daemon_cpu_percent: daemons.to_vec(),
         daemon_rss_mib_mean: mean(&rss),
         daemon_rss_mib_max: max(&rss),
         sim_cpu_percent: pct[0],
