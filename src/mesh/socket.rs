@@ -21,6 +21,10 @@ impl MeshSocket {
     pub fn bind(bind: SocketAddr, send_to: &[SocketAddr], shared: bool) -> io::Result<Self> {
         let s = socket2::Socket::new(socket2::Domain::for_address(bind), socket2::Type::DGRAM, None)?;
         s.set_reuse_address(shared)?;
+        // The socket is drained at the control rate: its buffer must hold a drain interval of a
+        // large swarm's reports with margin for a scheduling stall (64 drones: 1260 datagrams/s;
+        // the default ~210 kB holds ~0.2 s). Best effort: the kernel caps it at rmem_max.
+        let _ = s.set_recv_buffer_size(1 << 20);
         s.bind(&bind.into())?;
         let sock: UdpSocket = s.into();
         sock.set_nonblocking(true)?;

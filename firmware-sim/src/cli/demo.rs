@@ -175,10 +175,29 @@ fn binaries() -> Result<(PathBuf, PathBuf)> {
     Ok((stencil, me))
 }
 
-/// `n` free loopback UDP ports (bound to port 0, then released).
+/// `n` free loopback UDP ports *below* the kernel's ephemeral range: a port taken from that
+/// range and released could be handed to another socket (a daemon's autopilot link binds an
+/// ephemeral port) before its daemon binds it. Each is tested by binding it.
 fn reserve_ports(n: usize) -> Result<Vec<u16>> {
-    let socks: Vec<UdpSocket> = (0..n).map(|_| UdpSocket::bind("127.0.0.1:0")).collect::<Result<_, _>>()?;
-    Ok(socks.iter().map(|s| s.local_addr().map(|a| a.port())).collect::<Result<_, _>>()?)
+    let range = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range").unwrap_or_default();
+    let low: u16 = range.split_whitespace().next().and_then(|v| v.parse().ok()).unwrap_or(32768);
+    let span = low.saturating_sub(20_000).max(1);
+    // A different start per process, so that demos running side by side rarely meet.
+    let mut p = 20_000 + (std::process::id() % span as u32) as u16;
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..span {
+        if out.len() == n {
+            break;
+        }
+        if UdpSocket::bind(("127.0.0.1", p)).is_ok() {
+            out.push(p);
+        }
+        p = if p + 1 >= low { 20_000 } else { p + 1 };
+    }
+    if out.len() < n {
+        bail!("only {} free UDP ports between 20000 and {low}", out.len());
+    }
+    Ok(out)
 }
 
 /// The swarm file the daemons fly (a ring of `n` on loopback mesh ports).
