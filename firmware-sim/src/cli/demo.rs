@@ -32,6 +32,9 @@ pub struct Args {
     /// R.m.s. speed of the turbulent wind, m/s.
     #[arg(long, default_value_t = 0.5)]
     pub speed: f64,
+    /// Seed of the synthetic wind's realisation (the random angles of eq. S2 and the λ draws).
+    #[arg(long, default_value_t = 2026)]
+    pub wind_seed: u64,
     /// Output directory (summary.json, pictures, logs, ground truth).
     #[arg(long, default_value = "demo-out")]
     pub out: PathBuf,
@@ -134,7 +137,7 @@ impl Law {
 /// continuous in time, as real wind is), and V₀ chosen so that the r.m.s. wind speed
 /// √(V₀² Σ E(kₙ)Δkₙ) is `speed` m/s. The field's origin (a special point of the literal S2)
 /// is put at the box corner, away from the swarm.
-fn demo_wind(speed: f64, radius: f64) -> WindConfig {
+fn demo_wind(speed: f64, radius: f64, seed: u64) -> WindConfig {
     use crate::wind::synthetic::{delta_k, PhaseMode};
     use crate::wind::SyntheticParams;
     let zeta = 20.0 * radius;
@@ -144,7 +147,7 @@ fn demo_wind(speed: f64, radius: f64) -> WindConfig {
         n_modes: 200,
         zeta,
         phase: PhaseMode::Accumulated,
-        seed: 2026,
+        seed,
         offset: [zeta / 2.0, zeta / 2.0],
         ..SyntheticParams::default()
     };
@@ -403,7 +406,7 @@ fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown
     let truth = out.join("truth.jsonl");
     let mut cfg = match &a.sim_config {
         Some(p) => SimConfig::from_file(p)?,
-        None => SimConfig { wind: demo_wind(a.speed, a.radius), ..Default::default() },
+        None => SimConfig { wind: demo_wind(a.speed, a.radius, a.wind_seed), ..Default::default() },
     };
     cfg.vehicles = a.vehicles;
     cfg.spacing = a.spacing;
