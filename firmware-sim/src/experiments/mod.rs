@@ -62,6 +62,14 @@ pub enum ControllerSpec {
 }
 
 impl ControllerSpec {
+    /// The non-affine controller of `model` with strength h_X.
+    pub fn non_affine(model: Model, h_x: f64) -> Self {
+        match model {
+            Model::Floppy => Self::Floppy { h_x },
+            Model::Rigid => Self::Rigid { h_x },
+        }
+    }
+
     pub fn label(&self) -> String {
         match self {
             ControllerSpec::Floppy { h_x } => format!("Model A (h_X={h_x})"),

@@ -343,10 +343,7 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
                 phase: c.phase,
                 ..Default::default()
             };
-            let controller = match row.model {
-                Model::Floppy => ControllerSpec::Floppy { h_x: row.h_x },
-                Model::Rigid => ControllerSpec::Rigid { h_x: row.h_x },
-            };
+            let controller = ControllerSpec::non_affine(row.model, row.h_x);
             let swarm = SwarmSpec { n_bots: row.n_bots, radius: row.radius, controller };
             let plant = PlantParams { dt: c.dt, gamma: row.gamma, ..Default::default() };
             let mut x = SteadyMean::default();

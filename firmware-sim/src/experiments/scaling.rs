@@ -134,10 +134,7 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
                 phase: c.phase,
                 ..Default::default()
             };
-            let controller = match gp.model {
-                Model::Floppy => ControllerSpec::Floppy { h_x: gp.h_x },
-                Model::Rigid => ControllerSpec::Rigid { h_x: gp.h_x },
-            };
+            let controller = ControllerSpec::non_affine(gp.model, gp.h_x);
             let swarm = SwarmSpec { n_bots: cfg.n_bots, radius: cfg.radius, controller };
             let plant = PlantParams { dt: c.dt, gamma: gp.gamma, ..Default::default() };
             let (mut x, mut tangled) = (SteadyMean::default(), false);
