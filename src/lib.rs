@@ -4,14 +4,17 @@
 //! - [`formation`]: the pure math of the seed paper (no I/O).
 //! - [`config`]: the typed swarm file, validated once at start-up.
 //! - [`inspect`]: `stencil forces`, every bot's χ and force at given positions.
-//! - [`mesh`]: the peer table the daemon's mesh fills (pure state).
-//! - [`daemon`]: `stencil daemon` (flight sequence, control loop, mesh), pure core + tokio shell.
+//! - [`mesh`]: the mesh protocol, signing, the peer table, agreement and commands (pure).
+//! - [`daemon`]: `stencil daemon`, a pure router over its parts + a tokio shell.
+//! - [`ground`]: the ground station (`stencil mode|status|swarm|keygen`).
+//! - [`fcu`]: PX4/ArduPilot conventions and the autopilot link's shell.
 //! - [`setpoint`]: force → bounded acceleration setpoint (limits, geofence, altitude hold).
 
 pub mod config;
 pub mod daemon;
 pub mod fcu;
 pub mod formation;
+pub mod ground;
 pub mod inspect;
 pub mod mesh;
 pub mod setpoint;

@@ -44,6 +44,9 @@ enum Command {
         /// Override `mesh.bind`.
         #[arg(long)]
         mesh_bind: Option<std::net::SocketAddr>,
+        /// Where the signing replay state is kept (overrides `mesh.state_dir`).
+        #[arg(long)]
+        state_dir: Option<PathBuf>,
         /// Write the daemon's counters here (JSON) every second.
         #[arg(long)]
         stats: Option<PathBuf>,
@@ -51,7 +54,15 @@ enum Command {
         #[arg(long)]
         duration: Option<f64>,
     },
-    /// Switch the whole swarm to floppy (Model A) or rigid (Model B).
+    /// Write a new random swarm signing key (64 hex digits) to a file (mode 0600); name it in
+    /// the swarm file as `mesh.key_file`.
+    Keygen {
+        /// The key file to create (refuses to overwrite).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Switch the whole swarm to floppy (Model A) or rigid (Model B); waits until every
+    /// daemon's status shows it and fails naming those that did not.
     Mode {
         model: stencil::formation::Model,
         #[arg(long)]
@@ -75,7 +86,7 @@ enum Command {
     },
     /// The flight sequence over the mesh: arm, takeoff, start (formation), land.
     Swarm {
-        command: stencil::daemon::flight::Request,
+        command: stencil::mesh::protocol::Request,
         #[arg(long)]
         config: PathBuf,
         #[arg(long, default_value_t = 3.0)]
@@ -83,22 +94,62 @@ enum Command {
     },
 }
 
-fn main() -> Result<()> {
+fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(env_filter()).init();
-    match Cli::parse().command {
+    match run(Cli::parse().command) {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("stencil: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
+    }
+}
+
+fn run(command: Command) -> Result<()> {
+    match command {
         Command::Forces { config, positions, model } => forces(&config, &positions, model),
         Command::Check { config } => check(&config),
-        Command::Daemon { config, slot, fcu_link, mesh_bind, stats, duration } => {
+        Command::Daemon { config, slot, fcu_link, mesh_bind, state_dir, stats, duration } => {
             let file = stencil::config::SwarmFile::load(&config)?;
-            let opts = stencil::daemon::run::Options { slot, fcu_link, mesh_bind, stats, duration };
+            let opts = stencil::daemon::run::Options { slot, fcu_link, mesh_bind, state_dir, stats, duration };
             let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
-            rt.block_on(stencil::daemon::run::run(file, opts))?;
+            rt.block_on(async {
+                let clock = stencil::daemon::run::SystemClock::new();
+                stencil::daemon::run::run(file, opts, clock, shutdown_signal()).await
+            })?;
             Ok(())
         }
+        Command::Keygen { out } => keygen(&out),
         Command::Mode { model, config, to, timeout } => mode(&config, model, to, timeout),
         Command::Status { config, once, json } => status(&config, once, json),
         Command::Swarm { command, config, timeout } => swarm(&config, command, timeout),
     }
+}
+
+/// Ctrl-C or SIGTERM (systemd's stop).
+async fn shutdown_signal() {
+    use tokio::signal::unix::{signal, SignalKind};
+    let mut term = signal(SignalKind::terminate()).ok();
+    tokio::select! {
+        _ = tokio::signal::ctrl_c() => {}
+        _ = async { match term.as_mut() { Some(s) => { s.recv().await; } None => std::future::pending().await } } => {}
+    }
+}
+
+fn keygen(out: &std::path::Path) -> Result<()> {
+    use std::io::Write;
+    use std::os::unix::fs::OpenOptionsExt;
+    let key =
+        stencil::ground::new_key_hex().map_err(|e| anyhow::anyhow!("no randomness from the operating system: {e}"))?;
+    let mut f = std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .open(out)
+        .with_context(|| format!("cannot create {}", out.display()))?;
+    writeln!(f, "{key}").with_context(|| format!("cannot write {}", out.display()))?;
+    println!("wrote a new swarm key to {}; name it in the swarm file: [mesh] key_file = {:?}", out.display(), out);
+    Ok(())
 }
 
 fn env_filter() -> tracing_subscriber::EnvFilter {
@@ -134,14 +185,27 @@ fn check(config: &std::path::Path) -> Result<()> {
         file.floppy.h_x,
         file.rigid.h_x
     );
+    if file.mesh.is_some() && file.mesh_key()?.is_none() {
+        eprintln!(
+            "WARNING: {}: the mesh is unsigned — anyone on the network can command this swarm and fake \
+             neighbours. Run `stencil keygen --out swarm.key` and set [mesh] key_file = \"swarm.key\" (docs/security.md).",
+            config.display()
+        );
+    }
     Ok(())
 }
 
-/// The ground station for a swarm file: its mesh addresses and roster size.
-fn ground(config: &std::path::Path) -> Result<(stencil::daemon::ground::Ground, usize)> {
+/// The ground station for a swarm file: its mesh addresses, roster and key.
+fn ground(config: &std::path::Path) -> Result<(stencil::ground::Ground, Vec<u8>)> {
     let (file, swarm) = stencil::config::SwarmFile::open(config)?;
     let mesh = file.mesh.as_ref().with_context(|| format!("{}: no [mesh] section", config.display()))?;
-    Ok((stencil::daemon::ground::Ground::new(mesh.send_to.clone())?, swarm.len()))
+    let roster = file.roster(swarm.len()).system_ids;
+    let g = stencil::ground::Ground::new(mesh.send_to.clone(), roster.clone(), file.mesh_key()?)
+        .context("cannot open the ground station's socket")?;
+    if !g.signed() {
+        eprintln!("warning: unsigned mesh: anyone on the network can command this swarm (docs/security.md)");
+    }
+    Ok((g, roster))
 }
 
 fn mode(
@@ -150,22 +214,29 @@ fn mode(
     to: Option<std::net::SocketAddr>,
     timeout: f64,
 ) -> Result<()> {
-    let (mut g, n) = ground(config)?;
-    let (seq, sent_unix, secs, switched) = g.mode(model, to, n, std::time::Duration::from_secs_f64(timeout));
-    let line = serde_json::json!({
-        "model": model.to_string(), "seq": seq, "switched": switched, "of": n, "seconds": secs, "sent_unix": sent_unix
-    });
-    println!("{line}");
-    if switched < n {
-        anyhow::bail!("only {switched} of {n} daemons confirmed {model} within {timeout} s");
+    let (mut g, roster) = ground(config)?;
+    let r = g.mode(model, to, std::time::Duration::from_secs_f64(timeout));
+    println!(
+        "{}",
+        serde_json::json!({
+            "model": r.model, "id": r.id, "switched": r.switched.len(), "of": roster.len(),
+            "missing": r.missing, "seconds": r.seconds, "sent_unix": r.sent_unix
+        })
+    );
+    if !r.missing.is_empty() {
+        anyhow::bail!(
+            "{} of {} daemons did not show {model} within {timeout} s: system ids {:?}",
+            r.missing.len(),
+            roster.len(),
+            r.missing
+        );
     }
     Ok(())
 }
 
 fn status(config: &std::path::Path, once: bool, json: bool) -> Result<()> {
-    let (mut g, n) = ground(config)?;
+    let (mut g, roster) = ground(config)?;
     loop {
-        g.subscribe();
         g.listen(std::time::Duration::from_secs(1));
         let rows = g.table();
         if json {
@@ -174,27 +245,7 @@ fn status(config: &std::path::Path, once: bool, json: bool) -> Result<()> {
             if !once {
                 print!("\x1b[2J\x1b[H");
             }
-            println!(
-                "{:>4} {:>5} {:>7} {:>4} {:>10} {:>5} {:>8} {:>8} {:>9} {:>9}",
-                "slot", "sysid", "model", "seq", "phase", "link", "age_s", "|F|", "chi_i", "X"
-            );
-            for r in &rows {
-                let f = |v: Option<f32>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
-                println!(
-                    "{:>4} {:>5} {:>7} {:>4} {:>10} {:>5} {:>8} {:>8} {:>9} {:>9}",
-                    r.sysid.saturating_sub(1),
-                    r.sysid,
-                    r.model.as_deref().unwrap_or("-"),
-                    r.model_seq.map_or("-".into(), |s| s.to_string()),
-                    format!("{}{}", r.phase.as_deref().unwrap_or("-"), if r.holding { "*" } else { "" }),
-                    if r.fcu_link { "up" } else { "down" },
-                    r.position_age_s.map_or("-".into(), |a| format!("{a:.2}")),
-                    f(r.force),
-                    f(r.chi),
-                    f(r.x),
-                );
-            }
-            println!("{} of {n} daemons heard (* = holding: force cannot be computed)", rows.len());
+            println!("{}", stencil::ground::table::render(&rows, &roster));
         }
         if once {
             return Ok(());
@@ -202,21 +253,25 @@ fn status(config: &std::path::Path, once: bool, json: bool) -> Result<()> {
     }
 }
 
-fn swarm(config: &std::path::Path, req: stencil::daemon::flight::Request, timeout: f64) -> Result<()> {
-    let (mut g, n) = ground(config)?;
-    let acks = g.flight(req, n, std::time::Duration::from_secs_f64(timeout));
-    let accepted = acks.values().filter(|r| **r == mavlink::dialects::common::MavResult::MAV_RESULT_ACCEPTED).count();
-    let refused: Vec<u8> = acks
-        .iter()
-        .filter(|(_, r)| **r != mavlink::dialects::common::MavResult::MAV_RESULT_ACCEPTED)
-        .map(|(id, _)| *id)
-        .collect();
+fn swarm(config: &std::path::Path, req: stencil::mesh::protocol::Request, timeout: f64) -> Result<()> {
+    let (mut g, roster) = ground(config)?;
+    let r = g.flight(req, std::time::Duration::from_secs_f64(timeout));
     println!(
         "{}",
-        serde_json::json!({ "command": format!("{req:?}"), "accepted": accepted, "refused": refused, "of": n })
+        serde_json::json!({
+            "command": r.command, "accepted": r.accepted.len(), "of": roster.len(),
+            "refused": r.refused, "silent": r.silent
+        })
     );
-    if accepted < n {
-        anyhow::bail!("{accepted} of {n} daemons accepted {req:?} (refused: {refused:?})");
+    if r.accepted.len() < roster.len() {
+        anyhow::bail!(
+            "{} of {} daemons accepted {}: refused by {:?}, no answer from {:?}",
+            r.accepted.len(),
+            roster.len(),
+            r.command,
+            r.refused,
+            r.silent
+        );
     }
     Ok(())
 }

@@ -25,6 +25,13 @@ pub struct Limits {
     /// Gain of the geofence's restoring acceleration per metre outside, s⁻².
     #[serde(default = "default_fence_gain")]
     pub geofence_gain: f64,
+    /// The fastest a drone can fly, m s⁻¹: an own position or a neighbour's report that moved
+    /// faster than this (plus `jump_tolerance`) is a fault, not a measurement.
+    #[serde(default = "default_max_speed")]
+    pub max_speed: f64,
+    /// Position noise allowed on top of the distance flown at `max_speed`, m.
+    #[serde(default = "default_jump_tolerance")]
+    pub jump_tolerance: f64,
 }
 
 fn default_vertical() -> f64 {
@@ -37,6 +44,12 @@ fn default_kd() -> f64 {
     1.5
 }
 fn default_fence_gain() -> f64 {
+    1.0
+}
+fn default_max_speed() -> f64 {
+    20.0
+}
+fn default_jump_tolerance() -> f64 {
     1.0
 }
 
@@ -57,6 +70,8 @@ impl Limits {
             ("altitude_kp", self.altitude_kp),
             ("altitude_kd", self.altitude_kd),
             ("geofence_gain", self.geofence_gain),
+            ("max_speed", self.max_speed),
+            ("jump_tolerance", self.jump_tolerance),
         ];
         for (field, v) in positive {
             if !(v.is_finite() && v > 0.0) {
@@ -136,6 +151,8 @@ mod tests {
             altitude_kp: 1.0,
             altitude_kd: 1.5,
             geofence_gain: 1.0,
+            max_speed: 20.0,
+            jump_tolerance: 1.0,
         }
     }
 

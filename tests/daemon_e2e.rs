@@ -246,7 +246,8 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     let mut frame = Vec::new();
     mavlink::write_v2_msg(&mut frame, MavHeader { system_id: 77, component_id: 191, sequence: 0 }, &stranger).unwrap();
     let mut impostor = Vec::new();
-    let fake_rigid = stencil::mesh::wire::set_model(9999, Model::Rigid, 0);
+    let key = stencil::mesh::protocol::CommandKey { origin: 77, id: 9999 };
+    let fake_rigid = stencil::mesh::protocol::Command::model(key, 9999, Model::Rigid).encode();
     mavlink::write_v2_msg(&mut impostor, MavHeader { system_id: 77, component_id: 191, sequence: 1 }, &fake_rigid)
         .unwrap();
     for _ in 0..20 {

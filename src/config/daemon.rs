@@ -48,9 +48,20 @@ pub struct MeshConfig {
     /// A peer's report older than this is treated as missing, s.
     #[serde(default = "default_stale")]
     pub stale_after_s: f64,
-    /// The swarm's MAVLink 2 signing key, 64 hex digits. Without it frames are unsigned.
+    /// The swarm's MAVLink 2 signing key, 64 hex digits. Without it (and without `key_file`)
+    /// frames are unsigned: anyone on the network can command the swarm (docs/security.md).
     #[serde(default)]
     pub key_hex: Option<String>,
+    /// A file holding the key as 64 hex digits (`stencil keygen`), relative to the swarm file.
+    #[serde(default)]
+    pub key_file: Option<std::path::PathBuf>,
+    /// A new signing stream is taken only with a timestamp this close to our own clock, s.
+    #[serde(default = "default_signing_window")]
+    pub signing_window_s: f64,
+    /// Where a daemon keeps the signing timestamps it accepted, so that a restart refuses
+    /// replays (`--state-dir` overrides).
+    #[serde(default = "default_state_dir")]
+    pub state_dir: std::path::PathBuf,
     /// System ids of ground stations whose commands (mode switch, flight sequence) and status
     /// subscriptions are taken (`stencil mode/status/swarm` use 255, as MAVProxy and QGC do).
     #[serde(default = "default_ground_ids")]
@@ -68,6 +79,14 @@ pub fn is_group(a: &SocketAddr) -> bool {
         std::net::IpAddr::V4(ip) => ip.is_multicast() || ip.is_broadcast() || ip.octets()[3] == 255,
         std::net::IpAddr::V6(ip) => ip.is_multicast(),
     }
+}
+
+fn default_signing_window() -> f64 {
+    crate::mesh::signing::DEFAULT_WINDOW_S
+}
+
+fn default_state_dir() -> std::path::PathBuf {
+    "/var/lib/stencil".into()
 }
 
 fn default_ground_ids() -> Vec<u8> {
@@ -91,21 +110,51 @@ impl MeshConfig {
         if self.shared_port && !self.send_to.iter().all(is_group) {
             return Err(("mesh.shared_port", "needs multicast or broadcast addresses in mesh.send_to".into()));
         }
-        self.key().map(|_| ()).map_err(|m| ("mesh.key_hex", m))
+        rate("mesh.signing_window_s", self.signing_window_s, 0.5, 600.0)?;
+        if self.key_hex.is_some() && self.key_file.is_some() {
+            return Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into()));
+        }
+        Ok(())
     }
 
-    /// The decoded signing key.
-    pub fn key(&self) -> Result<Option<[u8; 32]>, String> {
-        let Some(hex) = &self.key_hex else { return Ok(None) };
-        if hex.len() != 64 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
-            return Err("must be 64 hexadecimal digits (32 bytes)".into());
+    /// The decoded signing key: `key_hex`, or the contents of `key_file` (relative to `base`,
+    /// the swarm file's folder).
+    pub fn key(&self, base: &std::path::Path) -> Result<Option<[u8; 32]>, (&'static str, String)> {
+        match (&self.key_hex, &self.key_file) {
+            (Some(_), Some(_)) => Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into())),
+            (Some(hex), None) => parse_key(hex).map(Some).map_err(|m| ("mesh.key_hex", m)),
+            (None, Some(rel)) => {
+                let path = base.join(rel);
+                let text = read_small(&path, 256).map_err(|m| ("mesh.key_file", m))?;
+                parse_key(text.trim()).map(Some).map_err(|m| ("mesh.key_file", format!("{}: {m}", path.display())))
+            }
+            (None, None) => Ok(None),
         }
-        let mut key = [0u8; 32];
-        for (i, k) in key.iter_mut().enumerate() {
-            *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|e| e.to_string())?;
-        }
-        Ok(Some(key))
     }
+}
+
+/// A small text file, refused (without echoing it) if it is larger than `max` bytes.
+pub fn read_small(path: &std::path::Path, max: u64) -> Result<String, String> {
+    use std::io::Read;
+    let f = std::fs::File::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let mut text = String::new();
+    f.take(max + 1).read_to_string(&mut text).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    if text.len() as u64 > max {
+        return Err(format!("{} is larger than {max} bytes", path.display()));
+    }
+    Ok(text)
+}
+
+/// 64 hexadecimal digits → 32 bytes.
+pub fn parse_key(hex: &str) -> Result<[u8; 32], String> {
+    if hex.len() != 64 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
+        return Err("must be 64 hexadecimal digits (32 bytes)".into());
+    }
+    let mut key = [0u8; 32];
+    for (i, k) in key.iter_mut().enumerate() {
+        *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|e| e.to_string())?;
+    }
+    Ok(key)
 }
 
 /// The control loop.
@@ -186,6 +235,10 @@ impl ControlConfig {
 pub struct FcuConfig {
     /// `udpin:0.0.0.0:14540` (SITL), `serial:/dev/ttyAMA0:921600` (hardware).
     pub link: String,
+    /// The autopilot's MAVLink component id (its system id is the roster's): frames from any
+    /// other (system, component) on the link are ignored and counted.
+    #[serde(default = "default_fcu_component")]
+    pub component: u8,
     /// No autopilot HEARTBEAT for this long means the link is lost, s.
     #[serde(default = "default_fcu_timeout")]
     pub heartbeat_timeout_s: f64,
@@ -234,6 +287,10 @@ pub struct GeoPoint {
     pub lat: f64,
     pub lon: f64,
     pub alt: f64,
+}
+
+fn default_fcu_component() -> u8 {
+    1
 }
 
 fn default_fcu_timeout() -> f64 {

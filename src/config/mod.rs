@@ -151,6 +151,13 @@ impl SwarmFile {
         Ok(swarm)
     }
 
+    /// The mesh's signing key (`mesh.key_hex` or `mesh.key_file`), if the swarm is signed.
+    pub fn mesh_key(&self) -> Result<Option<[u8; 32]>, ConfigError> {
+        let Some(mesh) = &self.mesh else { return Ok(None) };
+        let base = self.path.parent().unwrap_or(Path::new("."));
+        mesh.key(base).map_err(|(field, message)| self.field(field, message))
+    }
+
     /// The roster, explicit or the default slot i ↔ system id i + 1.
     pub fn roster(&self, bots: usize) -> Roster {
         self.roster.clone().unwrap_or_else(|| Roster::sequential(bots))
@@ -166,10 +173,10 @@ impl SwarmFile {
             self.control.as_ref().map(ControlConfig::validate),
             self.fcu.as_ref().map(FcuConfig::validate),
         ];
-        match checks.into_iter().flatten().find_map(Result::err) {
-            Some((field, message)) => Err(self.field(field, message)),
-            None => Ok(()),
+        if let Some((field, message)) = checks.into_iter().flatten().find_map(Result::err) {
+            return Err(self.field(field, message));
         }
+        self.mesh_key().map(|_| ())
     }
 
     fn build_swarm(&self) -> Result<AnySwarm, ConfigError> {
@@ -298,7 +305,7 @@ mod tests {
             Path::new("t"),
         )
         .unwrap();
-        let k = f.mesh.unwrap().key().unwrap().unwrap();
+        let k = f.mesh_key().unwrap().unwrap();
         assert_eq!((k[0], k[1], k[15], k[31]), (0x00, 0x11, 0xff, 0xff));
     }
 }

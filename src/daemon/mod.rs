@@ -2,14 +2,23 @@
 //! formation through the autopilot (PX4 OFFBOARD / ArduPilot GUIDED acceleration setpoints),
 //! hears the other daemons on the mesh, and switches floppy ↔ rigid with the swarm.
 //!
-//! Pure: [`frame`] (local ↔ swarm frame), [`flight`] (the flight sequence), [`status`] (what a
-//! daemon reports), [`core`] (messages and ticks in, messages out), [`latency`] (the live loop's
-//! sense-to-setpoint window). Shell: [`run`].
+//! [`router::Daemon`] is a pure router over parts it owns, each pure and unit-tested:
+//! [`autopilot`] (the autopilot session: trust, heartbeat, streams, readiness, frame, own
+//! position, what is sent), [`control`] (positions in → setpoint out), [`flight`] (the flight
+//! sequence), [`settings`], [`stats`]; the mesh protocol is [`crate::mesh`]. Also pure:
+//! [`frame`] (local ↔ swarm frame), [`latency`]. The shell: [`run`] (sockets, timers, the
+//! clock, the state directory).
 
-pub mod core;
+pub mod autopilot;
+pub mod control;
 pub mod flight;
 pub mod frame;
-pub mod ground;
+pub mod harness;
 pub mod latency;
+pub mod router;
 pub mod run;
-pub mod status;
+pub mod settings;
+pub mod stats;
+
+pub use router::{Daemon, Out};
+pub use settings::Settings;

@@ -1,20 +1,23 @@
-//! The daemon's async shell: the autopilot link, the mesh socket, the timers, the stats file.
-//! Everything it decides comes from [`super::core::Daemon`].
+//! The daemon's async shell: the autopilot link, the mesh socket, the timers, the stats file and
+//! the state directory. It only moves bytes and time: everything it decides comes from
+//! [`super::router::Daemon`]. The clock is passed in ([`Clock`]; the system one runs on tokio's
+//! clock, so `tokio::time::pause` drives it in tests) and so is the shutdown signal.
 
+use std::future::Future;
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use mavlink::MavHeader;
 use thiserror::Error;
-use tokio::time::{interval, MissedTickBehavior};
+use tokio::time::{interval, Instant, MissedTickBehavior};
 
-use mavlink::dialects::ardupilotmega::MavMessage;
-
-use super::core::{Daemon, Out, Settings};
 use super::latency::Latency;
+use super::router::{Daemon, Out};
+use super::settings::Settings;
 use crate::config::SwarmFile;
 use crate::fcu::link::{Link, LinkError};
+use crate::mesh::signing::GuardState;
 use crate::mesh::socket::MeshSocket;
 use crate::mesh::wire::{Codec, COMPONENT};
 
@@ -28,6 +31,10 @@ pub enum DaemonError {
     Link(#[from] LinkError),
     #[error("mesh socket {addr}: {source}")]
     Mesh { addr: SocketAddr, source: std::io::Error },
+    #[error("state directory {path}: {source} (the signed mesh keeps its replay state there; set mesh.state_dir or --state-dir)")]
+    StateDir { path: PathBuf, source: std::io::Error },
+    #[error("state file {path}: {message}")]
+    StateFile { path: PathBuf, message: String },
 }
 
 /// Command-line choices on top of the swarm file.
@@ -36,34 +43,125 @@ pub struct Options {
     pub slot: usize,
     pub fcu_link: Option<String>,
     pub mesh_bind: Option<SocketAddr>,
+    /// Overrides `mesh.state_dir`.
+    pub state_dir: Option<PathBuf>,
     /// Write the counters (JSON) here every second and at exit.
     pub stats: Option<PathBuf>,
     /// Stop after this many seconds (tests).
     pub duration: Option<f64>,
 }
 
-pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
+/// Where the shell reads time.
+pub trait Clock {
+    /// Monotonic seconds since start.
+    fn now(&self) -> f64;
+    /// Wall-clock UNIX seconds (signing timestamps, the stats file).
+    fn unix(&self) -> f64;
+}
+
+/// tokio's clock (paused in tests) and the system's wall clock at start.
+pub struct SystemClock {
+    start: Instant,
+    unix_at_start: f64,
+}
+
+impl SystemClock {
+    pub fn new() -> Self {
+        let unix = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
+        Self { start: Instant::now(), unix_at_start: unix }
+    }
+}
+
+impl Default for SystemClock {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl Clock for SystemClock {
+    fn now(&self) -> f64 {
+        self.start.elapsed().as_secs_f64()
+    }
+    fn unix(&self) -> f64 {
+        self.unix_at_start + self.now()
+    }
+}
+
+/// Mesh datagrams read per drain, at most: a flood waits in the kernel buffer (and is dropped
+/// there) instead of starving the control loop and the shutdown signal.
+fn max_reads(bots: usize) -> usize {
+    4 * bots + 64
+}
+
+/// The signing state file of one daemon, and what it held.
+struct StateFile {
+    path: PathBuf,
+}
+
+impl StateFile {
+    fn open(dir: PathBuf, sysid: u8) -> Result<(Self, GuardState), DaemonError> {
+        std::fs::create_dir_all(&dir).map_err(|source| DaemonError::StateDir { path: dir.clone(), source })?;
+        let path = dir.join(format!("signing-{sysid}.json"));
+        let state = match std::fs::read_to_string(&path) {
+            Ok(text) => serde_json::from_str(&text)
+                .map_err(|e| DaemonError::StateFile { path: path.clone(), message: e.to_string() })?,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => GuardState::default(),
+            Err(source) => return Err(DaemonError::StateDir { path, source }),
+        };
+        let me = Self { path };
+        me.save(&state)?;
+        Ok((me, state))
+    }
+
+    fn save(&self, state: &GuardState) -> Result<(), DaemonError> {
+        let tmp = self.path.with_extension("tmp");
+        let text = serde_json::to_string(state).expect("plain data serialises");
+        std::fs::write(&tmp, text)
+            .and_then(|_| std::fs::rename(&tmp, &self.path))
+            .map_err(|source| DaemonError::StateDir { path: self.path.clone(), source })
+    }
+}
+
+pub async fn run(
+    file: SwarmFile,
+    opts: Options,
+    clock: impl Clock,
+    shutdown: impl Future<Output = ()>,
+) -> Result<(), DaemonError> {
     let swarm = file.build()?;
-    let mut settings = Settings::from_file(&file, swarm.len(), opts.slot).map_err(DaemonError::Settings)?;
-    let unix = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64());
-    settings.unix_at_zero = unix;
+    let bots = swarm.len();
+    let mut settings = Settings::from_file(&file, bots, opts.slot).map_err(DaemonError::Settings)?;
+    settings.unix_at_zero = clock.unix() - clock.now();
     let mesh_cfg = file.mesh.clone().expect("checked by Settings");
     let fcu_cfg = file.fcu.clone().expect("checked by Settings");
     let sysid = settings.sysid;
     let control_rate = settings.control_rate;
     let mut daemon = Daemon::new(settings, swarm).map_err(DaemonError::Settings)?;
 
+    let key = file.mesh_key()?;
+    let (state_file, mut codec) = match key {
+        Some(_) => {
+            let dir = opts.state_dir.clone().unwrap_or(mesh_cfg.state_dir.clone());
+            let (sf, state) = StateFile::open(dir, sysid)?;
+            (Some(sf), Codec::new(sysid, COMPONENT, key).with_signing_state(0, mesh_cfg.signing_window_s, &state))
+        }
+        None => {
+            tracing::warn!(
+                sysid,
+                "UNSIGNED MESH: anyone on the network can command this swarm and fake neighbours; \
+                 set mesh.key_file (stencil keygen) — docs/security.md"
+            );
+            (None, Codec::new(sysid, COMPONENT, None))
+        }
+    };
+
     let link_spec = opts.fcu_link.clone().unwrap_or(fcu_cfg.link.clone());
     let mut link = Link::open(&link_spec).await?;
     let bind = opts.mesh_bind.unwrap_or(mesh_cfg.bind);
     let mesh = MeshSocket::bind(bind, &mesh_cfg.send_to, mesh_cfg.shared_port)
         .map_err(|source| DaemonError::Mesh { addr: bind, source })?;
-    let key = mesh_cfg.key().map_err(DaemonError::Settings)?;
-    let mut codec = Codec::new(sysid, key);
-    tracing::info!(sysid, slot = opts.slot, link = %link_spec, mesh = ?mesh.local_addr().ok(), "stencil daemon up");
+    tracing::info!(sysid, slot = opts.slot, link = %link_spec, mesh = ?mesh.local_addr().ok(), signed = key.is_some(), "stencil daemon up");
 
-    let start = Instant::now();
-    let now = || start.elapsed().as_secs_f64();
     let tick = |hz: f64| {
         let mut i = interval(Duration::from_secs_f64(1.0 / hz));
         i.set_missed_tick_behavior(MissedTickBehavior::Skip);
@@ -82,25 +180,30 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
     let mut last_publish = f64::NEG_INFINITY;
     let mut last_control = f64::NEG_INFINITY;
     let mut latency = Latency::default();
-    let mut last_drain = 0.0;
+    let mut mesh_in = MeshIn { last_drain: 0.0, max_reads: max_reads(bots), buf: vec![0u8; 2048] };
     let mut fcu_seq = 0u8;
-    let mut buf = vec![0u8; 2048];
     let (mut tick_sum, mut ticks) = (0.0f64, 0u64);
-    let deadline = opts.duration.map(|d| start + Duration::from_secs_f64(d));
-    let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()).ok();
+    let deadline = opts.duration;
+    tokio::pin!(shutdown);
 
     loop {
         let mut sensed: Option<Instant> = None;
         let outs = tokio::select! {
-            frames = link.recv() => {
+            (from, frames) = link.recv() => {
                 let read = Instant::now();
-                let t = now();
-                let handled: Vec<Out> = frames.iter().flat_map(|(h, m)| daemon.on_fcu(t, h, m)).collect();
-                let position = frames.iter().any(|(_, m)| matches!(m, MavMessage::LOCAL_POSITION_NED(_)));
+                let t = clock.now();
+                let mut handled = Vec::new();
+                let mut position = false;
+                for (h, m) in &frames {
+                    let (o, p) = daemon.on_fcu(t, from, h, m);
+                    handled.extend(o);
+                    position |= p;
+                }
+                link.set_peer(daemon.fcu_source().flatten());
                 // At most one tick per half period, if positions come faster than asked.
                 if position && t - last_control >= 0.5 * period {
                     last_control = t;
-                    let drained = drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, t);
+                    let drained = mesh_in.drain(&mesh, &mut codec, &mut daemon, &clock, t);
                     // The setpoint goes out first; the latency is taken when it has been written.
                     let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
                     if !o.is_empty() {
@@ -120,27 +223,27 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
             _ = watchdog.tick() => {
                 // No position for 1.5 periods: tick anyway (the daemon holds or stops streaming;
                 // PX4 leaves OFFBOARD below 2 Hz of setpoints).
-                let t = now();
+                let t = clock.now();
                 if t - last_control < 1.5 * period {
                     Vec::new()
                 } else {
                     last_control = t;
                     let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
-                    o.extend(drain_mesh(&mesh, &mut codec, &mut daemon, &mut buf, &mut last_drain, t));
+                    o.extend(mesh_in.drain(&mesh, &mut codec, &mut daemon, &clock, t));
                     o
                 }
             }
-            _ = status.tick() => daemon.status(now()),
+            _ = status.tick() => daemon.status(clock.now()),
             _ = stats_tick.tick() => {
-                daemon.stats.sense_to_setpoint = latency.summary();
-                write_stats(&opts.stats, &daemon);
-                if deadline.is_some_and(|d| Instant::now() >= d) {
+                daemon.stats().sense_to_setpoint = latency.summary();
+                write_stats(&opts.stats, &mut daemon);
+                save_state(&state_file, &mut codec);
+                if deadline.is_some_and(|d| clock.now() >= d) {
                     break;
                 }
                 Vec::new()
             }
-            _ = tokio::signal::ctrl_c() => break,
-            _ = async { match term.as_mut() { Some(s) => { s.recv().await; } None => std::future::pending().await } } => break,
+            _ = &mut shutdown => break,
         };
         for o in outs {
             match o {
@@ -155,67 +258,93 @@ pub async fn run(file: SwarmFile, opts: Options) -> Result<(), DaemonError> {
                         latency.record(read.elapsed().as_secs_f64() * 1e6);
                     }
                 }
-                Out::Mesh(m) => mesh.fan_out(&codec.encode(&m)),
-                Out::Reply(to, m) => mesh.send_to(&codec.encode(&m), to),
+                Out::Mesh(m) => mesh.fan_out(&codec.encode(clock.unix(), &m)),
+                Out::Reply(to, m) => mesh.send_to(&codec.encode(clock.unix(), &m), to),
                 Out::Subscribers(m) => {
-                    let frame = codec.encode(&m);
-                    for to in daemon.subscribers().collect::<Vec<_>>() {
+                    let frame = codec.encode(clock.unix(), &m);
+                    for to in daemon.charge_subscribers(frame.len()) {
                         mesh.send_to(&frame, to);
                     }
                 }
             }
         }
     }
-    daemon.stats.sense_to_setpoint = latency.summary();
-    write_stats(&opts.stats, &daemon);
+    daemon.stats().sense_to_setpoint = latency.summary();
+    write_stats(&opts.stats, &mut daemon);
+    save_state(&state_file, &mut codec);
     tracing::info!(sysid, "stencil daemon stopped");
     Ok(())
 }
 
-/// Everything waiting on the mesh socket, handed to the daemon. A datagram arrived somewhere
-/// since the last drain: it is dated at the middle of that interval (error ≤ half a control
-/// period, ≤ 10 ms at 50 Hz, against the velocity extrapolation of docs/physics.md).
-fn drain_mesh(
-    mesh: &MeshSocket,
-    codec: &mut Codec,
-    daemon: &mut Daemon,
-    buf: &mut [u8],
-    last_drain: &mut f64,
-    t: f64,
-) -> Vec<Out> {
-    let arrived = 0.5 * (*last_drain + t);
-    *last_drain = t;
-    let mut out = Vec::new();
-    while let Some((n, from)) = mesh.try_recv(buf) {
-        match codec.decode(&buf[..n]) {
-            Ok((h, m)) => out.extend(daemon.on_mesh(arrived.max(t - 0.05), from, &h, &m)),
-            Err(e) => {
-                daemon.stats.mesh_malformed += 1;
-                tracing::debug!(%from, error = %e, "mesh frame dropped");
+/// The mesh socket's side of the loop.
+struct MeshIn {
+    last_drain: f64,
+    max_reads: usize,
+    buf: Vec<u8>,
+}
+
+impl MeshIn {
+    /// What waits on the mesh socket (at most `max_reads` datagrams), handed to the daemon. A
+    /// datagram arrived somewhere since the last drain: it is dated at the middle of that
+    /// interval (error ≤ half a control period, ≤ 10 ms at 50 Hz, against the velocity
+    /// extrapolation of docs/physics.md).
+    fn drain(
+        &mut self,
+        mesh: &MeshSocket,
+        codec: &mut Codec,
+        daemon: &mut Daemon,
+        clock: &impl Clock,
+        t: f64,
+    ) -> Vec<Out> {
+        let arrived = (0.5 * (self.last_drain + t)).max(t - 0.05);
+        self.last_drain = t;
+        let unix = clock.unix();
+        let mut out = Vec::new();
+        for _ in 0..self.max_reads {
+            let Some((n, from)) = mesh.try_recv(&mut self.buf) else { return out };
+            match codec.decode(unix, &self.buf[..n]) {
+                Ok((h, m)) => out.extend(daemon.on_mesh(arrived, from, n, &h, &m)),
+                Err(e) => {
+                    let st = daemon.stats();
+                    match e {
+                        crate::mesh::wire::WireError::Malformed(_) => st.mesh_malformed += 1,
+                        _ => st.mesh_signature_refused += 1,
+                    }
+                    tracing::debug!(%from, error = %e, "mesh frame dropped");
+                }
             }
         }
+        daemon.stats().mesh_reads_deferred += 1;
+        out
     }
-    out
 }
 
 /// One control tick, its compute time added to the stats.
 fn timed_control(daemon: &mut Daemon, t: f64, sum: &mut f64, n: &mut u64) -> Vec<Out> {
-    let t0 = Instant::now();
+    let t0 = std::time::Instant::now();
     let o = daemon.control(t);
     let us = t0.elapsed().as_secs_f64() * 1e6;
     *sum += us;
     *n += 1;
-    daemon.stats.tick_us_mean = *sum / *n as f64;
-    daemon.stats.tick_us_max = daemon.stats.tick_us_max.max(us);
+    let st = daemon.stats();
+    st.tick_us_mean = *sum / *n as f64;
+    st.tick_us_max = st.tick_us_max.max(us);
     o
 }
 
-fn write_stats(path: &Option<PathBuf>, d: &Daemon) {
+fn write_stats(path: &Option<PathBuf>, d: &mut Daemon) {
     let Some(p) = path else { return };
     let tmp = p.with_extension("tmp");
-    if let Ok(text) = serde_json::to_string(&d.stats) {
+    if let Ok(text) = serde_json::to_string(d.stats()) {
         if std::fs::write(&tmp, text).is_ok() {
             let _ = std::fs::rename(&tmp, p);
         }
+    }
+}
+
+fn save_state(file: &Option<StateFile>, codec: &mut Codec) {
+    let (Some(f), Some(state)) = (file, codec.guard_changed()) else { return };
+    if let Err(e) = f.save(&state) {
+        tracing::error!(error = %e, "cannot save the signing state: a restart would accept replays");
     }
 }

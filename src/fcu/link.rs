@@ -1,5 +1,6 @@
-//! The async shell of the autopilot link: `udpin:HOST:PORT` (listen; reply to the last sender,
-//! as PX4 SITL's onboard link expects), `udpout:HOST:PORT` (send to a fixed address) and
+//! The async shell of the autopilot link: `udpin:HOST:PORT` (listen; reply to the address the
+//! autopilot session locked onto, as PX4 SITL's onboard link expects), `udpout:HOST:PORT` (send
+//! to a fixed address; datagrams from anywhere else are dropped and counted) and
 //! `serial:/dev/ttyXXX:BAUD` (a reader thread over `serialport` that reopens the port after an
 //! error). Frames are the `mavlink` crate's (MAVLink 1 and 2 in, MAVLink 2 out).
 
@@ -22,7 +23,7 @@ pub enum LinkError {
 
 /// One autopilot link.
 pub enum Link {
-    Udp { sock: UdpSocket, peer: Option<SocketAddr>, fixed: bool },
+    Udp { sock: UdpSocket, peer: Option<SocketAddr>, fixed: bool, foreign: u64 },
     Serial { rx: mpsc::Receiver<(MavHeader, MavMessage)>, tx: std::sync::mpsc::Sender<Vec<u8>> },
 }
 
@@ -32,12 +33,12 @@ impl Link {
         let bad = || LinkError::Spec(spec.to_string());
         if let Some(addr) = spec.strip_prefix("udpin:") {
             let sock = UdpSocket::bind(addr).await.map_err(io_err)?;
-            Ok(Link::Udp { sock, peer: None, fixed: false })
+            Ok(Link::Udp { sock, peer: None, fixed: false, foreign: 0 })
         } else if let Some(addr) = spec.strip_prefix("udpout:") {
             let peer: SocketAddr = tokio::net::lookup_host(addr).await.map_err(io_err)?.next().ok_or_else(bad)?;
             let local = if peer.ip().is_loopback() { "127.0.0.1:0" } else { "0.0.0.0:0" };
             let sock = UdpSocket::bind(local).await.map_err(io_err)?;
-            Ok(Link::Udp { sock, peer: Some(peer), fixed: true })
+            Ok(Link::Udp { sock, peer: Some(peer), fixed: true, foreign: 0 })
         } else if let Some(rest) = spec.strip_prefix("serial:") {
             let (path, baud) = rest.rsplit_once(':').ok_or_else(bad)?;
             let baud: u32 = baud.parse().map_err(|_| bad())?;
@@ -55,22 +56,39 @@ impl Link {
         }
     }
 
-    /// The next frames (a datagram may hold several). Malformed bytes are skipped.
-    pub async fn recv(&mut self) -> Vec<(MavHeader, MavMessage)> {
+    /// The next frames (a datagram may hold several) and where they came from (`None`: the
+    /// serial port). Malformed bytes are skipped.
+    pub async fn recv(&mut self) -> (Option<SocketAddr>, Vec<(MavHeader, MavMessage)>) {
         match self {
-            Link::Udp { sock, peer, fixed } => {
+            Link::Udp { sock, peer, fixed, foreign } => {
                 let mut buf = [0u8; 2048];
-                let Ok((n, from)) = sock.recv_from(&mut buf).await else { return Vec::new() };
-                if !*fixed {
-                    *peer = Some(from);
+                let Ok((n, from)) = sock.recv_from(&mut buf).await else { return (None, Vec::new()) };
+                if *fixed && Some(from) != *peer {
+                    *foreign += 1;
+                    return (Some(from), Vec::new());
                 }
                 let mut r = MavlinkReader::new(&buf[..n]);
-                std::iter::from_fn(|| r.read_any_message::<MavMessage>().ok()).collect()
+                (Some(from), std::iter::from_fn(|| r.read_any_message::<MavMessage>().ok()).collect())
             }
             Link::Serial { rx, .. } => match rx.recv().await {
-                Some(f) => vec![f],
+                Some(f) => (None, vec![f]),
                 None => std::future::pending().await,
             },
+        }
+    }
+
+    /// Where a `udpin` link replies: the address the autopilot session trusts.
+    pub fn set_peer(&mut self, to: Option<SocketAddr>) {
+        if let Link::Udp { peer, fixed: false, .. } = self {
+            *peer = to;
+        }
+    }
+
+    /// Datagrams a `udpout` link dropped because they came from elsewhere.
+    pub fn foreign(&self) -> u64 {
+        match self {
+            Link::Udp { foreign, .. } => *foreign,
+            Link::Serial { .. } => 0,
         }
     }
 

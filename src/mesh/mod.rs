@@ -1,10 +1,17 @@
-//! The swarm mesh: who is where, and which model the swarm flies, as heard from the others.
+//! The swarm mesh: who is where, which model the swarm flies and which commands it took, as
+//! heard from the others.
 //!
-//! Pure parts: [`wire`] (MAVLink frames ↔ messages, signing), [`peers`] (the latest report of
-//! every roster member, staleness, extrapolation), [`mode`] (agreeing on floppy/rigid). The
-//! shell: [`socket`] (UDP fan-out / broadcast).
+//! Pure parts: [`protocol`] (every message, command and status word), [`wire`] (MAVLink frames
+//! ↔ messages, signing), [`signing`] (the replay policy), [`peers`] (the latest believable
+//! report of every roster member), [`mode`] (agreeing on floppy/rigid), [`commands`]
+//! (at-most-once delivery, the relay budget), [`subscribers`] (ground stations' status
+//! subscriptions). The shell: [`socket`] (UDP fan-out / broadcast).
 
+pub mod commands;
 pub mod mode;
 pub mod peers;
+pub mod protocol;
+pub mod signing;
 pub mod socket;
+pub mod subscribers;
 pub mod wire;

@@ -1,5 +1,10 @@
-//! The latest state of every roster member, as the mesh reported it. Pure: times are passed in
-//! (seconds on the daemon's monotonic clock).
+//! The latest state of every roster member, as the mesh reported it, and whether to believe
+//! it: a report must come from the roster, be finite, lie inside the geofence, be newer on the
+//! sender's own clock (`time_boot_ms`) than the one held, and be reachable from the held one at
+//! the fastest speed a drone can fly. Anything else is refused and counted, and the peer keeps
+//! its last good report (or goes missing when that is stale). A peer that went stale may start
+//! a new clock (a restarted daemon). Pure: times are passed in (seconds on the daemon's
+//! monotonic clock).
 
 use std::collections::HashMap;
 
@@ -15,6 +20,34 @@ pub struct Report<const D: usize> {
     /// When the position was measured, on the local clock (receive time minus the age the
     /// sender reported).
     pub measured_at: f64,
+    /// The sender's own clock (LOCAL_POSITION_NED time_boot_ms).
+    pub sent_ms: u32,
+}
+
+/// What a believable report is.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plausibility {
+    /// No drone flies faster than this, m s⁻¹.
+    pub max_speed: f64,
+    /// Position noise allowed on top of the distance flown, m.
+    pub tolerance: f64,
+    /// Reports farther than this from the swarm origin are outside the geofence, m.
+    pub fence_radius: f64,
+}
+
+impl Plausibility {
+    /// Anything finite goes (tests of other parts).
+    pub const ANY: Self = Self { max_speed: f64::INFINITY, tolerance: f64::INFINITY, fence_radius: f64::INFINITY };
+
+    /// Whether `to` can be reached from `from` in `dt` seconds.
+    pub fn reachable(&self, from: &[f64], to: &[f64], dt: f64) -> bool {
+        let d = from.iter().zip(to).map(|(a, b)| (a - b).powi(2)).sum::<f64>().sqrt();
+        d <= self.max_speed * dt.max(0.0) + self.tolerance
+    }
+
+    pub fn inside_fence(&self, horizontal: [f64; 2]) -> bool {
+        horizontal[0].hypot(horizontal[1]) <= self.fence_radius
+    }
 }
 
 /// Why a report was not taken.
@@ -26,6 +59,10 @@ pub enum Rejected {
     NonFinite { sysid: u8 },
     #[error("system id {sysid}: report older than the one held")]
     OutOfOrder { sysid: u8 },
+    #[error("system id {sysid}: outside the geofence")]
+    OutsideFence { sysid: u8 },
+    #[error("system id {sysid}: moved faster than a drone can fly")]
+    Jump { sysid: u8 },
 }
 
 /// Counters of what was rejected, for status and tests.
@@ -34,6 +71,8 @@ pub struct RejectCounts {
     pub unknown_system: u64,
     pub non_finite: u64,
     pub out_of_order: u64,
+    pub outside_fence: u64,
+    pub jumps: u64,
 }
 
 /// The peer table of one daemon.
@@ -42,14 +81,15 @@ pub struct Peers<const D: usize> {
     slot_of: HashMap<u8, usize>,
     latest: Vec<Option<Report<D>>>,
     stale_after: f64,
+    plausible: Plausibility,
     rejects: RejectCounts,
 }
 
 impl<const D: usize> Peers<D> {
     /// `roster[slot]` is the MAVLink system id flying that slot.
-    pub fn new(roster: &[u8], stale_after: f64) -> Self {
+    pub fn new(roster: &[u8], stale_after: f64, plausible: Plausibility) -> Self {
         let slot_of = roster.iter().enumerate().map(|(s, &id)| (id, s)).collect();
-        Self { slot_of, latest: vec![None; roster.len()], stale_after, rejects: RejectCounts::default() }
+        Self { slot_of, latest: vec![None; roster.len()], stale_after, plausible, rejects: RejectCounts::default() }
     }
 
     pub fn slot_of(&self, sysid: u8) -> Option<usize> {
@@ -60,23 +100,47 @@ impl<const D: usize> Peers<D> {
         self.rejects
     }
 
-    /// Takes a report if it is from the roster, finite and newer than the one held.
+    /// Takes a report if it is from the roster and believable (see the module's doc).
     pub fn update(&mut self, sysid: u8, report: Report<D>) -> Result<usize, Rejected> {
         let Some(slot) = self.slot_of(sysid) else {
             self.rejects.unknown_system += 1;
             return Err(Rejected::UnknownSystem { sysid });
         };
-        let finite = report.position.iter().chain(report.velocity.iter()).all(|c| c.is_finite());
-        if !finite || !report.measured_at.is_finite() {
-            self.rejects.non_finite += 1;
-            return Err(Rejected::NonFinite { sysid });
-        }
-        if self.latest[slot].is_some_and(|r| r.measured_at > report.measured_at) {
-            self.rejects.out_of_order += 1;
-            return Err(Rejected::OutOfOrder { sysid });
+        let verdict = self.judge(slot, sysid, &report);
+        if let Err(e) = &verdict {
+            let c = &mut self.rejects;
+            *match e {
+                Rejected::UnknownSystem { .. } => &mut c.unknown_system,
+                Rejected::NonFinite { .. } => &mut c.non_finite,
+                Rejected::OutOfOrder { .. } => &mut c.out_of_order,
+                Rejected::OutsideFence { .. } => &mut c.outside_fence,
+                Rejected::Jump { .. } => &mut c.jumps,
+            } += 1;
+            return Err(e.clone());
         }
         self.latest[slot] = Some(report);
         Ok(slot)
+    }
+
+    fn judge(&self, slot: usize, sysid: u8, r: &Report<D>) -> Result<(), Rejected> {
+        let finite = r.position.iter().chain(r.velocity.iter()).all(|c| c.is_finite());
+        if !finite || !r.measured_at.is_finite() {
+            return Err(Rejected::NonFinite { sysid });
+        }
+        let horizontal = [r.position[0], if D > 1 { r.position[1] } else { 0.0 }];
+        if !self.plausible.inside_fence(horizontal) {
+            return Err(Rejected::OutsideFence { sysid });
+        }
+        // A stale peer may have restarted (a new clock, a new place): start afresh.
+        let Some(held) = self.fresh(slot, r.measured_at) else { return Ok(()) };
+        if r.sent_ms <= held.sent_ms || r.measured_at < held.measured_at {
+            return Err(Rejected::OutOfOrder { sysid });
+        }
+        let dt = (r.sent_ms - held.sent_ms) as f64 * 1e-3;
+        if !self.plausible.reachable(held.position.as_slice(), r.position.as_slice(), dt) {
+            return Err(Rejected::Jump { sysid });
+        }
+        Ok(())
     }
 
     /// The latest report of a slot if it is not stale at `now`.
@@ -107,12 +171,15 @@ mod tests {
     use super::*;
 
     fn rep(x: f64, vx: f64, t: f64) -> Report<2> {
-        Report { position: Point::<2>::new(x, 0.0), velocity: Point::<2>::new(vx, 0.0), measured_at: t }
+        let sent_ms = (t * 1e3) as u32;
+        Report { position: Point::<2>::new(x, 0.0), velocity: Point::<2>::new(vx, 0.0), measured_at: t, sent_ms }
     }
+
+    const REAL: Plausibility = Plausibility { max_speed: 20.0, tolerance: 1.0, fence_radius: 100.0 };
 
     #[test]
     fn extrapolates_fresh_reports_and_drops_stale_ones() {
-        let mut p = Peers::<2>::new(&[1, 2, 3], 0.5);
+        let mut p = Peers::<2>::new(&[1, 2, 3], 0.5, REAL);
         p.update(1, rep(0.0, 2.0, 10.0)).unwrap();
         p.update(3, rep(5.0, 0.0, 9.0)).unwrap();
         let at = p.positions_at(10.25);
@@ -124,12 +191,31 @@ mod tests {
 
     #[test]
     fn unknown_ids_nan_and_old_reports_change_nothing_and_are_counted() {
-        let mut p = Peers::<2>::new(&[1, 2], 1.0);
+        let mut p = Peers::<2>::new(&[1, 2], 1.0, REAL);
         p.update(2, rep(1.0, 0.0, 5.0)).unwrap();
         assert_eq!(p.update(9, rep(0.0, 0.0, 6.0)), Err(Rejected::UnknownSystem { sysid: 9 }));
         assert_eq!(p.update(2, rep(f64::NAN, 0.0, 6.0)), Err(Rejected::NonFinite { sysid: 2 }));
         assert_eq!(p.update(2, rep(7.0, 0.0, 4.0)), Err(Rejected::OutOfOrder { sysid: 2 }));
         assert_eq!(p.positions_at(5.0)[1], Some(Point::<2>::new(1.0, 0.0)));
-        assert_eq!(p.rejects(), RejectCounts { unknown_system: 1, non_finite: 1, out_of_order: 1 });
+        let expect = RejectCounts { unknown_system: 1, non_finite: 1, out_of_order: 1, ..Default::default() };
+        assert_eq!(p.rejects(), expect);
+    }
+
+    #[test]
+    fn finite_garbage_jumps_and_replays_are_refused() {
+        let mut p = Peers::<2>::new(&[1], 1.0, REAL);
+        p.update(1, rep(1.0, 0.0, 5.0)).unwrap();
+        assert_eq!(p.update(1, rep(1e30, 0.0, 5.1)), Err(Rejected::OutsideFence { sysid: 1 }));
+        assert_eq!(p.update(1, rep(3.4e38, 0.0, 5.1)), Err(Rejected::OutsideFence { sysid: 1 }));
+        assert_eq!(p.update(1, rep(61.0, 0.0, 5.1)), Err(Rejected::Jump { sysid: 1 }), "60 m in 0.1 s");
+        assert_eq!(p.update(1, rep(2.5, 0.0, 5.1)), Ok(0), "1.5 m in 0.1 s: 20 m/s + 1 m noise");
+        let mut replay = rep(2.0, 0.0, 5.2);
+        replay.sent_ms = 5_100;
+        assert_eq!(p.update(1, replay), Err(Rejected::OutOfOrder { sysid: 1 }), "same sender clock");
+        // Stale for a while: a restarted peer with a new clock, elsewhere, is taken.
+        let mut restarted = rep(40.0, 0.0, 9.0);
+        restarted.sent_ms = 10;
+        assert_eq!(p.update(1, restarted), Ok(0));
+        assert_eq!(p.rejects().jumps, 1);
     }
 }

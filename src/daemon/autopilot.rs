@@ -1,0 +1,592 @@
+//! The autopilot session: who the autopilot is and whether to believe it. It locks onto the
+//! roster's (system, component) and the first address that spoke for it, and ignores and counts
+//! every other source until the link is lost; it tracks the HEARTBEAT (flavour, armed, mode,
+//! link supervision), asks for the streams the daemon flies by, reads readiness, places the
+//! vehicle's local frame in the swarm frame from HOME_POSITION — frozen once armed — and keeps
+//! the own position only when it is finite, newer on the autopilot's clock and reachable from
+//! the last one. It also encodes everything the daemon sends the autopilot. Pure: `now` (s,
+//! monotonic) is passed in.
+
+use std::net::SocketAddr;
+
+use mavlink::dialects::ardupilotmega as apm;
+use mavlink::MavHeader;
+
+use super::flight::{Action, FcuView};
+use super::frame::FrameOffset;
+use super::settings::Settings;
+use crate::fcu::flavour::{self, Flavour, FlightMode};
+use crate::mesh::peers::Plausibility;
+
+/// Where a frame on the link came from (`None`: a serial port, one source by construction).
+pub type Source = Option<SocketAddr>;
+
+/// After a refused own position, the drone holds for this long, s.
+pub const FAULT_HOLD_S: f64 = 1.0;
+/// A HOME_POSITION that moves the frame by less than this is the same home, m.
+const HOME_SAME_M: f64 = 0.05;
+/// Type masks of SET_POSITION_TARGET_LOCAL_NED (bits: 0–2 position, 3–5 velocity, 6–8
+/// acceleration ignored, 10 yaw, 11 yaw rate ignored).
+pub const MASK_ACCEL: u16 = 0b111 | 0b111 << 3 | 1024 | 2048;
+pub const MASK_POSITION: u16 = 0b111 << 3 | 0b111 << 6 | 1024 | 2048;
+/// Message ids the daemon asks for.
+const MSG_SYS_STATUS: u32 = 1;
+const MSG_GPS_RAW_INT: u32 = 24;
+const MSG_LOCAL_POSITION_NED: u32 = 32;
+const MSG_EKF_STATUS_REPORT: u32 = 193;
+const MSG_HOME_POSITION: u32 = 242;
+/// Seconds between repeats of unanswered stream requests.
+const REQUEST_EVERY: f64 = 2.0;
+
+/// The own vehicle's state in the swarm frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Own {
+    pub pos: [f64; 3],
+    pub vel: [f64; 3],
+}
+
+/// Why the own position is not usable now.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum NoOwn {
+    /// No trusted position yet, or it is stale, or the link is down.
+    Unknown,
+    /// A position was refused less than [`FAULT_HOLD_S`] ago: hold, and say why.
+    Fault(&'static str),
+}
+
+/// A trusted LOCAL_POSITION_NED (local frame), when it arrived and the autopilot's clock.
+#[derive(Clone, Copy, Debug)]
+struct Sample {
+    pos: [f64; 3],
+    vel: [f64; 3],
+    at: f64,
+    boot_ms: u32,
+}
+
+/// What the session counted (copied into the daemon's stats).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Counters {
+    pub frames_in: u64,
+    pub foreign_frames: u64,
+    pub rejected_positions: u64,
+    pub home_changes_ignored: u64,
+    pub link_losses: u64,
+    pub reconnects: u64,
+}
+
+/// What a frame from the link did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Heard {
+    /// The frame came from the locked autopilot.
+    pub trusted: bool,
+    /// A trusted own position arrived (the control tick runs on it).
+    pub position: bool,
+    /// The link came up (first heartbeat or reconnect).
+    pub link_up: bool,
+    pub out: Vec<apm::MavMessage>,
+}
+
+pub struct Autopilot {
+    sysid: u8,
+    component: u8,
+    timeout: f64,
+    control_rate: f64,
+    readiness_rate: f64,
+    unused_streams: Vec<u32>,
+    swarm_origin: Option<crate::config::GeoPoint>,
+    altitude: f64,
+    plausible: Plausibility,
+    stale_after: f64,
+    source: Option<Source>,
+    flavour: Option<Flavour>,
+    up: bool,
+    ever_up: bool,
+    last_heartbeat: f64,
+    armed: bool,
+    mode: Option<FlightMode>,
+    px4_ready: bool,
+    ekf: Option<apm::EKF_STATUS_REPORT_DATA>,
+    gps_fix: Option<apm::GpsFixType>,
+    local: Option<Sample>,
+    fault: Option<(f64, &'static str)>,
+    offset: Option<FrameOffset>,
+    home_alt_m: Option<f64>,
+    streams_set: bool,
+    stream_batch: usize,
+    streams_accepted: usize,
+    last_request: f64,
+    pub counters: Counters,
+}
+
+impl Autopilot {
+    pub fn new(s: &Settings) -> Self {
+        Self {
+            sysid: s.sysid,
+            component: s.fcu_component,
+            timeout: s.fcu_timeout,
+            control_rate: s.control_rate,
+            readiness_rate: s.readiness_rate,
+            unused_streams: s.unused_streams.clone(),
+            swarm_origin: s.swarm_origin,
+            altitude: s.limits.altitude,
+            plausible: s.plausibility(),
+            stale_after: s.stale_after,
+            source: None,
+            flavour: None,
+            up: false,
+            ever_up: false,
+            last_heartbeat: 0.0,
+            armed: false,
+            mode: None,
+            px4_ready: false,
+            ekf: None,
+            gps_fix: None,
+            local: None,
+            fault: None,
+            offset: None,
+            home_alt_m: None,
+            streams_set: false,
+            stream_batch: 0,
+            streams_accepted: 0,
+            last_request: f64::NEG_INFINITY,
+            counters: Counters::default(),
+        }
+    }
+
+    pub fn up(&self) -> bool {
+        self.up
+    }
+
+    pub fn flavour(&self) -> Option<Flavour> {
+        self.flavour
+    }
+
+    pub fn streams_set(&self) -> bool {
+        self.streams_set
+    }
+
+    /// The address the session is locked onto (the shell sends only there).
+    pub fn source(&self) -> Option<Source> {
+        self.source
+    }
+
+    /// Whether a frame from `from` with header `h` is the autopilot's: the roster's (system,
+    /// component), from the locked address (the first to speak, until the link is lost).
+    fn admit(&mut self, now: f64, from: Source, h: &MavHeader) -> bool {
+        let ours = h.system_id == self.sysid as u32 && h.component_id == self.component;
+        let lock_free = !self.up && self.source.is_some_and(|_| now - self.last_heartbeat > self.timeout);
+        if lock_free {
+            self.source = None;
+        }
+        let admitted = ours && self.source.is_none_or(|s| s == from);
+        if admitted {
+            self.source = Some(from);
+        } else {
+            self.counters.foreign_frames += 1;
+        }
+        admitted
+    }
+
+    /// A frame from the link.
+    pub fn on_frame(&mut self, now: f64, from: Source, h: &MavHeader, msg: &apm::MavMessage) -> Heard {
+        let mut heard = Heard::default();
+        if !self.admit(now, from, h) {
+            return heard;
+        }
+        heard.trusted = true;
+        self.counters.frames_in += 1;
+        match msg {
+            apm::MavMessage::HEARTBEAT(hb) => heard.link_up = self.heartbeat(now, hb, &mut heard.out),
+            apm::MavMessage::LOCAL_POSITION_NED(p) => heard.position = self.position(now, p),
+            apm::MavMessage::HOME_POSITION(hp) => self.home(hp),
+            apm::MavMessage::SYS_STATUS(st) => self.px4_ready = flavour::px4_ready(st),
+            apm::MavMessage::EKF_STATUS_REPORT(e) => self.ekf = Some(e.clone()),
+            apm::MavMessage::GPS_RAW_INT(g) => self.gps_fix = Some(g.fix_type),
+            apm::MavMessage::COMMAND_ACK(a) => {
+                if a.command == apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
+                    && a.result == apm::MavResult::MAV_RESULT_ACCEPTED
+                {
+                    // The ack does not say which message: the batch is done when all are in.
+                    self.streams_accepted += 1;
+                    self.streams_set |= self.streams_accepted >= self.stream_batch;
+                }
+                tracing::debug!(command = ?a.command, result = ?a.result, "autopilot ack");
+            }
+            _ => {}
+        }
+        heard
+    }
+
+    fn heartbeat(&mut self, now: f64, hb: &apm::HEARTBEAT_DATA, out: &mut Vec<apm::MavMessage>) -> bool {
+        let Some(flavour) = Flavour::detect(hb) else { return false };
+        let came_up = !self.up;
+        if came_up {
+            if self.ever_up {
+                self.counters.reconnects += 1;
+                tracing::info!(sysid = self.sysid, "autopilot link back");
+            } else {
+                tracing::info!(sysid = self.sysid, ?flavour, "autopilot found");
+            }
+            self.up = true;
+            self.ever_up = true;
+            self.streams_set = false;
+            self.last_request = f64::NEG_INFINITY;
+        }
+        self.flavour = Some(flavour);
+        self.last_heartbeat = now;
+        self.armed = flavour::armed(hb);
+        self.mode = Some(flavour.mode(hb.custom_mode));
+        self.request_streams(now, out);
+        came_up
+    }
+
+    /// Takes an own position if it is believable; says whether it did.
+    fn position(&mut self, now: f64, p: &apm::LOCAL_POSITION_NED_DATA) -> bool {
+        let pos = [p.x, p.y, p.z].map(f64::from);
+        let vel = [p.vx, p.vy, p.vz].map(f64::from);
+        let verdict = self.judge(&pos, &vel, p.time_boot_ms);
+        match verdict {
+            Ok(true) => {
+                self.local = Some(Sample { pos, vel, at: now, boot_ms: p.time_boot_ms });
+                true
+            }
+            Ok(false) => false,
+            Err(why) => {
+                self.counters.rejected_positions += 1;
+                if self.fault.is_none_or(|(at, _)| now - at >= FAULT_HOLD_S) {
+                    tracing::warn!(sysid = self.sysid, why, x = p.x, y = p.y, z = p.z, "own position refused: holding");
+                }
+                self.fault = Some((now, why));
+                false
+            }
+        }
+    }
+
+    /// Ok(true) take it, Ok(false) a harmless repeat, Err(why) a fault.
+    fn judge(&self, pos: &[f64; 3], vel: &[f64; 3], boot_ms: u32) -> Result<bool, &'static str> {
+        if !pos.iter().chain(vel).all(|c| c.is_finite()) {
+            return Err("not finite");
+        }
+        if vel[0].hypot(vel[1]).hypot(vel[2]) > self.plausible.max_speed {
+            return Err("velocity above limits.max_speed");
+        }
+        if let Some(o) = self.offset {
+            let s = o.to_swarm(*pos);
+            if !self.plausible.inside_fence([s[0], s[1]]) {
+                return Err("outside the geofence");
+            }
+        }
+        let Some(last) = self.local else { return Ok(true) };
+        if boot_ms == last.boot_ms {
+            return if *pos == last.pos { Ok(false) } else { Err("time_boot_ms repeated with another position") };
+        }
+        if boot_ms < last.boot_ms {
+            return Err("time_boot_ms went backwards");
+        }
+        let dt = (boot_ms - last.boot_ms) as f64 * 1e-3;
+        if !self.plausible.reachable(&last.pos, pos, dt) {
+            return Err("moved faster than limits.max_speed");
+        }
+        Ok(true)
+    }
+
+    fn home(&mut self, hp: &apm::HOME_POSITION_DATA) {
+        self.home_alt_m = Some(hp.altitude as f64 * 1e-3);
+        let offset = match &self.swarm_origin {
+            Some(o) => FrameOffset::from_home(o, hp.latitude, hp.longitude, hp.altitude, [hp.x, hp.y, hp.z]),
+            None => FrameOffset::IDENTITY,
+        };
+        if !offset.ned.iter().all(|c| c.is_finite()) {
+            return;
+        }
+        match self.offset {
+            Some(held) if self.armed => {
+                let moved = (0..3).map(|i| (held.ned[i] - offset.ned[i]).powi(2)).sum::<f64>().sqrt();
+                if moved > HOME_SAME_M {
+                    self.counters.home_changes_ignored += 1;
+                    tracing::warn!(sysid = self.sysid, moved_m = moved, "HOME_POSITION changed in flight: not applied");
+                }
+            }
+            _ => self.offset = Some(offset),
+        }
+    }
+
+    /// Link supervision and stream requests (the status tick); true when the link was just lost.
+    pub fn tick(&mut self, now: f64, out: &mut Vec<apm::MavMessage>) -> bool {
+        if self.up && now - self.last_heartbeat > self.timeout {
+            self.up = false;
+            self.local = None;
+            self.counters.link_losses += 1;
+            tracing::warn!(sysid = self.sysid, "autopilot link lost: its own failsafe acts; reconnecting");
+            return true;
+        }
+        if self.up {
+            self.request_streams(now, out);
+        }
+        false
+    }
+
+    /// Asks for LOCAL_POSITION_NED at the control rate, the readiness streams, turns the unused
+    /// streams off, and asks for HOME_POSITION, until answered.
+    fn request_streams(&mut self, now: f64, out: &mut Vec<apm::MavMessage>) {
+        if now - self.last_request < REQUEST_EVERY || (self.streams_set && self.offset.is_some()) {
+            return;
+        }
+        self.last_request = now;
+        if !self.streams_set {
+            let set = |id: u32, us: f64| [id as f32, us as f32, 0.0, 0.0, 0.0, 0.0, 0.0];
+            let readiness: &[u32] =
+                if self.readiness_rate > 0.0 { &[MSG_SYS_STATUS, MSG_GPS_RAW_INT, MSG_EKF_STATUS_REPORT] } else { &[] };
+            let batch: Vec<[f32; 7]> = std::iter::once(set(MSG_LOCAL_POSITION_NED, 1e6 / self.control_rate))
+                .chain(readiness.iter().map(|&id| set(id, 1e6 / self.readiness_rate)))
+                .chain(self.unused_streams.iter().map(|&id| set(id, -1.0)))
+                .collect();
+            self.stream_batch = batch.len();
+            self.streams_accepted = 0;
+            for p in batch {
+                out.push(self.command(apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p));
+            }
+        }
+        if self.offset.is_none() {
+            let p = [MSG_HOME_POSITION as f32, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+            out.push(self.command(apm::MavCmd::MAV_CMD_REQUEST_MESSAGE, p));
+        }
+    }
+
+    /// The own state in the swarm frame, extrapolated to `now`.
+    pub fn own(&self, now: f64) -> Result<Own, NoOwn> {
+        if let Some((at, why)) = self.fault {
+            if now - at < FAULT_HOLD_S {
+                return Err(NoOwn::Fault(why));
+            }
+        }
+        let (Some(s), Some(offset)) = (self.local, self.offset) else { return Err(NoOwn::Unknown) };
+        let age = now - s.at;
+        if !(self.up && (0.0..=self.stale_after).contains(&age)) {
+            return Err(NoOwn::Unknown);
+        }
+        let local = [0, 1, 2].map(|i| s.pos[i] + s.vel[i] * age);
+        Ok(Own { pos: offset.to_swarm(local), vel: s.vel })
+    }
+
+    /// The last trusted position in the swarm frame (where to hold after a fault).
+    pub fn last_trusted(&self) -> Option<[f64; 3]> {
+        Some(self.offset?.to_swarm(self.local?.pos))
+    }
+
+    /// What the flight sequence needs to know.
+    pub fn view(&self, now: f64) -> Option<FcuView> {
+        let flavour = self.flavour.filter(|_| self.up)?;
+        let ready = match flavour {
+            Flavour::Px4 => self.px4_ready,
+            Flavour::ArduPilot => match (&self.ekf, self.gps_fix) {
+                (Some(e), Some(fix)) => flavour::ardupilot_ready(e, fix),
+                _ => false,
+            },
+        } && self.offset.is_some();
+        Some(FcuView {
+            flavour,
+            ready,
+            armed: self.armed,
+            mode: self.mode.unwrap_or(FlightMode::Other(u32::MAX)),
+            height: self.own(now).ok().map(|o| -o.pos[2]),
+        })
+    }
+
+    fn command(&self, command: apm::MavCmd, p: [f32; 7]) -> apm::MavMessage {
+        apm::MavMessage::COMMAND_LONG(apm::COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command,
+            target_system: self.sysid,
+            target_component: self.component,
+            confirmation: 0,
+        })
+    }
+
+    /// The autopilot command for a step of the flight sequence.
+    pub fn action(&self, action: Action) -> Option<apm::MavMessage> {
+        let flavour = self.flavour?;
+        Some(match action {
+            Action::Arm => self.command(apm::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [1.0, 0., 0., 0., 0., 0., 0.]),
+            Action::Takeoff => {
+                let alt = self.altitude;
+                let offset_down = self.offset.map_or(0.0, |o| o.ned[2]);
+                let p7 = match (flavour, &self.swarm_origin, self.home_alt_m) {
+                    // PX4: AMSL altitude. ArduPilot: above home.
+                    (Flavour::Px4, Some(o), _) => o.alt + alt,
+                    (Flavour::Px4, None, Some(home)) => home + alt,
+                    (Flavour::Px4, None, None) => f64::NAN,
+                    (Flavour::ArduPilot, _, _) => alt + offset_down,
+                };
+                self.command(apm::MavCmd::MAV_CMD_NAV_TAKEOFF, [0., 0., 0., f32::NAN, f32::NAN, f32::NAN, p7 as f32])
+            }
+            Action::SetMode(m) => {
+                let p = flavour.set_mode_params(m)?;
+                self.command(apm::MavCmd::MAV_CMD_DO_SET_MODE, [p[0], p[1], p[2], 0., 0., 0., 0.])
+            }
+        })
+    }
+
+    fn target(&self, mask: u16, pos: [f64; 3], acc: [f64; 3]) -> apm::MavMessage {
+        apm::MavMessage::SET_POSITION_TARGET_LOCAL_NED(apm::SET_POSITION_TARGET_LOCAL_NED_DATA {
+            x: pos[0] as f32,
+            y: pos[1] as f32,
+            z: pos[2] as f32,
+            afx: acc[0] as f32,
+            afy: acc[1] as f32,
+            afz: acc[2] as f32,
+            type_mask: apm::PositionTargetTypemask::from_bits_truncate(mask),
+            target_system: self.sysid,
+            target_component: self.component,
+            coordinate_frame: apm::MavFrame::MAV_FRAME_LOCAL_NED,
+            ..Default::default()
+        })
+    }
+
+    /// A position setpoint; `swarm` in the swarm frame, sent in the vehicle's local frame.
+    pub fn position_setpoint(&self, swarm: [f64; 3]) -> apm::MavMessage {
+        let local = self.offset.unwrap_or(FrameOffset::IDENTITY).to_local(swarm);
+        self.target(MASK_POSITION, local, [0.0; 3])
+    }
+
+    /// An acceleration setpoint (frame-independent: every local frame is NED-aligned).
+    pub fn accel_setpoint(&self, a: [f64; 3]) -> apm::MavMessage {
+        self.target(MASK_ACCEL, [0.0; 3], a)
+    }
+
+    /// The companion's HEARTBEAT to the autopilot.
+    pub fn companion_heartbeat() -> apm::MavMessage {
+        apm::MavMessage::HEARTBEAT(apm::HEARTBEAT_DATA {
+            custom_mode: 0,
+            mavtype: apm::MavType::MAV_TYPE_ONBOARD_CONTROLLER,
+            autopilot: apm::MavAutopilot::MAV_AUTOPILOT_INVALID,
+            base_mode: apm::MavModeFlag::empty(),
+            system_status: apm::MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::SwarmFile;
+
+    const TOML: &str =
+        "[swarm]\nmodel = \"floppy\"\n[pattern]\nshape = \"ring\"\nbots = 8\nradius = 5.0\n[floppy]\nh_x = -1.0\n\
+        [rigid]\nh_x = -1.0\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 10.0\ngeofence_radius = 100.0\n\
+        [mesh]\nbind = \"127.0.0.1:15000\"\nsend_to = [\"127.0.0.1:15001\"]\n[control]\nmass_kg = 1.0\n\
+        [fcu]\nlink = \"udpin:127.0.0.1:14540\"\nswarm_origin = { lat = 0.0, lon = 0.0, alt = 0.0 }\n";
+
+    fn session() -> Autopilot {
+        let f = SwarmFile::parse(TOML, std::path::Path::new("t.toml")).unwrap();
+        Autopilot::new(&Settings::from_file(&f, 8, 2).unwrap())
+    }
+
+    fn from(port: u16) -> Source {
+        Some(SocketAddr::from(([127, 0, 0, 1], port)))
+    }
+
+    fn hdr(sysid: u32, component: u8) -> MavHeader {
+        MavHeader { system_id: sysid, component_id: component, sequence: 0 }
+    }
+
+    fn hb(armed: bool) -> apm::MavMessage {
+        let mut base = apm::MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+        if armed {
+            base |= apm::MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+        }
+        apm::MavMessage::HEARTBEAT(apm::HEARTBEAT_DATA {
+            autopilot: apm::MavAutopilot::MAV_AUTOPILOT_PX4,
+            mavtype: apm::MavType::MAV_TYPE_QUADROTOR,
+            base_mode: base,
+            ..Default::default()
+        })
+    }
+
+    fn lpn(ms: u32, x: f32) -> apm::MavMessage {
+        apm::MavMessage::LOCAL_POSITION_NED(apm::LOCAL_POSITION_NED_DATA {
+            time_boot_ms: ms,
+            x,
+            z: -10.0,
+            ..Default::default()
+        })
+    }
+
+    fn home(x: f32) -> apm::MavMessage {
+        apm::MavMessage::HOME_POSITION(apm::HOME_POSITION_DATA { x, ..Default::default() })
+    }
+
+    /// A session locked onto 127.0.0.1:1, armed, at x = 1 m.
+    fn flying() -> Autopilot {
+        let mut a = session();
+        let me = hdr(3, 1);
+        assert!(a.on_frame(0.0, from(1), &me, &hb(false)).link_up);
+        a.on_frame(0.0, from(1), &me, &home(0.0));
+        a.on_frame(0.1, from(1), &me, &hb(true));
+        assert!(a.on_frame(0.1, from(1), &me, &lpn(100, 1.0)).position);
+        a
+    }
+
+    #[test]
+    fn frames_from_other_ids_or_addresses_are_ignored_and_counted() {
+        let mut a = flying();
+        assert!(!a.on_frame(0.2, from(1), &hdr(4, 1), &hb(false)).trusted, "another system");
+        assert!(!a.on_frame(0.2, from(1), &hdr(3, 2), &hb(false)).trusted, "another component");
+        assert!(!a.on_frame(0.2, from(9), &hdr(3, 1), &hb(false)).trusted, "right ids, another address");
+        assert!(!a.on_frame(0.2, from(9), &hdr(3, 1), &home(500.0)).trusted);
+        assert_eq!(a.counters.foreign_frames, 4);
+        assert!(a.view(0.2).unwrap().armed, "the spoofed disarmed heartbeat changed nothing");
+        assert_eq!(a.own(0.2).unwrap().pos[0], 1.0);
+    }
+
+    #[test]
+    fn a_lost_link_frees_the_lock_for_a_restarted_autopilot() {
+        let mut a = flying();
+        assert!(a.tick(5.0, &mut Vec::new()), "no heartbeat for 3 s: lost");
+        assert!(a.on_frame(5.1, from(7), &hdr(3, 1), &hb(true)).link_up, "a new address after the loss");
+        assert_eq!(a.source(), Some(from(7)));
+        assert!(a.on_frame(5.2, from(7), &hdr(3, 1), &lpn(5, 1.0)).position, "a rebooted clock after a loss");
+    }
+
+    #[test]
+    fn impossible_own_positions_are_refused_and_the_drone_holds() {
+        let mut a = flying();
+        let me = hdr(3, 1);
+        for (t, m, why) in [
+            (0.12, lpn(120, 1e30), "outside the geofence"),
+            (0.14, lpn(140, 21.0), "moved faster than limits.max_speed"),
+            (0.16, lpn(90, 1.0), "time_boot_ms went backwards"),
+            (0.18, lpn(100, 1.5), "time_boot_ms repeated with another position"),
+        ] {
+            assert!(!a.on_frame(t, from(1), &me, &m).position);
+            assert_eq!(a.own(t), Err(NoOwn::Fault(why)));
+        }
+        assert_eq!(a.counters.rejected_positions, 4);
+        assert_eq!(a.last_trusted().unwrap()[0], 1.0);
+        assert!(a.on_frame(0.3, from(1), &me, &lpn(300, 1.1)).position, "a believable one is taken");
+        assert!(a.own(0.3).is_err(), "still holding for FAULT_HOLD_S");
+        a.on_frame(1.2, from(1), &me, &lpn(1200, 1.2));
+        assert!((a.own(1.2).unwrap().pos[0] - 1.2).abs() < 1e-6);
+    }
+
+    #[test]
+    fn home_is_frozen_once_armed() {
+        let mut a = flying();
+        a.on_frame(0.2, from(1), &hdr(3, 1), &home(11.4));
+        assert_eq!(a.counters.home_changes_ignored, 1);
+        assert_eq!(a.own(0.2).unwrap().pos[0], 1.0, "the frame did not move");
+        let mut b = session();
+        b.on_frame(0.0, from(1), &hdr(3, 1), &hb(false));
+        b.on_frame(0.0, from(1), &hdr(3, 1), &home(0.0));
+        b.on_frame(0.1, from(1), &hdr(3, 1), &home(2.0));
+        b.on_frame(0.1, from(1), &hdr(3, 1), &lpn(100, 1.0));
+        assert_eq!(b.own(0.1).unwrap().pos[0], -1.0, "on the ground a new home is applied");
+    }
+}

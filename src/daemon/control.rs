@@ -1,0 +1,291 @@
+//! Formation control of one slot: positions in, setpoint out. In the streaming phases it holds
+//! (starting, or whenever the own position is unknown or refused), flies to the slot (forming),
+//! or flies the formation: the non-affine force of the current model on this slot from the
+//! members present (reduced Ω), Model B's ghosts by the best rigid fit, the optional non-affine
+//! damping, then the limits ([`crate::setpoint::decide`]). Pure: `now`-free; the router passes
+//! the phase, the own state and the neighbours.
+
+use super::autopilot::{NoOwn, Own};
+use super::flight::Phase;
+use super::settings::Settings;
+use crate::config::daemon::{ControlLaw, Damping};
+use crate::formation::{Ghosts, Model, Point, ReducedCache, Swarm};
+use crate::setpoint::{decide, Limits, OwnState, Setpoint};
+
+/// What to send the autopilot.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Target {
+    /// Acceleration, NED, m s⁻².
+    Accel([f64; 3]),
+    /// Hold or fly to this position, swarm frame (NED, m).
+    Position([f64; 3]),
+}
+
+/// One tick's decision and what it took.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Decided {
+    pub target: Option<Target>,
+    /// The drone reached its slot (forming → formation).
+    pub formed: bool,
+    pub clamped: bool,
+    pub fenced: bool,
+    /// Holding position in formation (force not computable, or the own position refused).
+    pub held: bool,
+    /// Computed with some member missing.
+    pub reduced: bool,
+}
+
+/// The neighbourhood as the router sees it this tick, in slot order.
+pub struct Members<'a> {
+    /// Positions of the members flying the formation (own slot included), swarm frame.
+    pub positions: &'a [Option<Point<2>>],
+    /// Their velocities, where known.
+    pub velocities: &'a [Option<Point<2>>],
+}
+
+pub struct FormationControl {
+    slot: usize,
+    swarm: Swarm<2>,
+    caches: [ReducedCache<2>; 2],
+    hold_at: Option<[f64; 3]>,
+    last_force: f64,
+    limits: Limits,
+    mass: f64,
+    centre: Point<2>,
+    forming_tolerance: f64,
+    law: ControlLaw,
+    damping: Damping,
+}
+
+impl FormationControl {
+    pub fn new(s: &Settings, swarm: Swarm<2>) -> Self {
+        Self {
+            slot: s.slot,
+            swarm,
+            caches: [ReducedCache::new(), ReducedCache::new()],
+            hold_at: None,
+            last_force: 0.0,
+            limits: s.limits.clone(),
+            mass: s.mass,
+            centre: Point::<2>::new(s.centre[0], s.centre[1]),
+            forming_tolerance: s.forming_tolerance,
+            law: s.law,
+            damping: s.damping,
+        }
+    }
+
+    pub fn model(&self) -> Model {
+        self.swarm.model()
+    }
+
+    /// |F|/m of the last formation tick (NaN if it could not be computed).
+    pub fn last_force(&self) -> f64 {
+        self.last_force
+    }
+
+    pub fn holding(&self) -> bool {
+        self.hold_at.is_some()
+    }
+
+    /// The slot's place in the swarm frame (pattern point + centre).
+    pub fn slot_point(&self, slot: usize) -> Point<2> {
+        self.swarm.formation(Model::Floppy).reference()[slot] + self.centre
+    }
+
+    /// Switches the model; unknown positions are taken at their slots.
+    pub fn switch(&mut self, model: Model, positions: &[Option<Point<2>>]) {
+        let fill: Vec<Point<2>> =
+            positions.iter().enumerate().map(|(s, p)| p.unwrap_or_else(|| self.slot_point(s))).collect();
+        self.swarm.switch(model, &fill);
+    }
+
+    /// (χ of this slot, X) of the current model at these positions.
+    pub fn evaluate(&mut self, positions: &[Option<Point<2>>]) -> (Option<f64>, Option<f64>) {
+        let model = self.swarm.model();
+        let cache = &mut self.caches[model as usize];
+        let eval = self.swarm.formation(model).evaluate_partial(positions, self.swarm.ghosts(), cache);
+        (eval.chi[self.slot], eval.x)
+    }
+
+    /// The control tick. `last_trusted`: where the own position was last believed (a refused
+    /// position holds there).
+    pub fn tick(
+        &mut self,
+        phase: Phase,
+        own: Result<Own, NoOwn>,
+        last_trusted: Option<[f64; 3]>,
+        members: &Members,
+    ) -> Decided {
+        if !phase.streams() {
+            self.hold_at = None;
+            return Decided::default();
+        }
+        let alt = -self.limits.altitude;
+        let own = match own {
+            Ok(o) => o,
+            // Unknown: keep holding where we were, if we know where.
+            Err(NoOwn::Unknown) => {
+                return Decided { target: self.hold_at.map(Target::Position), held: true, ..Default::default() }
+            }
+            Err(NoOwn::Fault(_)) => {
+                let at = last_trusted.map(|p| [p[0], p[1], alt]);
+                let h = self.hold_at.or(at);
+                self.hold_at = h;
+                return Decided { target: h.map(Target::Position), held: true, ..Default::default() };
+            }
+        };
+        match phase {
+            Phase::Starting => {
+                let h = *self.hold_at.get_or_insert([own.pos[0], own.pos[1], alt]);
+                Decided { target: Some(Target::Position(h)), ..Default::default() }
+            }
+            Phase::Forming => {
+                self.hold_at = None;
+                let slot = self.slot_point(self.slot);
+                let d = (slot - Point::<2>::new(own.pos[0], own.pos[1])).norm();
+                let speed = own.vel[0].hypot(own.vel[1]);
+                let formed = d < self.forming_tolerance && speed < 0.5 && (own.pos[2] - alt).abs() < 0.5;
+                Decided { target: Some(Target::Position([slot.x, slot.y, alt])), formed, ..Default::default() }
+            }
+            _ if self.law == ControlLaw::PositionHold => {
+                self.hold_at = None;
+                let slot = self.slot_point(self.slot);
+                Decided { target: Some(Target::Position([slot.x, slot.y, alt])), ..Default::default() }
+            }
+            _ => self.formation(own, members),
+        }
+    }
+
+    fn formation(&mut self, own: Own, members: &Members) -> Decided {
+        let bots = members.positions;
+        let reduced = bots.iter().any(Option::is_none);
+        let model = self.swarm.model();
+        if model == Model::Rigid {
+            // Ghosts by the best rigid fit of the reference to everyone known now: the same
+            // on every daemon, no integrated drift (docs/physics.md).
+            let rigid = self.swarm.formation(Model::Rigid);
+            let (r, c): (Vec<Point<2>>, Vec<Point<2>>) =
+                bots.iter().zip(rigid.reference()).filter_map(|(b, r)| b.map(|b| (*r, b))).unzip();
+            if r.len() >= 3 {
+                let g = Ghosts::fit(&r, rigid.ghost_reference(), &c);
+                // Same length as the reference ghosts by construction.
+                let _ = self.swarm.set_ghosts(g);
+            }
+        }
+        let cache = &mut self.caches[model as usize];
+        let f = self.swarm.formation(model).force_on_partial(self.slot, bots, self.swarm.ghosts(), cache);
+        let f = f.map(|f| f + self.damping_force(model, members));
+        let accel = match &f {
+            Ok(f) => Some([f.x / self.mass, f.y / self.mass]),
+            Err(why) => {
+                if self.hold_at.is_none() {
+                    tracing::warn!(%why, "cannot compute the formation force: holding position");
+                }
+                None
+            }
+        };
+        self.last_force = accel.map_or(f64::NAN, |a| a[0].hypot(a[1]));
+        let d = decide(accel, &OwnState { position_ned: own.pos, velocity_ned: own.vel }, &self.limits);
+        let mut out = Decided { clamped: d.clamped, fenced: d.fenced, reduced, ..Default::default() };
+        match d.setpoint {
+            Setpoint::Accel(a) => {
+                self.hold_at = None;
+                out.target = Some(Target::Accel(a));
+            }
+            Setpoint::Hold => {
+                let h = *self.hold_at.get_or_insert([own.pos[0], own.pos[1], -self.limits.altitude]);
+                out.target = Some(Target::Position(h));
+                out.held = true;
+            }
+        }
+        out
+    }
+
+    /// Non-affine velocity damping (`control.damping`, `formation::damping`) from the velocities
+    /// of the members present; zero when it cannot be computed.
+    fn damping_force(&mut self, model: Model, members: &Members) -> Point<2> {
+        let c = match model {
+            Model::Floppy => self.damping.floppy,
+            Model::Rigid => self.damping.rigid,
+        };
+        if c == 0.0 {
+            return Point::<2>::zeros();
+        }
+        let vel: Vec<Option<Point<2>>> =
+            members.positions.iter().zip(members.velocities).map(|(b, v)| b.and(*v)).collect();
+        let cache = &mut self.caches[model as usize];
+        self.swarm
+            .formation(model)
+            .damping_on_partial(self.slot, &vel, c, cache)
+            .unwrap_or_else(|_| Point::<2>::zeros())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::{AnySwarm, SwarmFile};
+    use crate::formation::Pattern;
+
+    const TOML: &str =
+        "[swarm]\nmodel = \"floppy\"\n[pattern]\nshape = \"ring\"\nbots = 8\nradius = 5.0\n[floppy]\nh_x = -1.0\n\
+        [rigid]\nh_x = -1.0\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 10.0\ngeofence_radius = 100.0\n\
+        [mesh]\nbind = \"127.0.0.1:15000\"\nsend_to = [\"127.0.0.1:15001\"]\n[control]\nmass_kg = 2.0\n\
+        [fcu]\nlink = \"udpin:127.0.0.1:14540\"\n";
+
+    fn control() -> FormationControl {
+        let f = SwarmFile::parse(TOML, std::path::Path::new("t.toml")).unwrap();
+        let AnySwarm::D2(swarm) = f.build().unwrap() else { unreachable!() };
+        FormationControl::new(&Settings::from_file(&f, 8, 0).unwrap(), swarm)
+    }
+
+    fn own_at(p: Point<2>) -> Own {
+        Own { pos: [p.x, p.y, -10.0], vel: [0.0; 3] }
+    }
+
+    #[test]
+    fn outside_the_streaming_phases_nothing_is_sent() {
+        let mut c = control();
+        let none = Members { positions: &[], velocities: &[] };
+        for phase in [Phase::Idle, Phase::Hovering, Phase::Landing] {
+            assert_eq!(c.tick(phase, Ok(own_at(Point::<2>::zeros())), None, &none).target, None);
+        }
+    }
+
+    #[test]
+    fn a_refused_own_position_holds_at_the_last_trusted_one() {
+        let mut c = control();
+        let none = Members { positions: &[], velocities: &[] };
+        let d = c.tick(Phase::Formation, Err(NoOwn::Fault("jump")), Some([3.0, 4.0, -9.0]), &none);
+        assert_eq!(d.target, Some(Target::Position([3.0, 4.0, -10.0])));
+        assert!(d.held);
+        let again = c.tick(Phase::Formation, Err(NoOwn::Fault("jump")), Some([50.0, 0.0, -9.0]), &none);
+        assert_eq!(again.target, d.target, "the hold point does not follow later samples");
+    }
+
+    #[test]
+    fn a_perturbed_member_is_pushed_back_within_the_limits() {
+        let mut c = control();
+        let ring = Pattern::ring(8, 5.0).unwrap();
+        let mut pos: Vec<Option<Point<2>>> = ring.points().iter().map(|p| Some(*p)).collect();
+        let me = ring.points()[0] + Point::<2>::new(0.5, 0.0);
+        pos[0] = Some(me);
+        let vel = vec![Some(Point::<2>::zeros()); 8];
+        let d = c.tick(Phase::Formation, Ok(own_at(me)), None, &Members { positions: &pos, velocities: &vel });
+        let Some(Target::Accel(a)) = d.target else { panic!("{d:?}") };
+        assert!(a[0] < 0.0 && a[0].hypot(a[1]) <= 3.0 + 1e-12, "{a:?}");
+        assert!(!d.reduced && !d.held);
+        pos[4] = None;
+        let r = c.tick(Phase::Formation, Ok(own_at(me)), None, &Members { positions: &pos, velocities: &vel });
+        assert!(r.reduced);
+    }
+
+    #[test]
+    fn forming_reports_arrival_at_the_slot() {
+        let mut c = control();
+        let none = Members { positions: &[], velocities: &[] };
+        let slot = c.slot_point(0);
+        assert!(!c.tick(Phase::Forming, Ok(own_at(slot + Point::<2>::new(2.0, 0.0))), None, &none).formed);
+        assert!(c.tick(Phase::Forming, Ok(own_at(slot)), None, &none).formed);
+    }
+}

@@ -1,0 +1,365 @@
+//! One daemon, without sockets or clocks: a router over the parts it owns. Frames from the
+//! autopilot go to the [`Autopilot`] session, frames from the mesh are classified by
+//! [`protocol`] and go to the peer table, the model agreement, the at-most-once command set or
+//! the subscribers; ticks come with `now` and ask [`FormationControl`] for the setpoint and
+//! [`Flight`] for the next step of the sequence. What to send goes out as [`Out`] values; the
+//! shell ([`super::run`]) moves them.
+
+use std::net::SocketAddr;
+
+use mavlink::dialects::ardupilotmega as apm;
+use mavlink::dialects::common as cm;
+use mavlink::MavHeader;
+
+use super::autopilot::{Autopilot, Source};
+use super::control::{FormationControl, Members, Target};
+use super::flight::{Flight, Phase};
+use super::settings::Settings;
+use super::stats::Stats;
+use crate::config::AnySwarm;
+use crate::formation::{Model, Point};
+use crate::mesh::commands::{Budget, Recent};
+use crate::mesh::mode::{ModeAgreement, Outcome};
+use crate::mesh::peers::{Peers, Report};
+use crate::mesh::protocol::{self, Beat, Command, Inbound, Order, COMPONENT};
+use crate::mesh::subscribers::{Subscribed, Subscribers};
+
+/// Where a message goes.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Out {
+    Fcu(apm::MavMessage),
+    /// To every mesh peer.
+    Mesh(cm::MavMessage),
+    /// To one address (a command's sender).
+    Reply(SocketAddr, cm::MavMessage),
+    /// To the ground stations subscribed to status, as far as their credit goes.
+    Subscribers(cm::MavMessage),
+}
+
+/// One daemon.
+pub struct Daemon {
+    s: Settings,
+    autopilot: Autopilot,
+    control: FormationControl,
+    flight: Flight,
+    peers: Peers<2>,
+    /// Each peer's flight phase from its last HEARTBEAT: only peers flying the formation count
+    /// as members of Ω (one still forming up is treated as missing).
+    peer_phase: Vec<Option<Phase>>,
+    fresh: Vec<bool>,
+    agreement: ModeAgreement,
+    recent: Recent,
+    relays: Budget,
+    subscribers: Subscribers,
+    stats: Stats,
+}
+
+impl Daemon {
+    pub fn new(s: Settings, swarm: AnySwarm) -> Result<Self, String> {
+        let AnySwarm::D2(swarm) = swarm else {
+            return Err("the daemon flies 2-D patterns (a formation at one altitude)".into());
+        };
+        let model = swarm.model();
+        let n = s.roster.len();
+        let stats = Stats {
+            slot: s.slot,
+            sysid: s.sysid,
+            model: model.to_string(),
+            phase: Phase::Idle.name().into(),
+            ..Default::default()
+        };
+        Ok(Self {
+            autopilot: Autopilot::new(&s),
+            control: FormationControl::new(&s, swarm),
+            flight: Flight::new(s.limits.altitude),
+            peers: Peers::new(&s.roster, s.stale_after, s.plausibility()),
+            peer_phase: vec![None; n],
+            fresh: vec![false; n],
+            agreement: ModeAgreement::new(model),
+            recent: Recent::default(),
+            relays: Budget::relays(),
+            subscribers: Subscribers::default(),
+            stats,
+            s,
+        })
+    }
+
+    pub fn model(&self) -> Model {
+        self.agreement.model
+    }
+
+    pub fn phase(&self) -> Phase {
+        self.flight.phase()
+    }
+
+    pub fn sysid(&self) -> u8 {
+        self.s.sysid
+    }
+
+    /// The address the autopilot session is locked onto (replies go only there).
+    pub fn fcu_source(&self) -> Option<Source> {
+        self.autopilot.source()
+    }
+
+    /// The counters, brought up to date.
+    pub fn stats(&mut self) -> &mut Stats {
+        let c = self.autopilot.counters;
+        let st = &mut self.stats;
+        st.fcu_in = c.frames_in;
+        st.fcu_foreign_frames = c.foreign_frames;
+        st.fcu_rejected_positions = c.rejected_positions;
+        st.fcu_home_changes_ignored = c.home_changes_ignored;
+        st.fcu_link_losses = c.link_losses;
+        st.fcu_reconnects = c.reconnects;
+        st.fcu_streams_set = self.autopilot.streams_set();
+        st.fcu_flavour = self.autopilot.flavour().map(|f| format!("{f:?}"));
+        let r = self.peers.rejects();
+        st.mesh_rejected_reports = r.non_finite + r.out_of_order + r.outside_fence + r.jumps;
+        st.phase = self.flight.phase().name().into();
+        &mut self.stats
+    }
+
+    // ---------------------------------------------------------------- autopilot side
+
+    /// A frame from the autopilot link; the bool says a trusted own position arrived.
+    pub fn on_fcu(&mut self, now: f64, from: Source, h: &MavHeader, msg: &apm::MavMessage) -> (Vec<Out>, bool) {
+        let heard = self.autopilot.on_frame(now, from, h, msg);
+        let mut out: Vec<Out> = heard.out.into_iter().map(Out::Fcu).collect();
+        if heard.trusted {
+            self.advance_flight(now, &mut out);
+        }
+        (out, heard.position)
+    }
+
+    fn advance_flight(&mut self, now: f64, out: &mut Vec<Out>) {
+        let Some(view) = self.autopilot.view(now) else { return };
+        let Some(action) = self.flight.update(now, &view) else { return };
+        if let Some(m) = self.autopilot.action(action) {
+            tracing::info!(?action, phase = self.flight.phase().name(), "asking the autopilot");
+            out.push(Out::Fcu(m));
+        }
+    }
+
+    // ---------------------------------------------------------------- mesh side
+
+    /// A frame of `bytes` heard on the mesh, from `from`.
+    pub fn on_mesh(
+        &mut self,
+        now: f64,
+        from: SocketAddr,
+        bytes: usize,
+        h: &MavHeader,
+        msg: &cm::MavMessage,
+    ) -> Vec<Out> {
+        let mut out = Vec::new();
+        let sysid = h.system_id as u8;
+        if h.system_id > 255 || sysid == self.s.sysid {
+            return out;
+        }
+        self.stats.mesh_in += 1;
+        let member = self.peers.slot_of(sysid).is_some() && h.component_id == COMPONENT;
+        let ground = self.s.ground_ids.contains(&sysid);
+        if !member && !ground {
+            self.stats.mesh_unknown_system += 1;
+            return out;
+        }
+        match protocol::classify(h, msg, self.s.sysid) {
+            Inbound::State(r) if member => {
+                let report =
+                    Report { position: r.position, velocity: r.velocity, measured_at: now, sent_ms: r.time_boot_ms };
+                if let Err(why) = self.peers.update(sysid, report) {
+                    tracing::debug!(%why, "neighbour report refused");
+                }
+            }
+            Inbound::Beat(b) if member => {
+                if let Some(slot) = self.peers.slot_of(sysid) {
+                    self.peer_phase[slot] = Some(b.phase);
+                }
+                let o = self.agreement.gossip(b.seq, b.model);
+                self.adopted(now, o);
+            }
+            Inbound::Subscribe if ground => {
+                if self.subscribers.hear(now, from, bytes) == Subscribed::Full {
+                    self.stats.subscribers_refused += 1;
+                }
+            }
+            Inbound::Command(c) => self.command(now, from, ground, c, &mut out),
+            Inbound::BadCommand(why) => {
+                self.stats.commands_malformed += 1;
+                tracing::debug!(%why, sysid, "malformed command");
+            }
+            _ => {}
+        }
+        out
+    }
+
+    /// A command, first copy or not. Only ground ids issue commands; members relay them.
+    fn command(&mut self, now: f64, from: SocketAddr, direct: bool, c: Command, out: &mut Vec<Out>) {
+        if !self.s.ground_ids.contains(&c.key.origin) {
+            self.stats.commands_malformed += 1;
+            return;
+        }
+        let name = match c.order {
+            Order::Model { .. } => protocol::CMD_SET_MODEL,
+            Order::Flight(_) => protocol::CMD_FLIGHT,
+        };
+        let accepted = match self.recent.answer(&c.key) {
+            Some(answer) => {
+                self.stats.commands_duplicate += 1;
+                answer
+            }
+            None => {
+                self.stats.commands_taken += 1;
+                if self.relays.take(now) {
+                    out.push(Out::Mesh(c.relayed().encode()));
+                    self.stats.relayed += 1;
+                } else {
+                    self.stats.relay_budget_spent += 1;
+                }
+                let accepted = self.execute(now, &c, out);
+                self.recent.remember(c.key, accepted);
+                accepted
+            }
+        };
+        if direct {
+            out.push(Out::Reply(from, protocol::ack(name, accepted)));
+        }
+    }
+
+    fn execute(&mut self, now: f64, c: &Command, out: &mut Vec<Out>) -> bool {
+        match c.order {
+            Order::Model { seq, model } => {
+                let o = self.agreement.command(seq, model);
+                tracing::info!(origin = c.key.origin, id = c.key.id, seq, %model, outcome = ?o, "model command");
+                self.adopted(now, o);
+                matches!(o, Outcome::Adopted { .. } | Outcome::Duplicate)
+            }
+            Order::Flight(req) => {
+                let view = self.autopilot.view(now);
+                match self.flight.request(req, now, view.as_ref()) {
+                    Ok(()) => {
+                        tracing::info!(?req, origin = c.key.origin, id = c.key.id, "flight command");
+                        self.advance_flight(now, out);
+                        true
+                    }
+                    Err(why) => {
+                        tracing::warn!(?req, why, "flight command refused");
+                        false
+                    }
+                }
+            }
+        }
+    }
+
+    fn adopted(&mut self, now: f64, o: Outcome) {
+        let Outcome::Adopted { changed } = o else { return };
+        self.stats.model_seq = self.agreement.seq;
+        if changed {
+            let model = self.agreement.model;
+            let positions = self.positions(now);
+            self.control.switch(model, &positions);
+            self.stats.model = model.to_string();
+            self.stats.model_switches_unix.push((model.to_string(), self.s.unix_at_zero + now));
+            tracing::info!(%model, seq = self.agreement.seq, "model switched");
+        }
+    }
+
+    // ---------------------------------------------------------------- ticks
+
+    /// Positions (swarm frame, horizontal) of every slot: peers extrapolated, self from the FCU.
+    fn positions(&self, now: f64) -> Vec<Option<Point<2>>> {
+        let mut p = self.peers.positions_at(now);
+        p[self.s.slot] = self.autopilot.own(now).ok().map(|o| Point::<2>::new(o.pos[0], o.pos[1]));
+        p
+    }
+
+    /// The control tick: one setpoint to the autopilot while the daemon has external control.
+    pub fn control(&mut self, now: f64) -> Vec<Out> {
+        for s in 0..self.fresh.len() {
+            let fresh = s != self.s.slot && self.peers.fresh(s, now).is_some();
+            if self.fresh[s] && !fresh {
+                self.stats.stale_neighbour_events += 1;
+            }
+            self.fresh[s] = fresh;
+        }
+        let own = self.autopilot.own(now);
+        let mut positions = self.positions(now);
+        for (s, b) in positions.iter_mut().enumerate() {
+            if s != self.s.slot && self.peer_phase[s] != Some(Phase::Formation) {
+                *b = None;
+            }
+        }
+        let mut velocities = self.peers.velocities_at(now);
+        velocities[self.s.slot] = own.ok().map(|o| Point::<2>::new(o.vel[0], o.vel[1]));
+        let members = Members { positions: &positions, velocities: &velocities };
+        let phase = self.flight.phase();
+        let d = self.control.tick(phase, own, self.autopilot.last_trusted(), &members);
+        if d.formed {
+            self.flight.formed(now);
+        }
+        let st = &mut self.stats;
+        st.setpoints_clamped += d.clamped as u64;
+        st.setpoints_fenced += d.fenced as u64;
+        st.hold_ticks += (d.held && phase == Phase::Formation) as u64;
+        st.reduced_ticks += d.reduced as u64;
+        let Some(target) = d.target else { return Vec::new() };
+        st.setpoints_sent += 1;
+        vec![Out::Fcu(match target {
+            Target::Accel(a) => self.autopilot.accel_setpoint(a),
+            Target::Position(p) => self.autopilot.position_setpoint(p),
+        })]
+    }
+
+    /// The mesh tick: our position and velocity in the swarm frame, to everyone.
+    pub fn publish(&mut self, now: f64) -> Vec<Out> {
+        let Ok(o) = self.autopilot.own(now) else { return Vec::new() };
+        let m = protocol::state((now * 1e3) as u32, o.pos, o.vel);
+        vec![Out::Mesh(m.clone()), Out::Subscribers(m)]
+    }
+
+    /// The status tick (2 Hz): heartbeats to the autopilot and the mesh, link supervision,
+    /// stream requests, status to subscribed ground stations.
+    pub fn status(&mut self, now: f64) -> Vec<Out> {
+        let mut fcu = vec![Autopilot::companion_heartbeat()];
+        if self.autopilot.tick(now, &mut fcu) {
+            self.flight.link_lost(now);
+        }
+        let mut out: Vec<Out> = fcu.into_iter().map(Out::Fcu).collect();
+        if self.autopilot.up() {
+            self.advance_flight(now, &mut out);
+        }
+        let holding =
+            self.flight.phase() == Phase::Formation && (self.control.holding() || self.autopilot.own(now).is_err());
+        let beat = Beat {
+            model: self.agreement.model,
+            seq: self.agreement.seq,
+            phase: self.flight.phase(),
+            holding,
+            fcu_link: self.autopilot.up(),
+        };
+        out.push(Out::Mesh(beat.heartbeat()));
+        self.subscribers.expire(now);
+        let positions = self.positions(now);
+        let (chi, x) = self.control.evaluate(&positions);
+        let st = &mut self.stats;
+        st.last_force = self.control.last_force();
+        st.last_chi = chi;
+        st.last_x = x;
+        if !self.subscribers.is_empty() {
+            out.push(Out::Subscribers(beat.heartbeat()));
+            let f = protocol::forces(
+                (now * 1e6) as u64,
+                self.control.last_force(),
+                chi.unwrap_or(f64::NAN),
+                x.unwrap_or(f64::NAN),
+            );
+            out.push(Out::Subscribers(f));
+        }
+        out
+    }
+
+    /// The subscribers that can afford a frame of `bytes`, charged for it.
+    pub fn charge_subscribers(&mut self, bytes: usize) -> Vec<SocketAddr> {
+        self.subscribers.charge(bytes)
+    }
+}

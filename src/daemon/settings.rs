@@ -1,0 +1,76 @@
+//! What the swarm file says, for one daemon's slot: read once at start-up.
+
+use crate::config::daemon::{ControlLaw, Damping};
+use crate::config::{GeoPoint, SwarmFile};
+use crate::mesh::peers::Plausibility;
+use crate::setpoint::Limits;
+
+#[derive(Clone, Debug)]
+pub struct Settings {
+    pub slot: usize,
+    pub sysid: u8,
+    pub roster: Vec<u8>,
+    pub limits: Limits,
+    pub mass: f64,
+    pub control_rate: f64,
+    pub stale_after: f64,
+    pub fcu_component: u8,
+    pub fcu_timeout: f64,
+    pub swarm_origin: Option<GeoPoint>,
+    pub centre: [f64; 2],
+    pub forming_tolerance: f64,
+    pub ground_ids: Vec<u8>,
+    pub law: ControlLaw,
+    pub damping: Damping,
+    /// Autopilot streams to turn off (message ids).
+    pub unused_streams: Vec<u32>,
+    /// Rate of SYS_STATUS, GPS_RAW_INT, EKF_STATUS_REPORT, Hz (0: not asked).
+    pub readiness_rate: f64,
+    /// The mesh is signed (ground stations must sign to subscribe or command).
+    pub signed: bool,
+    /// UNIX time at the shell's `now` = 0 (for the stats file only).
+    pub unix_at_zero: f64,
+}
+
+impl Settings {
+    /// Everything the daemon needs from the swarm file; names the missing section.
+    pub fn from_file(f: &SwarmFile, bots: usize, slot: usize) -> Result<Self, String> {
+        let roster = f.roster(bots).system_ids;
+        let sysid = *roster.get(slot).ok_or_else(|| format!("--slot {slot}: the swarm has {bots} slots"))?;
+        let limits = f.limits.clone().ok_or("the daemon needs a [limits] section")?;
+        let control = f.control.clone().ok_or("the daemon needs a [control] section")?;
+        let mesh = f.mesh.clone().ok_or("the daemon needs a [mesh] section")?;
+        let fcu = f.fcu.clone().ok_or("the daemon needs an [fcu] section")?;
+        let signed = f.mesh_key().map_err(|e| e.to_string())?.is_some();
+        Ok(Self {
+            slot,
+            sysid,
+            roster,
+            limits,
+            mass: control.mass_kg,
+            control_rate: control.rate_hz,
+            stale_after: mesh.stale_after_s,
+            fcu_component: fcu.component,
+            fcu_timeout: fcu.heartbeat_timeout_s,
+            swarm_origin: fcu.swarm_origin,
+            centre: control.centre,
+            forming_tolerance: control.forming_tolerance_m,
+            ground_ids: mesh.ground_ids,
+            law: control.law,
+            damping: control.damping,
+            unused_streams: crate::config::daemon::message_ids(&fcu.unused_streams)?,
+            readiness_rate: fcu.readiness_rate_hz,
+            signed,
+            unix_at_zero: 0.0,
+        })
+    }
+
+    /// What a believable position is, from the limits.
+    pub fn plausibility(&self) -> Plausibility {
+        Plausibility {
+            max_speed: self.limits.max_speed,
+            tolerance: self.limits.jump_tolerance,
+            fence_radius: self.limits.geofence_radius,
+        }
+    }
+}

@@ -1,0 +1,273 @@
+//! The ground station (`stencil mode`, `stencil status`, `stencil swarm`, `stencil keygen`):
+//! system id 255, component 190, on an ephemeral UDP port; it sends to the daemons' mesh
+//! addresses, signs with the swarm's key when there is one, and hears their status. Blocking
+//! std sockets: these are one-shot command-line tools. [`table`] draws `stencil status`.
+
+pub mod table;
+
+use std::collections::BTreeMap;
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+use mavlink::dialects::common::{self as cm, MavMessage};
+use mavlink::MavHeader;
+use serde::Serialize;
+
+use crate::formation::Model;
+use crate::mesh::mode::newer;
+use crate::mesh::protocol::{
+    self, Beat, Command, CommandKey, Request, CMD_FLIGHT, CMD_SET_MODEL, COMPONENT, FORCES_NAME, GROUND_COMPONENT,
+    GROUND_SYSID, SEQ_NEXT,
+};
+use crate::mesh::signing::{GuardState, DEFAULT_WINDOW_S};
+use crate::mesh::wire::Codec;
+
+/// Subscription heartbeats per second: each earns the daemon's reply budget its own size
+/// (docs/protocol.md), enough for status at 2 Hz.
+const SUBSCRIBE_EVERY: Duration = Duration::from_millis(100);
+/// Commands are repeated this often until answered (copies are deduplicated by id).
+const RESEND_EVERY: Duration = Duration::from_millis(300);
+
+/// One daemon as the ground sees it.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Row {
+    pub sysid: u8,
+    pub model: Option<String>,
+    pub model_seq: Option<u16>,
+    pub phase: Option<String>,
+    pub holding: bool,
+    pub fcu_link: bool,
+    pub position: Option<[f32; 3]>,
+    #[serde(skip)]
+    pub position_at: Option<Instant>,
+    pub position_age_s: Option<f64>,
+    pub force: Option<f32>,
+    pub chi: Option<f32>,
+    pub x: Option<f32>,
+}
+
+/// What `stencil mode` found.
+#[derive(Clone, Debug, Serialize)]
+pub struct ModeResult {
+    pub model: String,
+    pub id: u16,
+    /// UNIX time of the first send.
+    pub sent_unix: f64,
+    /// Seconds until the last daemon confirmed (or the timeout).
+    pub seconds: f64,
+    /// System ids whose HEARTBEAT shows the new model.
+    pub switched: Vec<u8>,
+    /// Roster members that did not confirm.
+    pub missing: Vec<u8>,
+}
+
+/// What `stencil swarm` found.
+#[derive(Clone, Debug, Serialize)]
+pub struct FlightResult {
+    pub command: String,
+    pub accepted: Vec<u8>,
+    pub refused: Vec<u8>,
+    /// Roster members that did not answer at all.
+    pub silent: Vec<u8>,
+}
+
+pub struct Ground {
+    sock: UdpSocket,
+    daemons: Vec<SocketAddr>,
+    roster: Vec<u8>,
+    codec: Codec,
+    last_subscribe: Option<Instant>,
+    pub rows: BTreeMap<u8, Row>,
+    pub acks: BTreeMap<u8, cm::MavResult>,
+    /// Frames dropped: malformed, unsigned or badly signed on a signed mesh.
+    pub refused_frames: u64,
+}
+
+fn unix_now() -> f64 {
+    std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
+}
+
+/// A random non-zero 16-bit value (command ids, the signing link id).
+pub fn random_u16() -> u16 {
+    let mut b = [0u8; 2];
+    if getrandom::fill(&mut b).is_err() {
+        // No OS randomness: the clock's low bits still differ between runs.
+        b = ((unix_now() * 1e6) as u64 as u16).to_le_bytes();
+    }
+    u16::from_le_bytes(b).max(1)
+}
+
+impl Ground {
+    /// A ground station for daemons at `daemons`, expecting the `roster`'s system ids, signing
+    /// with `key` if the swarm is signed.
+    pub fn new(daemons: Vec<SocketAddr>, roster: Vec<u8>, key: Option<[u8; 32]>) -> std::io::Result<Self> {
+        let local = if daemons.iter().all(|a| a.ip().is_loopback()) { "127.0.0.1:0" } else { "0.0.0.0:0" };
+        let sock = UdpSocket::bind(local)?;
+        sock.set_broadcast(true)?;
+        sock.set_read_timeout(Some(Duration::from_millis(20)))?;
+        // Each run signs on its own link id: two ground tools at once are two streams.
+        let codec = Codec::new(GROUND_SYSID, GROUND_COMPONENT, key).with_signing_state(
+            random_u16() as u8,
+            DEFAULT_WINDOW_S,
+            &GuardState::default(),
+        );
+        Ok(Self {
+            sock,
+            daemons,
+            roster,
+            codec,
+            last_subscribe: None,
+            rows: BTreeMap::new(),
+            acks: BTreeMap::new(),
+            refused_frames: 0,
+        })
+    }
+
+    pub fn signed(&self) -> bool {
+        self.codec.signed()
+    }
+
+    fn send(&mut self, m: &MavMessage, to: Option<SocketAddr>) {
+        let frame = self.codec.encode(unix_now(), m);
+        let targets = to.map(|t| vec![t]).unwrap_or_else(|| self.daemons.clone());
+        for t in targets {
+            let _ = self.sock.send_to(&frame, t);
+        }
+    }
+
+    /// A GCS HEARTBEAT to every daemon: each sends its status here while the credit lasts.
+    pub fn subscribe(&mut self) {
+        self.send(&protocol::ground_heartbeat(), None);
+        self.last_subscribe = Some(Instant::now());
+    }
+
+    /// Hears for `d`, updating rows and acks, renewing the subscription as it goes.
+    pub fn listen(&mut self, d: Duration) {
+        let end = Instant::now() + d;
+        let mut buf = [0u8; 2048];
+        while Instant::now() < end {
+            if self.last_subscribe.is_none_or(|t| t.elapsed() >= SUBSCRIBE_EVERY) {
+                self.subscribe();
+            }
+            let Ok((n, _)) = self.sock.recv_from(&mut buf) else { continue };
+            match self.codec.decode(unix_now(), &buf[..n]) {
+                Ok((h, m)) => self.hear(&h, &m),
+                Err(_) => self.refused_frames += 1,
+            }
+        }
+    }
+
+    fn hear(&mut self, h: &MavHeader, m: &MavMessage) {
+        let sysid = h.system_id as u8;
+        if h.component_id != COMPONENT || !self.roster.contains(&sysid) {
+            return;
+        }
+        let row = self.rows.entry(sysid).or_insert_with(|| Row { sysid, ..Default::default() });
+        match m {
+            MavMessage::HEARTBEAT(hb) => {
+                if let Some(b) = Beat::decode(hb) {
+                    row.model = Some(b.model.to_string());
+                    row.model_seq = Some(b.seq);
+                    row.phase = Some(b.phase.name().into());
+                    row.holding = b.holding;
+                    row.fcu_link = b.fcu_link;
+                }
+            }
+            MavMessage::LOCAL_POSITION_NED(p) => {
+                row.position = Some([p.x, p.y, p.z]);
+                row.position_at = Some(Instant::now());
+            }
+            MavMessage::DEBUG_VECT(d) if d.name.to_str().is_ok_and(|n| n == FORCES_NAME) => {
+                row.force = Some(d.x);
+                row.chi = Some(d.y);
+                row.x = Some(d.z);
+            }
+            MavMessage::COMMAND_ACK(a) if a.command == CMD_SET_MODEL || a.command == CMD_FLIGHT => {
+                self.acks.insert(sysid, a.result);
+            }
+            _ => {}
+        }
+    }
+
+    /// The status rows with ages filled in.
+    pub fn table(&mut self) -> Vec<Row> {
+        let now = Instant::now();
+        self.rows
+            .values_mut()
+            .map(|r| {
+                r.position_age_s = r.position_at.map(|t| (now - t).as_secs_f64());
+                r.clone()
+            })
+            .collect()
+    }
+
+    /// Switches the swarm's model: a "next" command (sequence 0, so whatever sequence the swarm
+    /// holds, this one is newer) sent to `to` or to every daemon, repeated until every roster
+    /// member's HEARTBEAT shows the new model with a newer sequence than before, or `timeout`.
+    pub fn mode(&mut self, model: Model, to: Option<SocketAddr>, timeout: Duration) -> ModeResult {
+        self.listen(Duration::from_millis(700));
+        let before: BTreeMap<u8, u16> = self.rows.iter().filter_map(|(id, r)| Some((*id, r.model_seq?))).collect();
+        let id = random_u16();
+        let cmd = Command::model(CommandKey { origin: GROUND_SYSID, id }, SEQ_NEXT, model).encode();
+        self.acks.clear();
+        let t0 = Instant::now();
+        let sent_unix = unix_now();
+        let want = model.to_string();
+        let mut last_send: Option<Instant> = None;
+        loop {
+            if last_send.is_none_or(|t| t.elapsed() >= RESEND_EVERY) {
+                self.send(&cmd, to);
+                last_send = Some(Instant::now());
+            }
+            self.listen(Duration::from_millis(20));
+            let switched: Vec<u8> = self
+                .roster
+                .iter()
+                .copied()
+                .filter(|id| {
+                    self.rows.get(id).is_some_and(|r| {
+                        r.model.as_deref() == Some(want.as_str())
+                            && r.model_seq.is_some_and(|s| before.get(id).is_none_or(|b| newer(s, *b)))
+                    })
+                })
+                .collect();
+            if switched.len() == self.roster.len() || t0.elapsed() > timeout {
+                let missing = self.roster.iter().copied().filter(|id| !switched.contains(id)).collect();
+                return ModeResult {
+                    model: want,
+                    id,
+                    sent_unix,
+                    seconds: t0.elapsed().as_secs_f64(),
+                    switched,
+                    missing,
+                };
+            }
+        }
+    }
+
+    /// Sends a flight command to every daemon (repeated, one id) until every roster member
+    /// answered or `timeout`.
+    pub fn flight(&mut self, req: Request, timeout: Duration) -> FlightResult {
+        let cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: random_u16() }, req).encode();
+        self.acks.clear();
+        let t0 = Instant::now();
+        while t0.elapsed() < timeout && self.acks.len() < self.roster.len() {
+            self.send(&cmd, None);
+            self.listen(RESEND_EVERY);
+        }
+        let ok = cm::MavResult::MAV_RESULT_ACCEPTED;
+        let by = |f: &dyn Fn(&cm::MavResult) -> bool| -> Vec<u8> {
+            self.acks.iter().filter(|(_, r)| f(r)).map(|(id, _)| *id).collect()
+        };
+        let (accepted, refused) = (by(&|r| *r == ok), by(&|r| *r != ok));
+        let silent = self.roster.iter().copied().filter(|id| !self.acks.contains_key(id)).collect();
+        FlightResult { command: format!("{req:?}").to_lowercase(), accepted, refused, silent }
+    }
+}
+
+/// `stencil keygen`: a new random 32-byte swarm key, as 64 hex digits.
+pub fn new_key_hex() -> Result<String, getrandom::Error> {
+    let mut k = [0u8; 32];
+    getrandom::fill(&mut k)?;
+    Ok(k.iter().map(|b| format!("{b:02x}")).collect())
+}
