@@ -363,3 +363,6 @@ impl Daemon {
         self.subscribers.charge(bytes)
     }
 }
+
+#[cfg(test)]
+mod tests;

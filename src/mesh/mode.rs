@@ -75,10 +75,13 @@ impl ModeAgreement {
         }
     }
 
-    /// A command from the ground (directly or relayed).
+    /// A command from the ground (directly or relayed). The first one since start is taken
+    /// whatever its sequence (there is nothing to order it against).
     pub fn command(&mut self, seq: u16, model: Model) -> Outcome {
         let seq = if seq == SEQ_NEXT { after(self.seq) } else { seq };
-        self.joined = true;
+        if !self.joined {
+            return self.adopt(seq, model);
+        }
         self.compare(seq, model).unwrap_or_else(|| self.adopt(seq, model))
     }
 
