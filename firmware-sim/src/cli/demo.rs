@@ -75,6 +75,10 @@ pub struct Args {
     /// How the daemons' mesh is wired on this machine.
     #[arg(long, value_enum, default_value = "fanout")]
     pub mesh: MeshKind,
+    /// Fly an unsigned mesh (by default the demo makes a key with `stencil keygen` and every
+    /// daemon and ground command signs with it).
+    #[arg(long)]
+    pub unsigned: bool,
 }
 
 /// `--mesh`.
@@ -203,9 +207,24 @@ fn reserve_ports(n: usize) -> Result<Vec<u16>> {
     Ok(out)
 }
 
+/// The mesh's signing: the key file (relative to the swarm file) and the daemons' state folder.
+pub struct Signing {
+    pub key_file: PathBuf,
+    pub state_dir: PathBuf,
+}
+
 /// The swarm file the daemons fly (a ring of `n` on loopback mesh ports).
-pub fn swarm_toml(a: &Args, law: Law, mesh: &MeshPlan, origin: (f64, f64, f64), centre: [f64; 2]) -> String {
+pub fn swarm_toml(
+    a: &Args,
+    law: Law,
+    mesh: &MeshPlan,
+    signing: Option<&Signing>,
+    origin: (f64, f64, f64),
+    centre: [f64; 2],
+) -> String {
     let peers: Vec<String> = mesh.send_to.iter().map(|p| format!("\"{p}\"")).collect();
+    let signed =
+        signing.map_or(String::new(), |s| format!("key_file = {:?}\nstate_dir = {:?}\n", s.key_file, s.state_dir));
     format!(
         r#"# Written by `stencil-sim demo`.
 [swarm]
@@ -235,7 +254,7 @@ send_to = [{peers}]
 shared_port = {shared}
 rate_hz = 20.0
 stale_after_s = 0.5
-
+{signed}
 [control]
 rate_hz = 50.0
 mass_kg = 1.0
@@ -274,6 +293,18 @@ fn status(stencil: &Path, swarm: &Path) -> Vec<serde_json::Value> {
 
 fn count_phase(rows: &[serde_json::Value], phase: &str) -> usize {
     rows.iter().filter(|r| r["phase"] == phase).count()
+}
+
+/// A fresh swarm key from `stencil keygen` (the operator's tool), replacing an old demo's.
+fn new_key(stencil: &Path, path: &Path) -> Result<()> {
+    if path.exists() {
+        std::fs::remove_file(path).with_context(|| format!("removing the old key {}", path.display()))?;
+    }
+    let o = Command::new(stencil).arg("keygen").arg("--out").arg(path).output()?;
+    if !o.status.success() {
+        bail!("stencil keygen failed: {}", String::from_utf8_lossy(&o.stderr).trim());
+    }
+    Ok(())
 }
 
 /// Runs `stencil swarm CMD` until every daemon accepts (the autopilots may not be ready yet).
@@ -450,7 +481,12 @@ fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown
     // earlier could be handed to one of the simulator's sockets.
     let mesh = MeshPlan::new(a.mesh, n)?;
     let swarm_path = out.join("swarm.toml");
-    std::fs::write(&swarm_path, swarm_toml(a, law, &mesh, (home.lat, home.lon, home.alt), grid_centre(n, a.spacing)))?;
+    let signing = (!a.unsigned).then(|| Signing { key_file: "swarm.key".into(), state_dir: out.join("state") });
+    if let Some(s) = &signing {
+        new_key(&stencil, &out.join(&s.key_file))?;
+    }
+    let toml = swarm_toml(a, law, &mesh, signing.as_ref(), (home.lat, home.lon, home.alt), grid_centre(n, a.spacing));
+    std::fs::write(&swarm_path, toml)?;
     let budget = 6.0 * a.duration + 300.0;
     for (i, p) in ports.iter().enumerate() {
         let c = Command::new(&stencil)

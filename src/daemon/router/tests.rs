@@ -113,19 +113,33 @@ fn sequence_65535_or_a_spoofed_heartbeat_cannot_lock_the_model() {
     let spoof = Beat { model: Model::Rigid, seq: 65_535, phase: Phase::Formation, holding: false, fcu_link: true };
     for j in 1..N {
         let t = net.d[j].t;
-        net.d[j].daemon.on_mesh(t, SocketAddr::from(([127, 0, 0, 1], 1)), 21, &harness::daemon_header(1), &spoof.heartbeat());
+        net.d[j].daemon.on_mesh(
+            t,
+            SocketAddr::from(([127, 0, 0, 1], 1)),
+            21,
+            &harness::daemon_header(1),
+            &spoof.heartbeat(),
+        );
     }
     assert!(net.models().iter().all(|m| *m == Model::Rigid));
     // The operator: `stencil mode floppy` (the stateless "next" form) to one daemon.
     let out = net.ground(0, &model_cmd(8, SEQ_NEXT, Model::Floppy), 1);
-    assert!(out.iter().any(|o| matches!(o, Out::Reply(_, cm::MavMessage::COMMAND_ACK(a)) if a.result == cm::MavResult::MAV_RESULT_ACCEPTED)));
+    assert!(out.iter().any(
+        |o| matches!(o, Out::Reply(_, cm::MavMessage::COMMAND_ACK(a)) if a.result == cm::MavResult::MAV_RESULT_ACCEPTED)
+    ));
     net.deliver(0, out, 10).expect("quiet");
     assert_eq!(net.models(), vec![Model::Floppy; N], "everyone took the operator's command");
     // A spoofed heartbeat far ahead cannot drag anyone back.
     let far = Beat { seq: net.d[1].daemon.stats().model_seq.wrapping_add(GOSSIP_STEP + 5), ..spoof };
     for j in 1..N {
         let t = net.d[j].t;
-        net.d[j].daemon.on_mesh(t, SocketAddr::from(([127, 0, 0, 1], 1)), 21, &harness::daemon_header(1), &far.heartbeat());
+        net.d[j].daemon.on_mesh(
+            t,
+            SocketAddr::from(([127, 0, 0, 1], 1)),
+            21,
+            &harness::daemon_header(1),
+            &far.heartbeat(),
+        );
     }
     assert_eq!(net.models(), vec![Model::Floppy; N]);
 }
@@ -178,11 +192,8 @@ fn spoofed_autopilot_frames_move_nothing() {
     let h = MavHeader { system_id: 1, component_id: 1, sequence: 0 };
     let attacker = Some(SocketAddr::from(([127, 0, 0, 1], 4444)));
     let t = f.t + 0.002;
-    let spoofs = [
-        harness::fcu_heartbeat(false, 0),
-        cm_home(11.4),
-        harness::local_position(f.fcu_ms + 10, 1e30, 0.0, -10.0),
-    ];
+    let spoofs =
+        [harness::fcu_heartbeat(false, 0), cm_home(11.4), harness::local_position(f.fcu_ms + 10, 1e30, 0.0, -10.0)];
     for m in &spoofs {
         let (out, position) = f.daemon.on_fcu(t, attacker, &h, m);
         assert!(out.is_empty() && !position);
