@@ -1,215 +1,23 @@
-//! End to end, real processes: `stencil-sim run` with 8 PX4-flavour vehicles, 8 `stencil daemon`
-//! processes on loopback (real UDP, ports reserved here), driven by the real ground tools
-//! (`stencil swarm`, `stencil mode`). Judged from the simulator's ground truth. Bounded in time:
-//! every wait has a deadline. `cargo test --workspace` builds both binaries; this test only
-//! looks for `stencil-sim` next to `stencil` and fails with a clear message if it is missing.
+//! End to end, real processes (the rig in `rig/`): 8 daemons on an unsigned mesh fly both
+//! modes, switch together, ignore strangers, shrug off storms and sequence attacks from the
+//! network (an unsigned mesh takes commands from anyone claiming a ground id: docs/security.md)
+//! and survive a lost member. `cargo test --workspace` builds both binaries; the rig only looks
+//! for `stencil-sim` next to `stencil` and fails with a clear message if it is missing.
 
-use std::io::{BufRead, BufReader};
-use std::net::{SocketAddr, UdpSocket};
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+mod rig;
+
+use std::net::SocketAddr;
+use std::time::Duration;
 
 use mavlink::dialects::common::{MavMessage, LOCAL_POSITION_NED_DATA};
 use mavlink::MavHeader;
+use rig::*;
 use stencil::config::{AnySwarm, SwarmFile};
-use stencil::formation::{Ghosts, Model, Point, Swarm};
-
-const N: usize = 8;
-const RADIUS: f64 = 8.0;
-const SIGMA_POS: f64 = 0.02;
-
-struct Procs(Vec<Child>);
-impl Drop for Procs {
-    fn drop(&mut self) {
-        for c in &mut self.0 {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
-    }
-}
-
-fn bins() -> (PathBuf, PathBuf) {
-    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
-    let sim = stencil.with_file_name("stencil-sim");
-    assert!(
-        sim.exists(),
-        "{} is missing: run the tests with `cargo test --workspace --release`, which builds it",
-        sim.display()
-    );
-    (stencil, sim)
-}
-
-fn swarm_toml(mesh: &[u16]) -> String {
-    let peers: Vec<String> = mesh.iter().map(|p| format!("\"127.0.0.1:{p}\"")).collect();
-    format!(
-        "[swarm]\nmodel = \"floppy\"\n[pattern]\nshape = \"ring\"\nbots = {N}\nradius = {RADIUS}\n[floppy]\nh_x = -0.3\n\
-         [rigid]\nh_x = -0.3\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 6.0\ngeofence_radius = 200.0\n\
-         [mesh]\nbind = \"127.0.0.1:{}\"\nsend_to = [{}]\n[control]\nmass_kg = 1.0\ndamping = {{ floppy = 0.5, rigid = 0.5 }}\n\
-         [fcu]\nlink = \"udpin:127.0.0.1:14540\"\nheartbeat_timeout_s = 3.0\n\
-         swarm_origin = {{ lat = 47.397742, lon = 8.545594, alt = 488.0 }}\n",
-        mesh[0],
-        peers.join(", ")
-    )
-}
-
-fn sim_toml(truth: &Path) -> String {
-    // Vehicles spawn 5 m apart, each with its own home and local frame: the daemons place their
-    // local frames in the swarm frame from HOME_POSITION and the swarm origin.
-    format!(
-        "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
-         [autopilot.params]\nCOM_OF_LOSS_T = 1.0\n[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
-         [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"127.0.0.1\"\n\
-         onboard_port = 0\nonboard_remote_port = 0\ngcs = false\n[truth]\npath = {:?}\nrate_hz = 10.0\n",
-        truth
-    )
-}
-
-struct Rig {
-    stencil: PathBuf,
-    dir: PathBuf,
-    swarm: PathBuf,
-    mesh: Vec<u16>,
-    procs: Procs,
-}
-
-impl Rig {
-    fn start(name: &str) -> Self {
-        let (stencil, sim) = bins();
-        let dir = std::env::temp_dir().join(format!("stencil-e2e-{name}-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let socks: Vec<UdpSocket> = (0..N).map(|_| UdpSocket::bind("127.0.0.1:0").unwrap()).collect();
-        let mesh: Vec<u16> = socks.iter().map(|s| s.local_addr().unwrap().port()).collect();
-        drop(socks);
-        let swarm = dir.join("swarm.toml");
-        std::fs::write(&swarm, swarm_toml(&mesh)).unwrap();
-        std::fs::write(dir.join("sim.toml"), sim_toml(&dir.join("truth.jsonl"))).unwrap();
-        let mut s = Command::new(&sim)
-            .args(["run", "--duration", "170", "--config"])
-            .arg(dir.join("sim.toml"))
-            .stdout(Stdio::piped())
-            .stderr(std::fs::File::create(dir.join("sim.log")).unwrap())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        BufReader::new(s.stdout.take().unwrap()).read_line(&mut line).unwrap();
-        let eps: serde_json::Value = serde_json::from_str(&line).expect("endpoints line");
-        let ports: Vec<u16> = eps["endpoints"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|e| e["onboard"].as_str().unwrap().rsplit(':').next().unwrap().parse().unwrap())
-            .collect();
-        let mut procs = Procs(vec![s]);
-        for (i, p) in ports.iter().enumerate() {
-            procs.0.push(
-                Command::new(&stencil)
-                    .args(["daemon", "--slot", &i.to_string(), "--duration", "160"])
-                    .args(["--fcu-link", &format!("udpout:127.0.0.1:{p}")])
-                    .args(["--mesh-bind", &format!("127.0.0.1:{}", mesh[i])])
-                    .arg("--stats")
-                    .arg(dir.join(format!("stats-{i}.json")))
-                    .arg("--config")
-                    .arg(&swarm)
-                    .env("RUST_LOG", "info")
-                    .stderr(std::fs::File::create(dir.join(format!("daemon-{i}.log"))).unwrap())
-                    .spawn()
-                    .unwrap(),
-            );
-        }
-        Rig { stencil, dir, swarm, mesh, procs }
-    }
-
-    fn cli(&self, args: &[&str]) -> (bool, String) {
-        let o = Command::new(&self.stencil).args(args).arg("--config").arg(&self.swarm).output().unwrap();
-        (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned())
-    }
-
-    fn swarm_cmd(&self, cmd: &str, deadline: Duration) {
-        let t0 = Instant::now();
-        loop {
-            let (ok, out) = self.cli(&["swarm", cmd, "--timeout", "2"]);
-            if ok {
-                return;
-            }
-            assert!(t0.elapsed() < deadline, "stencil swarm {cmd} not accepted by all: {out}");
-        }
-    }
-
-    fn stats(&self, i: usize) -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(self.dir.join(format!("stats-{i}.json"))).unwrap_or_default())
-            .unwrap_or_default()
-    }
-
-    fn wait_phase(&self, slots: &[usize], phase: &str, deadline: Duration) {
-        let t0 = Instant::now();
-        loop {
-            let behind: Vec<usize> = slots.iter().copied().filter(|&i| self.stats(i)["phase"] != phase).collect();
-            if behind.is_empty() {
-                return;
-            }
-            assert!(t0.elapsed() < deadline, "slots {behind:?} did not reach {phase} in {deadline:?}");
-            std::thread::sleep(Duration::from_millis(200));
-        }
-    }
-
-    /// Ground-truth samples (t, horizontal positions in slot order).
-    fn truth(&self) -> Vec<(f64, Vec<Point<2>>)> {
-        std::fs::read_to_string(self.dir.join("truth.jsonl"))
-            .unwrap()
-            .lines()
-            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-            .filter(|v| v["kind"] == "state")
-            .map(|v| {
-                let mut pos = vec![Point::<2>::zeros(); N];
-                for veh in v["vehicles"].as_array().unwrap() {
-                    let id = veh["id"].as_u64().unwrap() as usize;
-                    pos[id - 1] = Point::<2>::new(veh["pos"][0].as_f64().unwrap(), veh["pos"][1].as_f64().unwrap());
-                }
-                (v["t"].as_f64().unwrap(), pos)
-            })
-            .collect()
-    }
-
-    fn sim_time(&self) -> f64 {
-        self.truth().last().map_or(0.0, |s| s.0)
-    }
-}
-
-fn x_of(s: &Swarm<2>, model: Model, pos: &[Point<2>]) -> f64 {
-    let f = s.formation(model);
-    let g = match model {
-        Model::Floppy => Vec::new(),
-        Model::Rigid => Ghosts::fit(f.reference(), f.ghost_reference(), pos).positions,
-    };
-    f.total_non_affinity(pos, &g) / pos.len() as f64
-}
-
-fn tangled(pos: &[Point<2>]) -> bool {
-    let c: Point<2> = pos.iter().sum::<Point<2>>() / pos.len() as f64;
-    let mut o: Vec<(f64, usize)> = pos.iter().enumerate().map(|(i, p)| ((p.y - c.y).atan2(p.x - c.x), i)).collect();
-    o.sort_by(|a, b| a.0.total_cmp(&b.0));
-    (0..o.len()).any(|k| o[(k + 1) % o.len()].1 != (o[k].1 + 1) % o.len())
-}
-
-/// Mean X and whether any sample tangled, over [t0, t1].
-fn judge(s: &Swarm<2>, model: Model, truth: &[(f64, Vec<Point<2>>)], t0: f64, t1: f64) -> (f64, f64, bool) {
-    let w: Vec<&(f64, Vec<Point<2>>)> = truth.iter().filter(|(t, _)| *t >= t0 && *t <= t1).collect();
-    assert!(w.len() >= 5, "too few ground-truth samples in [{t0}, {t1}]");
-    let xs: Vec<f64> = w.iter().map(|(_, p)| x_of(s, model, p)).collect();
-    let mean = xs.iter().sum::<f64>() / xs.len() as f64;
-    let max = xs.iter().fold(0.0f64, |m, x| m.max(*x));
-    (mean, max, w.iter().any(|(_, p)| tangled(p)))
-}
-
-fn send_raw(to: u16, bytes: &[u8]) {
-    let s = UdpSocket::bind("127.0.0.1:0").unwrap();
-    s.send_to(bytes, ("127.0.0.1", to)).unwrap();
-}
+use stencil::formation::{Ghosts, Model, Point};
 
 #[test]
 fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_lost_member() {
-    let rig = Rig::start("main");
+    let rig = Rig::start("main", false);
     let (_, any) = SwarmFile::open(&rig.swarm).unwrap();
     let AnySwarm::D2(swarm) = any else { unreachable!() };
     let all: Vec<usize> = (0..N).collect();
@@ -274,7 +82,45 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     assert!(!tf, "floppy ring tangled");
     assert!(xf < floppy_bound, "floppy X mean {xf} ≥ {floppy_bound}");
 
-    // Mode switch sent to one daemon only: the relay brings everyone within 1 s.
+    // Attacks from the network, as ground id 255 on this unsigned mesh: a relay storm (two
+    // flight commands with different ids 50 ms apart; the old daemons relayed them forever), a
+    // model command with sequence 32767 (as far ahead as serial order allows) and a spoofed
+    // peer HEARTBEAT with 65535 (which used to lock the model for good).
+    let mut attacker = stencil::mesh::wire::Codec::new(255, 190, None);
+    let unix = || std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).unwrap().as_secs_f64();
+    let key = |id| stencil::mesh::protocol::CommandKey { origin: 255, id };
+    let start = stencil::mesh::protocol::Request::Start;
+    for (i, id) in [(0usize, 501u16), (1, 502)] {
+        send_raw(rig.mesh[i], &attacker.encode(unix(), &stencil::mesh::protocol::Command::flight(key(id), start).encode()));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let far = stencil::mesh::protocol::Command::model(key(503), 32_767, Model::Floppy).encode();
+    let lock = stencil::mesh::protocol::Beat {
+        model: Model::Rigid,
+        seq: 65_535,
+        phase: stencil::mesh::protocol::Phase::Formation,
+        holding: false,
+        fcu_link: true,
+    };
+    let mut spoofed_peer = stencil::mesh::wire::Codec::new(3, 191, None);
+    for &p in &rig.mesh {
+        send_raw(p, &attacker.encode(unix(), &far));
+        send_raw(p, &spoofed_peer.encode(unix(), &lock.heartbeat()));
+    }
+    std::thread::sleep(Duration::from_secs(2));
+    let relayed = |rig: &Rig| -> Vec<u64> { (0..N).map(|i| rig.stats(i)["relayed"].as_u64().unwrap()).collect() };
+    let r1 = relayed(&rig);
+    std::thread::sleep(Duration::from_secs(3));
+    let r2 = relayed(&rig);
+    assert_eq!(r1, r2, "commands still circulating 2 s after the storm");
+    for i in 0..N {
+        let log = std::fs::metadata(rig.dir.join(format!("daemon-{i}.log"))).unwrap().len();
+        assert!(log < 200_000, "daemon {i} wrote {log} bytes of log");
+        assert_eq!(rig.stats(i)["model"], "floppy", "slot {i}: the spoofed heartbeat switched the model");
+    }
+
+    // Mode switch sent to one daemon only, after the sequence attack: the relay brings everyone
+    // within 1 s.
     let to: SocketAddr = format!("127.0.0.1:{}", rig.mesh[0]).parse().unwrap();
     let (ok, out) = rig.cli(&["mode", "rigid", "--to", &to.to_string()]);
     assert!(ok, "stencil mode rigid: {out}");
@@ -351,4 +197,21 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     let (ok, out) = rig.cli(&["swarm", "land", "--timeout", "2"]);
     assert!(!ok && out.contains("\"accepted\":7"), "the 7 survivors accept land: {out}");
     rig.wait_phase(&rest, "idle", Duration::from_secs(40));
+
+    // Every daemon stops within 1 s of SIGTERM (the storm used to keep some busy for > 3 s).
+    for (k, c) in rig.procs.0.iter_mut().enumerate().skip(1) {
+        if k - 1 == victim {
+            continue;
+        }
+        let t0 = std::time::Instant::now();
+        let ok = std::process::Command::new("kill").args(["-TERM", &c.id().to_string()]).status().unwrap().success();
+        assert!(ok);
+        loop {
+            if c.try_wait().unwrap().is_some() {
+                break;
+            }
+            assert!(t0.elapsed() < Duration::from_secs(1), "daemon {} still running 1 s after SIGTERM", k - 1);
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
 }

@@ -310,11 +310,11 @@ impl Daemon {
         })]
     }
 
-    /// The mesh tick: our position and velocity in the swarm frame, to everyone.
+    /// The mesh tick: our position and velocity in the swarm frame, to every peer (ground
+    /// stations get it with the status, at 2 Hz).
     pub fn publish(&mut self, now: f64) -> Vec<Out> {
         let Ok(o) = self.autopilot.own(now) else { return Vec::new() };
-        let m = protocol::state((now * 1e3) as u32, o.pos, o.vel);
-        vec![Out::Mesh(m.clone()), Out::Subscribers(m)]
+        vec![Out::Mesh(protocol::state((now * 1e3) as u32, o.pos, o.vel))]
     }
 
     /// The status tick (2 Hz): heartbeats to the autopilot and the mesh, link supervision,
@@ -346,7 +346,11 @@ impl Daemon {
         st.last_chi = chi;
         st.last_x = x;
         if !self.subscribers.is_empty() {
+            // Status first: a subscriber short of credit gets the most useful frame.
             out.push(Out::Subscribers(beat.heartbeat()));
+            if let Ok(o) = self.autopilot.own(now) {
+                out.push(Out::Subscribers(protocol::state((now * 1e3) as u32, o.pos, o.vel)));
+            }
             let f = protocol::forces(
                 (now * 1e6) as u64,
                 self.control.last_force(),

@@ -160,7 +160,8 @@ pub async fn run(
     let bind = opts.mesh_bind.unwrap_or(mesh_cfg.bind);
     let mesh = MeshSocket::bind(bind, &mesh_cfg.send_to, mesh_cfg.shared_port)
         .map_err(|source| DaemonError::Mesh { addr: bind, source })?;
-    tracing::info!(sysid, slot = opts.slot, link = %link_spec, mesh = ?mesh.local_addr().ok(), signed = key.is_some(), "stencil daemon up");
+    let fcu_local = link.local_addr();
+    tracing::info!(sysid, slot = opts.slot, link = %link_spec, ?fcu_local, mesh = ?mesh.local_addr().ok(), signed = key.is_some(), "stencil daemon up");
 
     let tick = |hz: f64| {
         let mut i = interval(Duration::from_secs_f64(1.0 / hz));
@@ -236,6 +237,7 @@ pub async fn run(
             _ = status.tick() => daemon.status(clock.now()),
             _ = stats_tick.tick() => {
                 daemon.stats().sense_to_setpoint = latency.summary();
+                daemon.stats().fcu_foreign_datagrams = link.foreign();
                 write_stats(&opts.stats, &mut daemon);
                 save_state(&state_file, &mut codec);
                 if deadline.is_some_and(|d| clock.now() >= d) {

@@ -51,6 +51,8 @@ pub struct Stats {
     pub fcu_streams_set: bool,
     /// Frames on the autopilot link from another (system, component) or another address.
     pub fcu_foreign_frames: u64,
+    /// Datagrams a `udpout` autopilot link dropped because they came from another address.
+    pub fcu_foreign_datagrams: u64,
     /// Own positions refused (non-finite, time going backwards, a jump, outside the fence).
     pub fcu_rejected_positions: u64,
     /// HOME_POSITION changes heard while armed (logged, not applied: the frame is frozen).

@@ -1,0 +1,250 @@
+//! The end-to-end rig shared by the daemon tests: `stencil-sim run` with N PX4-flavour
+//! vehicles and N `stencil daemon` processes on loopback (real UDP, ports reserved here),
+//! driven by the real ground tools, judged from the simulator's ground truth. Bounded in time:
+//! every wait has a deadline.
+#![allow(dead_code)]
+
+use std::io::{BufRead, BufReader};
+use std::net::{SocketAddr, UdpSocket};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use stencil::formation::{Ghosts, Model, Point, Swarm};
+
+pub const N: usize = 8;
+pub const RADIUS: f64 = 8.0;
+pub const SIGMA_POS: f64 = 0.02;
+
+pub struct Procs(pub Vec<Child>);
+impl Drop for Procs {
+    fn drop(&mut self) {
+        for c in &mut self.0 {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+pub fn bins() -> (PathBuf, PathBuf) {
+    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
+    let sim = stencil.with_file_name("stencil-sim");
+    assert!(
+        sim.exists(),
+        "{} is missing: run the tests with `cargo test --workspace --release`, which builds it",
+        sim.display()
+    );
+    (stencil, sim)
+}
+
+pub fn swarm_toml(mesh: &[u16], signing: &str) -> String {
+    let peers: Vec<String> = mesh.iter().map(|p| format!("\"127.0.0.1:{p}\"")).collect();
+    format!(
+        "[swarm]\nmodel = \"floppy\"\n[pattern]\nshape = \"ring\"\nbots = {N}\nradius = {RADIUS}\n[floppy]\nh_x = -0.3\n\
+         [rigid]\nh_x = -0.3\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 6.0\ngeofence_radius = 200.0\n\
+         [mesh]\nbind = \"127.0.0.1:{}\"\nsend_to = [{}]\n{signing}[control]\nmass_kg = 1.0\ndamping = {{ floppy = 0.5, rigid = 0.5 }}\n\
+         [fcu]\nlink = \"udpin:127.0.0.1:14540\"\nheartbeat_timeout_s = 3.0\n\
+         swarm_origin = {{ lat = 47.397742, lon = 8.545594, alt = 488.0 }}\n",
+        mesh[0],
+        peers.join(", ")
+    )
+}
+
+pub fn sim_toml(truth: &Path) -> String {
+    // Vehicles spawn 5 m apart, each with its own home and local frame: the daemons place their
+    // local frames in the swarm frame from HOME_POSITION and the swarm origin.
+    format!(
+        "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
+         [autopilot.params]\nCOM_OF_LOSS_T = 1.0\n[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
+         [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"127.0.0.1\"\n\
+         onboard_port = 0\nonboard_remote_port = 0\ngcs = false\n[truth]\npath = {:?}\nrate_hz = 10.0\n",
+        truth
+    )
+}
+
+pub struct Rig {
+    pub stencil: PathBuf,
+    pub dir: PathBuf,
+    pub swarm: PathBuf,
+    pub mesh: Vec<u16>,
+    pub procs: Procs,
+    /// Each daemon's command line (to restart one).
+    pub daemon_args: Vec<Vec<String>>,
+}
+
+impl Rig {
+    /// Starts the simulator and N daemons; `signed`: make a key with `stencil keygen` and fly
+    /// a signed mesh (state in the rig's folder).
+    pub fn start(name: &str, signed: bool) -> Self {
+        let (stencil, sim) = bins();
+        let dir = std::env::temp_dir().join(format!("stencil-e2e-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let socks: Vec<UdpSocket> = (0..N).map(|_| UdpSocket::bind("127.0.0.1:0").unwrap()).collect();
+        let mesh: Vec<u16> = socks.iter().map(|s| s.local_addr().unwrap().port()).collect();
+        drop(socks);
+        let swarm = dir.join("swarm.toml");
+        let signing = if signed {
+            let key = dir.join("swarm.key");
+            let _ = std::fs::remove_file(&key);
+            let ok = Command::new(&stencil).arg("keygen").arg("--out").arg(&key).status().unwrap().success();
+            assert!(ok, "stencil keygen failed");
+            format!("key_file = \"swarm.key\"\nstate_dir = {:?}\n", dir.join("state"))
+        } else {
+            String::new()
+        };
+        std::fs::write(&swarm, swarm_toml(&mesh, &signing)).unwrap();
+        std::fs::write(dir.join("sim.toml"), sim_toml(&dir.join("truth.jsonl"))).unwrap();
+        let mut s = Command::new(&sim)
+            .args(["run", "--duration", "170", "--config"])
+            .arg(dir.join("sim.toml"))
+            .stdout(Stdio::piped())
+            .stderr(std::fs::File::create(dir.join("sim.log")).unwrap())
+            .spawn()
+            .unwrap();
+        let mut line = String::new();
+        BufReader::new(s.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        let eps: serde_json::Value = serde_json::from_str(&line).expect("endpoints line");
+        let ports: Vec<u16> = eps["endpoints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|e| e["onboard"].as_str().unwrap().rsplit(':').next().unwrap().parse().unwrap())
+            .collect();
+        let mut rig = Rig { stencil, dir, swarm, mesh, procs: Procs(vec![s]), daemon_args: Vec::new() };
+        for (i, p) in ports.iter().enumerate() {
+            let args: Vec<String> = [
+                "daemon",
+                "--slot",
+                &i.to_string(),
+                "--duration",
+                "160",
+                "--fcu-link",
+                &format!("udpout:127.0.0.1:{p}"),
+                "--mesh-bind",
+                &format!("127.0.0.1:{}", rig.mesh[i]),
+            ]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+            rig.daemon_args.push(args);
+            let c = rig.spawn_daemon(i, 0);
+            rig.procs.0.push(c);
+        }
+        rig
+    }
+
+    /// Starts daemon `i` (its `run`-th start: a fresh log file).
+    pub fn spawn_daemon(&self, i: usize, run: usize) -> Child {
+        let log = self.dir.join(if run == 0 { format!("daemon-{i}.log") } else { format!("daemon-{i}.{run}.log") });
+        Command::new(&self.stencil)
+            .args(&self.daemon_args[i])
+            .arg("--stats")
+            .arg(self.dir.join(format!("stats-{i}.json")))
+            .arg("--config")
+            .arg(&self.swarm)
+            .env("RUST_LOG", "info")
+            .stderr(std::fs::File::create(log).unwrap())
+            .spawn()
+            .unwrap()
+    }
+
+    /// Daemon `i`'s autopilot-link socket (from its start-up log line).
+    pub fn fcu_local(&self, i: usize) -> SocketAddr {
+        let t0 = Instant::now();
+        loop {
+            let log = std::fs::read_to_string(self.dir.join(format!("daemon-{i}.log"))).unwrap_or_default();
+            if let Some(rest) = log.split("fcu_local=Some(").nth(1) {
+                return rest.split(')').next().unwrap().parse().unwrap();
+            }
+            assert!(t0.elapsed() < Duration::from_secs(10), "daemon {i} never logged its link address");
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    pub fn cli(&self, args: &[&str]) -> (bool, String) {
+        let o = Command::new(&self.stencil).args(args).arg("--config").arg(&self.swarm).output().unwrap();
+        (o.status.success(), String::from_utf8_lossy(&o.stdout).into_owned())
+    }
+
+    pub fn swarm_cmd(&self, cmd: &str, deadline: Duration) {
+        let t0 = Instant::now();
+        loop {
+            let (ok, out) = self.cli(&["swarm", cmd, "--timeout", "2"]);
+            if ok {
+                return;
+            }
+            assert!(t0.elapsed() < deadline, "stencil swarm {cmd} not accepted by all: {out}");
+        }
+    }
+
+    pub fn stats(&self, i: usize) -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(self.dir.join(format!("stats-{i}.json"))).unwrap_or_default())
+            .unwrap_or_default()
+    }
+
+    pub fn wait_phase(&self, slots: &[usize], phase: &str, deadline: Duration) {
+        let t0 = Instant::now();
+        loop {
+            let behind: Vec<usize> = slots.iter().copied().filter(|&i| self.stats(i)["phase"] != phase).collect();
+            if behind.is_empty() {
+                return;
+            }
+            assert!(t0.elapsed() < deadline, "slots {behind:?} did not reach {phase} in {deadline:?}");
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+
+    /// Ground-truth samples (t, horizontal positions in slot order).
+    pub fn truth(&self) -> Vec<(f64, Vec<Point<2>>)> {
+        std::fs::read_to_string(self.dir.join("truth.jsonl"))
+            .unwrap()
+            .lines()
+            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+            .filter(|v| v["kind"] == "state")
+            .map(|v| {
+                let mut pos = vec![Point::<2>::zeros(); N];
+                for veh in v["vehicles"].as_array().unwrap() {
+                    let id = veh["id"].as_u64().unwrap() as usize;
+                    pos[id - 1] = Point::<2>::new(veh["pos"][0].as_f64().unwrap(), veh["pos"][1].as_f64().unwrap());
+                }
+                (v["t"].as_f64().unwrap(), pos)
+            })
+            .collect()
+    }
+
+    pub fn sim_time(&self) -> f64 {
+        self.truth().last().map_or(0.0, |s| s.0)
+    }
+}
+
+pub fn x_of(s: &Swarm<2>, model: Model, pos: &[Point<2>]) -> f64 {
+    let f = s.formation(model);
+    let g = match model {
+        Model::Floppy => Vec::new(),
+        Model::Rigid => Ghosts::fit(f.reference(), f.ghost_reference(), pos).positions,
+    };
+    f.total_non_affinity(pos, &g) / pos.len() as f64
+}
+
+pub fn tangled(pos: &[Point<2>]) -> bool {
+    let c: Point<2> = pos.iter().sum::<Point<2>>() / pos.len() as f64;
+    let mut o: Vec<(f64, usize)> = pos.iter().enumerate().map(|(i, p)| ((p.y - c.y).atan2(p.x - c.x), i)).collect();
+    o.sort_by(|a, b| a.0.total_cmp(&b.0));
+    (0..o.len()).any(|k| o[(k + 1) % o.len()].1 != (o[k].1 + 1) % o.len())
+}
+
+/// Mean X and whether any sample tangled, over [t0, t1].
+pub fn judge(s: &Swarm<2>, model: Model, truth: &[(f64, Vec<Point<2>>)], t0: f64, t1: f64) -> (f64, f64, bool) {
+    let w: Vec<&(f64, Vec<Point<2>>)> = truth.iter().filter(|(t, _)| *t >= t0 && *t <= t1).collect();
+    assert!(w.len() >= 5, "too few ground-truth samples in [{t0}, {t1}]");
+    let xs: Vec<f64> = w.iter().map(|(_, p)| x_of(s, model, p)).collect();
+    let mean = xs.iter().sum::<f64>() / xs.len() as f64;
+    let max = xs.iter().fold(0.0f64, |m, x| m.max(*x));
+    (mean, max, w.iter().any(|(_, p)| tangled(p)))
+}
+
+pub fn send_raw(to: u16, bytes: &[u8]) {
+    let s = UdpSocket::bind("127.0.0.1:0").unwrap();
+    s.send_to(bytes, ("127.0.0.1", to)).unwrap();
+}
+
