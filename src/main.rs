@@ -95,7 +95,8 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(env_filter()).init();
+    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
+    tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_env_filter(env_filter()).init();
     match run(Cli::parse().command) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
@@ -148,7 +149,11 @@ fn keygen(out: &std::path::Path) -> Result<()> {
         .open(out)
         .with_context(|| format!("cannot create {}", out.display()))?;
     writeln!(f, "{key}").with_context(|| format!("cannot write {}", out.display()))?;
-    println!("wrote a new swarm key to {}; name it in the swarm file: [mesh] key_file = {:?}", out.display(), out);
+    println!(
+        "wrote a new swarm key to {}; name it in the swarm file: [mesh] key_file = \"{}\"",
+        out.display(),
+        out.display()
+    );
     Ok(())
 }
 

@@ -68,46 +68,12 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
     let r1 = relayed(&rig);
     std::thread::sleep(Duration::from_secs(3));
     assert_eq!(relayed(&rig), r1, "commands still circulating");
-    for i in 0..N {
+    for (i, r0) in refused0.iter().enumerate() {
         assert_eq!(rig.stats(i)["phase"], "formation", "slot {i}: an unsigned land was obeyed");
-        assert!(count(&rig, i, "mesh_signature_refused") >= refused0[i] + 2, "slot {i}: unsigned frames not refused");
+        assert!(count(&rig, i, "mesh_signature_refused") >= r0 + 2, "slot {i}: unsigned frames not refused");
     }
 
-    // 3. A captured signed command, replayed to a daemon restarted seconds later. The capture:
-    // a signed `mode rigid` the operator sent (it switches the swarm); then the operator goes
-    // back to floppy with the bundled tool.
-    let captured = ground.encode(unix(), &Command::model(CommandKey { origin: 255, id: 620 }, SEQ_NEXT, Model::Rigid).encode());
-    for &p in &rig.mesh {
-        send_raw(p, &captured);
-    }
-    std::thread::sleep(Duration::from_millis(1500));
-    assert!(all.iter().all(|&i| rig.stats(i)["model"] == "rigid"), "the signed command switched everyone");
-    let (ok, out) = rig.cli(&["mode", "floppy"]);
-    assert!(ok, "stencil mode floppy (signed): {out}");
-    let victim = 5;
-    let _ = rig.procs.0[1 + victim].kill();
-    let _ = rig.procs.0[1 + victim].wait();
-    let restarted = rig.spawn_daemon(victim, 1);
-    rig.procs.0[1 + victim] = restarted;
-    std::thread::sleep(Duration::from_millis(1500));
-    let before = count(&rig, victim, "mesh_signature_refused");
-    send_raw(rig.mesh[victim], &captured);
-    std::thread::sleep(Duration::from_millis(1200));
-    let s = rig.stats(victim);
-    assert_eq!(s["model"], "floppy", "the restarted daemon obeyed a replayed command: {s}");
-    assert!(count(&rig, victim, "mesh_signature_refused") > before, "the replay was not refused: {s}");
-    assert_eq!(count(&rig, victim, "commands_taken"), 0, "the restarted daemon took a command: {s}");
-    // What made the restart safe: the accepted timestamp of the capture's stream was on disk.
-    let state = std::fs::read_to_string(rig.dir.join("state").join(format!("signing-{}.json", victim + 1))).unwrap();
-    let state: stencil::mesh::signing::GuardState = serde_json::from_str(&state).unwrap();
-    assert!(state.streams.iter().any(|s| (s.0, s.1, s.2) == (42, 255, 190)), "capture's stream not persisted: {state:?}");
-    // The restarted daemon picks its airborne vehicle up; fly it again.
-    rig.wait_phase(&[victim], "hovering", Duration::from_secs(10));
-    rig.swarm_cmd("start", Duration::from_secs(10));
-    rig.wait_phase(&all, "formation", Duration::from_secs(45));
-    std::thread::sleep(Duration::from_secs(4));
-
-    // 4. Spoofed autopilot frames on drone 2's link (heartbeat disarmed, a far HOME_POSITION,
+    // 3. Spoofed autopilot frames on drone 2's link (heartbeat disarmed, a far HOME_POSITION,
     // an own position of 1e30), 20 Hz for 4 s, from another address with the right ids.
     let target = 2;
     let link = rig.fcu_local(target);
@@ -118,7 +84,11 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
         mavtype: apm::MavType::MAV_TYPE_QUADROTOR,
         ..Default::default()
     });
-    let home = apm::MavMessage::HOME_POSITION(apm::HOME_POSITION_DATA { latitude: 473_978_000, x: 11.4, ..Default::default() });
+    let home = apm::MavMessage::HOME_POSITION(apm::HOME_POSITION_DATA {
+        latitude: 473_978_000,
+        x: 11.4,
+        ..Default::default()
+    });
     let foreign = |rig: &Rig| count(rig, target, "fcu_foreign_frames") + count(rig, target, "fcu_foreign_datagrams");
     let foreign0 = foreign(&rig);
     let t0 = rig.sim_time();
@@ -126,7 +96,11 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
     let mut ms = 10_000_000u32;
     while spoof_start.elapsed() < Duration::from_secs(4) {
         ms += 50;
-        let own = apm::MavMessage::LOCAL_POSITION_NED(apm::LOCAL_POSITION_NED_DATA { time_boot_ms: ms, x: 1e30, ..Default::default() });
+        let own = apm::MavMessage::LOCAL_POSITION_NED(apm::LOCAL_POSITION_NED_DATA {
+            time_boot_ms: ms,
+            x: 1e30,
+            ..Default::default()
+        });
         for m in [&hb, &home, &own] {
             spoofer.send_to(&fcu_frame(m, sysid), link).unwrap();
         }
@@ -141,7 +115,7 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
     eprintln!("during the autopilot-link spoof: X mean {x:.5} max {x_max:.5} m² (sensing floor {floor:.5})");
     assert!(!tangled && x < floor, "the spoof moved the ring: X {x}");
 
-    // 5. A subscription flood: 300 sources × 50 unsigned GCS heartbeats get nothing back; the
+    // 4. A subscription flood: 300 sources × 50 unsigned GCS heartbeats get nothing back; the
     // signed ground tool still reads every daemon.
     let sources: Vec<UdpSocket> = (0..300).map(|_| UdpSocket::bind("127.0.0.1:0").unwrap()).collect();
     let sub = stranger.encode(unix(), &protocol::ground_heartbeat());
@@ -166,6 +140,43 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
     let (ok, out) = rig.cli(&["status", "--once", "--json"]);
     let rows: Vec<serde_json::Value> = serde_json::from_str(out.trim()).unwrap_or_default();
     assert!(ok && rows.len() == N, "the signed status tool heard {} of {N}: {out}", rows.len());
+
+    // 5. A captured signed command, replayed to a daemon restarted seconds later. The capture:
+    // a signed `mode rigid` the operator sent (it switches the swarm); then the operator goes
+    // back to floppy with the bundled tool.
+    let captured =
+        ground.encode(unix(), &Command::model(CommandKey { origin: 255, id: 620 }, SEQ_NEXT, Model::Rigid).encode());
+    for &p in &rig.mesh {
+        send_raw(p, &captured);
+    }
+    std::thread::sleep(Duration::from_millis(1500));
+    assert!(all.iter().all(|&i| rig.stats(i)["model"] == "rigid"), "the signed command switched everyone");
+    let (ok, out) = rig.cli(&["mode", "floppy"]);
+    assert!(ok, "stencil mode floppy (signed): {out}");
+    let victim = 5;
+    let _ = rig.procs.0[1 + victim].kill();
+    let _ = rig.procs.0[1 + victim].wait();
+    let restarted = rig.spawn_daemon(victim, 1);
+    rig.procs.0[1 + victim] = restarted;
+    std::thread::sleep(Duration::from_millis(1500));
+    let before = count(&rig, victim, "mesh_signature_refused");
+    send_raw(rig.mesh[victim], &captured);
+    std::thread::sleep(Duration::from_millis(1200));
+    let s = rig.stats(victim);
+    assert_eq!(s["model"], "floppy", "the restarted daemon obeyed a replayed command: {s}");
+    assert!(count(&rig, victim, "mesh_signature_refused") > before, "the replay was not refused: {s}");
+    assert_eq!(count(&rig, victim, "commands_taken"), 0, "the restarted daemon took a command: {s}");
+    // What made the restart safe: the accepted timestamp of the capture's stream was on disk.
+    let state = std::fs::read_to_string(rig.dir.join("state").join(format!("signing-{}.json", victim + 1))).unwrap();
+    let state: stencil::mesh::signing::GuardState = serde_json::from_str(&state).unwrap();
+    assert!(
+        state.streams.iter().any(|s| (s.0, s.1, s.2) == (42, 255, 190)),
+        "capture's stream not persisted: {state:?}"
+    );
+    // The restarted daemon picks its airborne vehicle up; fly it again.
+    rig.wait_phase(&[victim], "hovering", Duration::from_secs(10));
+    rig.swarm_cmd("start", Duration::from_secs(10));
+    rig.wait_phase(&all, "formation", Duration::from_secs(45));
 
     // Land with the tool; every daemon stops within 1 s of SIGTERM.
     rig.swarm_cmd("land", Duration::from_secs(10));

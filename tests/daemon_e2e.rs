@@ -91,7 +91,10 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     let key = |id| stencil::mesh::protocol::CommandKey { origin: 255, id };
     let start = stencil::mesh::protocol::Request::Start;
     for (i, id) in [(0usize, 501u16), (1, 502)] {
-        send_raw(rig.mesh[i], &attacker.encode(unix(), &stencil::mesh::protocol::Command::flight(key(id), start).encode()));
+        send_raw(
+            rig.mesh[i],
+            &attacker.encode(unix(), &stencil::mesh::protocol::Command::flight(key(id), start).encode()),
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     let far = stencil::mesh::protocol::Command::model(key(503), 32_767, Model::Floppy).encode();

@@ -10,15 +10,16 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
-/// The venv's python, or None (with a loud message) when .venv is absent.
-fn venv_python() -> Option<PathBuf> {
+/// The venv's python. Missing is a failure, not a skip: README's test command runs
+/// `.ci/setup` first, which makes it.
+fn venv_python() -> PathBuf {
     let py = root().join(".venv/bin/python");
-    if py.exists() {
-        Some(py)
-    } else {
-        eprintln!("\n!!!!!!!! SKIPPING client test: {} missing; run .ci/setup !!!!!!!!\n", py.display());
-        None
-    }
+    assert!(
+        py.exists(),
+        "{} is missing: run `.ci/setup` (README's test command does) to install the real clients",
+        py.display()
+    );
+    py
 }
 
 fn free_udp_port() -> u16 {
@@ -88,7 +89,7 @@ fn expected(gamma: f64, tau: f64, a: f64, t: f64) -> (f64, f64) {
 
 #[test]
 fn pymavlink_arm_takeoff_offboard_acceleration_and_loss_fallback() {
-    let Some(py) = venv_python() else { return };
+    let py = venv_python();
     let port = free_udp_port();
     let truth_path = std::env::temp_dir().join(format!("stencil-pymavlink-{}.jsonl", std::process::id()));
     let s = |x: &str| x.to_string();
@@ -163,7 +164,7 @@ fn pymavlink_arm_takeoff_offboard_acceleration_and_loss_fallback() {
 
 #[test]
 fn mavsdk_connect_telemetry_arm_takeoff_offboard_acceleration_land() {
-    let Some(py) = venv_python() else { return };
+    let py = venv_python();
     let (port, grpc) = (free_udp_port(), free_tcp_port());
     let truth_path = std::env::temp_dir().join(format!("stencil-mavsdk-{}.jsonl", std::process::id()));
     let s = |x: &str| x.to_string();

@@ -178,10 +178,8 @@ impl Daemon {
                 let o = self.agreement.gossip(b.seq, b.model);
                 self.adopted(now, o);
             }
-            Inbound::Subscribe if ground => {
-                if self.subscribers.hear(now, from, bytes) == Subscribed::Full {
-                    self.stats.subscribers_refused += 1;
-                }
+            Inbound::Subscribe if ground && self.subscribers.hear(now, from, bytes) == Subscribed::Full => {
+                self.stats.subscribers_refused += 1;
             }
             Inbound::Command(c) => self.command(now, from, ground, c, &mut out),
             Inbound::BadCommand(why) => {

@@ -350,3 +350,44 @@ fn save_state(file: &Option<StateFile>, codec: &mut Codec) {
         tracing::error!(error = %e, "cannot save the signing state: a restart would accept replays");
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::harness;
+    use mavlink::dialects::ardupilotmega as apm;
+
+    /// The shell on tokio's paused clock: 10 virtual seconds of a daemon talking to a fake
+    /// autopilot over real loopback UDP take a few milliseconds, and the 2 Hz companion
+    /// heartbeat comes out at 2 Hz of that clock; the shutdown future stops it.
+    #[tokio::test(start_paused = true)]
+    async fn the_shell_runs_on_the_clock_it_is_given_and_stops_on_shutdown() {
+        let fcu = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let mut file = harness::swarm_file("floppy", 8);
+        file.mesh.as_mut().unwrap().send_to = vec!["127.0.0.1:9".parse().unwrap()];
+        let opts = Options {
+            fcu_link: Some(format!("udpout:{}", fcu.local_addr().unwrap())),
+            mesh_bind: Some("127.0.0.1:0".parse().unwrap()),
+            ..Default::default()
+        };
+        let wall = std::time::Instant::now();
+        let daemon = tokio::spawn(run(file, opts, SystemClock::new(), tokio::time::sleep(Duration::from_secs(10))));
+        let mut beats = 0;
+        let mut buf = [0u8; 512];
+        let listen = async {
+            loop {
+                let (n, _) = fcu.recv_from(&mut buf).await.unwrap();
+                let mut r = mavlink::MavlinkReader::new(&buf[..n]);
+                if let Ok((_, apm::MavMessage::HEARTBEAT(_))) = r.read_any_message::<apm::MavMessage>() {
+                    beats += 1;
+                }
+            }
+        };
+        tokio::select! {
+            r = daemon => r.unwrap().unwrap(),
+            _ = listen => unreachable!(),
+        }
+        assert!((19..=21).contains(&beats), "{beats} heartbeats in 10 virtual seconds at 2 Hz");
+        assert!(wall.elapsed() < Duration::from_secs(5), "virtual time: {:?} of wall clock", wall.elapsed());
+    }
+}

@@ -206,10 +206,12 @@ impl Command {
         // A frame's own identity, for senders that give no id: each frame is its own command.
         let frame_id = h.sequence as u16 + 1;
         let order = if c.command == CMD_SET_MODEL {
-            let model = match c.param1 {
-                v if v == 0.0 => Model::Floppy,
-                v if v == 1.0 => Model::Rigid,
-                v => return Err(Malformed::Model(v)),
+            let model = if c.param1 == 0.0 {
+                Model::Floppy
+            } else if c.param1 == 1.0 {
+                Model::Rigid
+            } else {
+                return Err(Malformed::Model(c.param1));
             };
             let seq = integer("param2 (sequence)", c.param2, u16::MAX as u32)? as u16;
             let id = integer("param4 (id)", c.param4, u16::MAX as u32)? as u16;

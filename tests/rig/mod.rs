@@ -247,4 +247,3 @@ pub fn send_raw(to: u16, bytes: &[u8]) {
     let s = UdpSocket::bind("127.0.0.1:0").unwrap();
     s.send_to(bytes, ("127.0.0.1", to)).unwrap();
 }
-
