@@ -197,8 +197,13 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     eprintln!("after losing slot {victim}: X mean {xk:.5} m²");
     assert!(!tk && xk < rigid_bound, "formation lost with one member gone: X {xk}");
 
+    // `stencil mode` confirms from every daemon's status and names the one that cannot switch.
+    let (ok, out) = rig.cli(&["mode", "floppy", "--timeout", "2"]);
+    assert!(!ok && out.contains(&format!("\"missing\":[{}]", victim + 1)), "stencil mode floppy: {out}");
+
     let (ok, out) = rig.cli(&["swarm", "land", "--timeout", "2"]);
     assert!(!ok && out.contains("\"accepted\":7"), "the 7 survivors accept land: {out}");
+    assert!(out.contains(&format!("\"silent\":[{}]", victim + 1)), "the silent one is named: {out}");
     rig.wait_phase(&rest, "idle", Duration::from_secs(40));
 
     // Every daemon stops within 1 s of SIGTERM (the storm used to keep some busy for > 3 s).

@@ -271,3 +271,66 @@ pub fn new_key_hex() -> Result<String, getrandom::Error> {
     getrandom::fill(&mut k)?;
     Ok(k.iter().map(|b| format!("{b:02x}")).collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two fake daemons on one loopback socket: sysid 1 switches when told, sysid 2 never does.
+    fn fake_swarm(key: Option<[u8; 32]>) -> (SocketAddr, std::thread::JoinHandle<()>) {
+        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+        sock.set_read_timeout(Some(Duration::from_millis(20))).unwrap();
+        let addr = sock.local_addr().unwrap();
+        let t = std::thread::spawn(move || {
+            let mut codecs = [1u8, 2].map(|id| Codec::new(id, COMPONENT, key));
+            let mut rx = Codec::new(1, COMPONENT, key);
+            let mut model = [Model::Floppy; 2];
+            let mut seq = [5u16; 2];
+            let end = Instant::now() + Duration::from_secs(4);
+            let mut buf = [0u8; 512];
+            while Instant::now() < end {
+                let Ok((n, from)) = sock.recv_from(&mut buf) else { continue };
+                // Answers every datagram (a status burst), obeys only valid model commands.
+                if let Ok((h, m)) = rx.decode(unix_now(), &buf[..n]) {
+                    if let crate::mesh::protocol::Inbound::Command(c) = protocol::classify(&h, &m, 1) {
+                        if let protocol::Order::Model { model: want, .. } = c.order {
+                            model[0] = want;
+                            seq[0] = crate::mesh::mode::after(seq[0]);
+                        }
+                    }
+                }
+                for k in 0..2 {
+                    let beat = Beat {
+                        model: model[k],
+                        seq: seq[k],
+                        phase: protocol::Phase::Formation,
+                        holding: false,
+                        fcu_link: true,
+                    };
+                    let _ = sock.send_to(&codecs[k].encode(unix_now(), &beat.heartbeat()), from);
+                }
+            }
+        });
+        (addr, t)
+    }
+
+    #[test]
+    fn mode_confirms_from_heartbeats_and_names_the_daemon_that_did_not_switch() {
+        let key = Some([9u8; 32]);
+        let (addr, t) = fake_swarm(key);
+        let mut g = Ground::new(vec![addr], vec![1, 2], key).unwrap();
+        let r = g.mode(Model::Rigid, None, Duration::from_millis(1500));
+        assert_eq!((r.switched, r.missing), (vec![1], vec![2]));
+        assert_eq!(g.refused_frames, 0, "the fake daemons' signed frames were taken");
+        t.join().unwrap();
+    }
+
+    #[test]
+    fn a_ground_with_another_key_takes_nothing_from_the_swarm() {
+        let (addr, t) = fake_swarm(Some([9u8; 32]));
+        let mut other = Ground::new(vec![addr], vec![1, 2], Some([1u8; 32])).unwrap();
+        other.listen(Duration::from_millis(500));
+        assert!(other.rows.is_empty() && other.refused_frames > 0, "{} refused", other.refused_frames);
+        t.join().unwrap();
+    }
+}
