@@ -24,11 +24,14 @@ fn bench(c: &mut Criterion) {
         let mut ms = 2000u32;
         c.bench_function(&format!("daemon_sense_to_setpoint_{model}_n16"), |b| {
             b.iter(|| {
-                // A new sample each time (1 ms apart on the autopilot's clock), so it is taken.
+                // A new sample each time (1 ms apart on the autopilot's clock), so it is taken;
+                // the daemon's clock stays put so the peers' reports stay fresh.
                 ms += 1;
-                f.t = 2.0 + (ms - 2000) as f64 * 1e-6;
+                f.t = 2.01;
                 f.fcu(&local_position(ms, me.x as f32, me.y as f32, -10.0));
-                f.daemon.control(f.t)
+                let out = f.daemon.control(f.t);
+                debug_assert!(matches!(out.first(), Some(stencil::daemon::Out::Fcu(_))));
+                out
             })
         });
     }

@@ -106,9 +106,15 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
         fcu_link: true,
     };
     let mut spoofed_peer = stencil::mesh::wire::Codec::new(3, 191, None);
+    let rejected0: Vec<u64> = (0..N).map(|i| rig.stats(i)["mesh_rejected_reports"].as_u64().unwrap()).collect();
     for &p in &rig.mesh {
         send_raw(p, &attacker.encode(unix(), &far));
         send_raw(p, &spoofed_peer.encode(unix(), &lock.heartbeat()));
+        // Finite garbage as slot 2's position (the old daemons took it as a neighbour).
+        for (k, x) in [1e30, 3.4e38].into_iter().enumerate() {
+            let garbage = stencil::mesh::protocol::state(4_000_000_000 + k as u32, [x, x, -6.0], [0.0; 3]);
+            send_raw(p, &spoofed_peer.encode(unix(), &garbage));
+        }
     }
     std::thread::sleep(Duration::from_secs(2));
     let relayed = |rig: &Rig| -> Vec<u64> { (0..N).map(|i| rig.stats(i)["relayed"].as_u64().unwrap()).collect() };
@@ -116,6 +122,9 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     std::thread::sleep(Duration::from_secs(3));
     let r2 = relayed(&rig);
     assert_eq!(r1, r2, "commands still circulating 2 s after the storm");
+    for (i, r0) in rejected0.iter().enumerate().filter(|(i, _)| *i != 2) {
+        assert!(rig.stats(i)["mesh_rejected_reports"].as_u64().unwrap() >= r0 + 2, "slot {i} took garbage positions");
+    }
     for i in 0..N {
         let log = std::fs::metadata(rig.dir.join(format!("daemon-{i}.log"))).unwrap().len();
         assert!(log < 200_000, "daemon {i} wrote {log} bytes of log");
@@ -201,10 +210,18 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     let (ok, out) = rig.cli(&["mode", "floppy", "--timeout", "2"]);
     assert!(!ok && out.contains(&format!("\"missing\":[{}]", victim + 1)), "stencil mode floppy: {out}");
 
+    // `stencil swarm takeoff` then `stencil swarm land`, one after the other (the old relay
+    // storm): takeoff is refused in formation, land is taken, and nothing circulates after.
+    let (ok, out) = rig.cli(&["swarm", "takeoff", "--timeout", "1"]);
+    assert!(!ok, "takeoff in formation must be refused: {out}");
     let (ok, out) = rig.cli(&["swarm", "land", "--timeout", "2"]);
     assert!(!ok && out.contains("\"accepted\":7"), "the 7 survivors accept land: {out}");
     assert!(out.contains(&format!("\"silent\":[{}]", victim + 1)), "the silent one is named: {out}");
     rig.wait_phase(&rest, "idle", Duration::from_secs(40));
+    let r3: Vec<u64> = rest.iter().map(|&i| rig.stats(i)["relayed"].as_u64().unwrap()).collect();
+    std::thread::sleep(Duration::from_secs(2));
+    let r4: Vec<u64> = rest.iter().map(|&i| rig.stats(i)["relayed"].as_u64().unwrap()).collect();
+    assert_eq!(r3, r4, "commands still circulating after takeoff + land");
 
     // Every daemon stops within 1 s of SIGTERM (the storm used to keep some busy for > 3 s).
     for (k, c) in rig.procs.0.iter_mut().enumerate().skip(1) {

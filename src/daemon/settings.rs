@@ -26,8 +26,6 @@ pub struct Settings {
     pub unused_streams: Vec<u32>,
     /// Rate of SYS_STATUS, GPS_RAW_INT, EKF_STATUS_REPORT, Hz (0: not asked).
     pub readiness_rate: f64,
-    /// The mesh is signed (ground stations must sign to subscribe or command).
-    pub signed: bool,
     /// UNIX time at the shell's `now` = 0 (for the stats file only).
     pub unix_at_zero: f64,
 }
@@ -41,7 +39,6 @@ impl Settings {
         let control = f.control.clone().ok_or("the daemon needs a [control] section")?;
         let mesh = f.mesh.clone().ok_or("the daemon needs a [mesh] section")?;
         let fcu = f.fcu.clone().ok_or("the daemon needs an [fcu] section")?;
-        let signed = f.mesh_key().map_err(|e| e.to_string())?.is_some();
         Ok(Self {
             slot,
             sysid,
@@ -60,7 +57,6 @@ impl Settings {
             damping: control.damping,
             unused_streams: crate::config::daemon::message_ids(&fcu.unused_streams)?,
             readiness_rate: fcu.readiness_rate_hz,
-            signed,
             unix_at_zero: 0.0,
         })
     }
