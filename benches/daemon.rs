@@ -16,12 +16,19 @@ fn bench(c: &mut Criterion) {
         let mut f = flying(model, N, 0);
         assert_eq!(f.daemon.model(), if model == "rigid" { Model::Rigid } else { Model::Floppy });
         let out = f.daemon.control(2.01);
-        assert_eq!(out.len(), 1, "one setpoint per tick");
+        let accel = |out: &[stencil::daemon::Out]| {
+            matches!(out, [stencil::daemon::Out::Fcu(mavlink::dialects::ardupilotmega::MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp))]
+                if sp.type_mask.bits() == stencil::daemon::autopilot::MASK_ACCEL)
+        };
+        assert!(accel(&out), "one acceleration setpoint per tick: {out:?}");
         c.bench_function(&format!("daemon_tick_{model}_n16"), |b| {
             b.iter(|| f.daemon.control(std::hint::black_box(2.01)))
         });
         let me = Pattern::ring(N, stencil::daemon::harness::RADIUS).unwrap().points()[0];
         let mut ms = 2000u32;
+        ms += 1;
+        f.fcu(&local_position(ms, me.x as f32, me.y as f32, -10.0));
+        assert!(accel(&f.daemon.control(2.01)), "a new own sample still gives the force");
         c.bench_function(&format!("daemon_sense_to_setpoint_{model}_n16"), |b| {
             b.iter(|| {
                 // A new sample each time (1 ms apart on the autopilot's clock), so it is taken;
@@ -29,9 +36,7 @@ fn bench(c: &mut Criterion) {
                 ms += 1;
                 f.t = 2.01;
                 f.fcu(&local_position(ms, me.x as f32, me.y as f32, -10.0));
-                let out = f.daemon.control(f.t);
-                debug_assert!(matches!(out.first(), Some(stencil::daemon::Out::Fcu(_))));
-                out
+                f.daemon.control(f.t)
             })
         });
     }
