@@ -11,7 +11,7 @@ use mavlink::dialects::ardupilotmega as apm;
 use mavlink::dialects::common as cm;
 use mavlink::MavHeader;
 
-use super::autopilot::{Autopilot, Source};
+use super::autopilot::{Autopilot, Own, Source};
 use super::control::{FormationControl, Members, Target};
 use super::flight::{Flight, Phase};
 use super::settings::Settings;
@@ -266,8 +266,12 @@ impl Daemon {
 
     /// Positions (swarm frame, horizontal) of every slot: peers extrapolated, self from the FCU.
     fn positions(&self, now: f64) -> Vec<Option<Point<2>>> {
+        self.positions_with(now, self.autopilot.own(now).ok())
+    }
+
+    fn positions_with(&self, now: f64, own: Option<Own>) -> Vec<Option<Point<2>>> {
         let mut p = self.peers.positions_at(now);
-        p[self.s.slot] = self.autopilot.own(now).ok().map(|o| Point::<2>::new(o.pos[0], o.pos[1]));
+        p[self.s.slot] = own.map(|o| Point::<2>::new(o.pos[0], o.pos[1]));
         p
     }
 
@@ -281,7 +285,7 @@ impl Daemon {
             self.fresh[s] = fresh;
         }
         let own = self.autopilot.own(now);
-        let mut positions = self.positions(now);
+        let mut positions = self.positions_with(now, own.ok());
         for (s, b) in positions.iter_mut().enumerate() {
             if s != self.s.slot && self.peer_phase[s] != Some(Phase::Formation) {
                 *b = None;
