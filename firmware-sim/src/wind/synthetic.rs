@@ -8,13 +8,20 @@
 //! Evaluation. With aₙ = bₙ > 0 (the literal reading) Aₙ and Bₙ are parallel, Bₙ = −Aₙ, so each
 //! mode is êₙ aₙ (cos ψ − sin ψ) = êₙ aₙ √2 cos(ψ + π/4), êₙ = (cos φₙ, −sin φₙ) ⟂ kₙ: one cosine
 //! per mode and point — an exact rewrite of S1, not an approximation. The modes are stored
-//! struct-of-arrays in `f64x4` lanes (padding lanes carry zero weight) and the cosine is the
-//! `wide` crate's vectorised `sin_cos`.
+//! struct-of-arrays in `f64x4` lanes (padding lanes carry zero weight) and the cosine is an own
+//! polynomial (`cos4`) on four lanes at a time.
+//!
+//! SIMD is chosen at run time, not by a global `target-cpu`: `multiversion` compiles the
+//! per-point kernels and the phase update for x86-64 with AVX2 + FMA and for the build's own
+//! target, and the first call picks one by CPU detection (cached). Results are deterministic per
+//! machine; the AVX2 path gives the same bits as the former `target-cpu=x86-64-v3` build; the
+//! baseline rounds differently (no FMA, another order of the lane sum; see `kernel_paths_agree`).
 //!
 //! Note U is not periodic in the box L: the directions k̂ₙ are random, so kₙ·L is no multiple of 2π.
 
 use std::f64::consts::{FRAC_PI_4, SQRT_2, TAU};
 
+use multiversion::multiversion;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
@@ -224,7 +231,8 @@ const COS_TAYLOR: [f64; 14] = {
 /// cos of four lanes, |x| < 2⁵⁰: x reduced to [−π, π] by a two-part 2π (Cody–Waite), then a
 /// 14-term Taylor polynomial in Horner form. Only mul/add/FMA: vectorises on any x86-64 level,
 /// unlike `wide`'s `sin_cos`, whose quadrant logic falls back to scalar code without SSE4.1
-/// (the bench `wind` measured 95 M mode-evals/s with it on the baseline target).
+/// (the bench `wind` measured 95 M mode-evals/s with it on the baseline target). `avx2::cos4`
+/// is the same sequence of operations in AVX2 + FMA.
 #[inline(always)]
 fn cos4(x: f64x4) -> f64x4 {
     let magic = f64x4::splat(ROUND_MAGIC);
@@ -239,6 +247,218 @@ fn cos4(x: f64x4) -> f64x4 {
     p
 }
 
+/// The per-mode lanes that the per-point kernels read (struct-of-arrays, 4 modes per group;
+/// padding lanes have zero weight).
+#[derive(Clone, Debug)]
+struct Modes {
+    kx: Vec<f64x4>,
+    ky: Vec<f64x4>,
+    /// Weight of cos(ψ + π/4) in U_x: √2 V₀ aₙ êₙ,x.
+    wx: Vec<f64x4>,
+    wy: Vec<f64x4>,
+    /// Vorticity weight √2 V₀ aₙ kₙ (of sin(ψ + π/4), with sign: Γ = Σ wΓ sin).
+    wg: Vec<f64x4>,
+    /// Current time phase of each mode plus π/4 plus the spatial phase (wrapped to [0, 2π)).
+    phase: Vec<f64x4>,
+}
+
+/// U at each point with `wide`'s `f64x4` as compiled for the build's target (SSE2 on a plain
+/// x86-64 build, NEON on aarch64): the baseline path.
+#[inline]
+fn velocity_baseline(m: &Modes, points: &[Point<2>], out: &mut [Point<2>]) {
+    for (p, o) in points.iter().zip(out.iter_mut()) {
+        let (x, y) = (f64x4::splat(p.x), f64x4::splat(p.y));
+        let (mut ux, mut uy) = (f64x4::ZERO, f64x4::ZERO);
+        for g in 0..m.kx.len() {
+            let psi = m.kx[g].mul_add(x, m.ky[g].mul_add(y, m.phase[g]));
+            let c = cos4(psi);
+            ux = m.wx[g].mul_add(c, ux);
+            uy = m.wy[g].mul_add(c, uy);
+        }
+        *o = Point::<2>::new(ux.reduce_add(), uy.reduce_add());
+    }
+}
+
+/// Γ at each point: Σ √2 V₀ aₙ kₙ sin(ψₙ + π/4) (baseline path).
+#[inline]
+fn vorticity_baseline(m: &Modes, points: &[Point<2>], out: &mut [f64]) {
+    for (p, o) in points.iter().zip(out.iter_mut()) {
+        let (x, y) = (f64x4::splat(p.x), f64x4::splat(p.y));
+        let mut w = f64x4::ZERO;
+        for g in 0..m.kx.len() {
+            let psi = m.kx[g].mul_add(x, m.ky[g].mul_add(y, m.phase[g]));
+            // sin θ = cos(θ − π/2)
+            let s = cos4(psi - f64x4::splat(std::f64::consts::FRAC_PI_2));
+            w = m.wg[g].mul_add(s, w);
+        }
+        *o = w.reduce_add();
+    }
+}
+
+/// The AVX2 + FMA path. `wide` selects its implementation by compile-time
+/// `cfg(target_feature)`, so the baseline functions above, compiled into a
+/// `#[target_feature(enable = "avx2,fma")]` clone, would still run two SSE2 halves with an
+/// unfused `mul_add`; and LLVM's autovectoriser did not turn plain `[f64; 4]` loops into ymm code
+/// reliably (it left them scalar or xmm). So these kernels use `std::arch` intrinsics — safe to
+/// call inside functions compiled with the features, and these functions are safe to call only
+/// from such functions, i.e. from the dispatcher's AVX2 clone. They repeat the baseline's
+/// operations in the same order with what `wide` does under `target-cpu=x86-64-v3` (fused
+/// multiply-adds, its horizontal sum), so this path gives the same bits as that former build.
+/// A build with AVX2 + FMA enabled for the whole crate (`-C target-cpu=…`) does not need this
+/// module: there `wide` itself compiles to these instructions, and Rust would not let the
+/// dispatcher's default version call `#[target_feature]` functions safely (globally enabled
+/// features do not count).
+#[cfg(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma"))))]
+mod avx2 {
+    use std::arch::x86_64::{
+        __m256d, _mm256_add_pd, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_fmadd_pd, _mm256_fnmadd_pd,
+        _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd, _mm256_sub_pd, _mm_add_pd, _mm_add_sd,
+        _mm_cvtsd_f64, _mm_unpackhi_pd,
+    };
+    use std::f64::consts::{FRAC_PI_2, TAU};
+
+    use stencil::formation::Point;
+    use wide::f64x4;
+
+    use super::{Modes, COS_TAYLOR, ROUND_MAGIC, TAU_HI, TAU_LO};
+
+    #[inline]
+    #[target_feature(enable = "avx,avx2,fma")]
+    fn load(v: f64x4) -> __m256d {
+        let [a, b, c, d] = v.to_array();
+        _mm256_set_pd(d, c, b, a)
+    }
+
+    /// (l₀ + l₂) + (l₁ + l₃), as `wide`'s AVX `reduce_add`.
+    #[inline]
+    #[target_feature(enable = "avx,avx2,fma")]
+    fn reduce_add(v: __m256d) -> f64 {
+        let lo = _mm_add_pd(_mm256_castpd256_pd128(v), _mm256_extractf128_pd::<1>(v));
+        _mm_cvtsd_f64(_mm_add_sd(lo, _mm_unpackhi_pd(lo, lo)))
+    }
+
+    /// `super::cos4` in AVX2 + FMA.
+    #[inline]
+    #[target_feature(enable = "avx,avx2,fma")]
+    pub(super) fn cos4(x: __m256d) -> __m256d {
+        let magic = _mm256_set1_pd(ROUND_MAGIC);
+        let n = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(x, _mm256_set1_pd(1.0 / TAU)), magic), magic);
+        // x − n·2π in two parts, each with one rounding: (−n).mul_add(c, x).
+        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(TAU_HI), x);
+        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(TAU_LO), r);
+        let r2 = _mm256_mul_pd(r, r);
+        let mut p = _mm256_set1_pd(COS_TAYLOR[0]);
+        for &c in &COS_TAYLOR[1..] {
+            p = _mm256_fmadd_pd(p, r2, _mm256_set1_pd(c));
+        }
+        p
+    }
+
+    #[target_feature(enable = "avx,avx2,fma")]
+    pub(super) fn velocity(m: &Modes, points: &[Point<2>], out: &mut [Point<2>]) {
+        for (p, o) in points.iter().zip(out.iter_mut()) {
+            let (x, y) = (_mm256_set1_pd(p.x), _mm256_set1_pd(p.y));
+            let (mut ux, mut uy) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            for g in 0..m.kx.len() {
+                let psi = _mm256_fmadd_pd(load(m.kx[g]), x, _mm256_fmadd_pd(load(m.ky[g]), y, load(m.phase[g])));
+                let c = cos4(psi);
+                ux = _mm256_fmadd_pd(load(m.wx[g]), c, ux);
+                uy = _mm256_fmadd_pd(load(m.wy[g]), c, uy);
+            }
+            *o = Point::<2>::new(reduce_add(ux), reduce_add(uy));
+        }
+    }
+
+    #[target_feature(enable = "avx,avx2,fma")]
+    pub(super) fn vorticity(m: &Modes, points: &[Point<2>], out: &mut [f64]) {
+        for (p, o) in points.iter().zip(out.iter_mut()) {
+            let (x, y) = (_mm256_set1_pd(p.x), _mm256_set1_pd(p.y));
+            let mut w = _mm256_setzero_pd();
+            for g in 0..m.kx.len() {
+                let psi = _mm256_fmadd_pd(load(m.kx[g]), x, _mm256_fmadd_pd(load(m.ky[g]), y, load(m.phase[g])));
+                let s = cos4(_mm256_sub_pd(psi, _mm256_set1_pd(FRAC_PI_2)));
+                w = _mm256_fmadd_pd(load(m.wg[g]), s, w);
+            }
+            *o = reduce_add(w);
+        }
+    }
+
+    /// `cos4` on an array, for the tests.
+    #[cfg(test)]
+    #[target_feature(enable = "avx,avx2,fma")]
+    pub(super) fn cos4_array(x: [f64; 4]) -> [f64; 4] {
+        let c = cos4(_mm256_set_pd(x[3], x[2], x[1], x[0]));
+        let (lo, hi) = (_mm256_castpd256_pd128(c), _mm256_extractf128_pd::<1>(c));
+        let high = |v| _mm_cvtsd_f64(_mm_unpackhi_pd(v, v));
+        [_mm_cvtsd_f64(lo), high(lo), _mm_cvtsd_f64(hi), high(hi)]
+    }
+}
+
+// The run-time dispatch. `multiversion` compiles each function below once for x86-64 with
+// AVX2 + FMA and once for the build's own target, detects the CPU on the first call
+// (`is_x86_feature_detected!`) and caches the choice in a static; its generated dispatcher holds
+// the only `unsafe` (calling a `#[target_feature]` clone after detecting the features).
+// `match_target!` compiles the `avx2::` arm only into the AVX2 clone, where calling those
+// functions is safe. On other architectures only the baseline exists. A build with AVX2 + FMA
+// enabled statically (`-C target-cpu=…`) skips the detection and runs the baseline functions,
+// which `wide` then compiles to the same AVX2 + FMA operations. Keep the target lists equal.
+
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn velocity_dispatch(m: &Modes, points: &[Point<2>], out: &mut [Point<2>]) {
+    #[cfg(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma"))))]
+    multiversion::target::match_target! {
+        "x86_64+avx+avx2+fma" => avx2::velocity(m, points, out),
+        _ => velocity_baseline(m, points, out),
+    }
+    #[cfg(not(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma")))))]
+    velocity_baseline(m, points, out)
+}
+
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn vorticity_dispatch(m: &Modes, points: &[Point<2>], out: &mut [f64]) {
+    #[cfg(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma"))))]
+    multiversion::target::match_target! {
+        "x86_64+avx+avx2+fma" => avx2::vorticity(m, points, out),
+        _ => vorticity_baseline(m, points, out),
+    }
+    #[cfg(not(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma")))))]
+    vorticity_baseline(m, points, out)
+}
+
+/// The per-step phase update of `advance`: θₙ = wrap(λ ω⁰ₙ t) (literal) or wrap(θₙ + λ ω⁰ₙ δt)
+/// (accumulated, `step` = δt), phaseₙ = θₙ + phase0ₙ. The same `wide` code on both paths, without
+/// FMA, so the phases are bit-identical; it is dispatched only so that `floor` compiles to one
+/// instruction (x86-64 without SSE4.1 has none: there `wide` calls libm's `floor` per lane).
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+fn update_phases(
+    theta: &mut [f64x4],
+    omega0: &[f64x4],
+    phase0: &[f64x4],
+    phase: &mut [f64x4],
+    lambda: f64,
+    step: f64,
+    accumulated: bool,
+) {
+    let (lambda, step, tau) = (f64x4::splat(lambda), f64x4::splat(step), f64x4::splat(TAU));
+    let wrap = |a: f64x4| a - (a / tau).floor() * tau;
+    for (th, w0) in theta.iter_mut().zip(omega0) {
+        *th = if accumulated { wrap(*th + lambda * *w0 * step) } else { wrap(lambda * *w0 * step) };
+    }
+    for ((ph, th), p0) in phase.iter_mut().zip(theta.iter()).zip(phase0) {
+        *ph = *th + *p0;
+    }
+}
+
+/// Which wind kernel this machine runs: `"x86_64+avx2+fma"` or `"baseline"` (`wide` as compiled
+/// for the build's target: SSE2 on a plain x86-64 build, NEON on aarch64).
+#[multiversion(targets("x86_64+avx+avx2+fma"))]
+pub fn simd_path() -> &'static str {
+    multiversion::target::match_target! {
+        "x86_64+avx+avx2+fma" => "x86_64+avx2+fma",
+        _ => "baseline",
+    }
+}
+
 /// One realisation of the synthetic field (one draw of the φₙ), with its clock and λ.
 #[derive(Clone, Debug)]
 pub struct Synthetic {
@@ -247,18 +467,9 @@ pub struct Synthetic {
     lambda: f64,
     time: f64,
     step: u64,
-    // Struct-of-arrays, 4 modes per lane group; padding lanes have zero weight.
-    kx: Vec<f64x4>,
-    ky: Vec<f64x4>,
-    /// Weight of cos(ψ + π/4) in U_x: √2 V₀ aₙ êₙ,x.
-    wx: Vec<f64x4>,
-    wy: Vec<f64x4>,
-    /// Vorticity weight √2 V₀ aₙ kₙ (of sin(ψ + π/4), with sign: Γ = Σ wΓ sin).
-    wg: Vec<f64x4>,
+    modes: Modes,
     /// ω⁰ₙ = √(kₙ³ E(kₙ)); ωₙ = λ ω⁰ₙ.
     omega0: Vec<f64x4>,
-    /// Current time phase of each mode plus π/4 plus the spatial phase (wrapped to [0, 2π)).
-    phase: Vec<f64x4>,
     /// The constant part of `phase`: π/4 + spatial phase.
     phase0: Vec<f64x4>,
     /// λ ω⁰ₙ t accumulated (for the accumulated phase mode), wrapped.
@@ -317,13 +528,8 @@ impl Synthetic {
             lambda: params.lambda.mean,
             time: 0.0,
             step: 0,
-            kx,
-            ky,
-            wx,
-            wy,
-            wg,
+            modes: Modes { kx, ky, wx, wy, wg, phase: phase0.clone() },
             omega0,
-            phase: phase0.clone(),
             phase0,
             theta: vec![f64x4::ZERO; groups],
             k,
@@ -373,28 +579,16 @@ impl Synthetic {
     /// U at one point.
     #[inline]
     pub fn velocity_at(&self, p: &Point<2>) -> Point<2> {
-        let (x, y) = (f64x4::splat(p.x), f64x4::splat(p.y));
-        let (mut ux, mut uy) = (f64x4::ZERO, f64x4::ZERO);
-        for g in 0..self.kx.len() {
-            let psi = self.kx[g].mul_add(x, self.ky[g].mul_add(y, self.phase[g]));
-            let c = cos4(psi);
-            ux = self.wx[g].mul_add(c, ux);
-            uy = self.wy[g].mul_add(c, uy);
-        }
-        Point::<2>::new(ux.reduce_add(), uy.reduce_add())
+        let mut out = [Point::<2>::zeros()];
+        velocity_dispatch(&self.modes, std::slice::from_ref(p), &mut out);
+        out[0]
     }
 
     /// Γ = ∂ₓU_y − ∂_yUₓ at one point: Σ √2 V₀ aₙ kₙ sin(ψₙ + π/4).
     pub fn vorticity_at(&self, p: &Point<2>) -> f64 {
-        let (x, y) = (f64x4::splat(p.x), f64x4::splat(p.y));
-        let mut w = f64x4::ZERO;
-        for g in 0..self.kx.len() {
-            let psi = self.kx[g].mul_add(x, self.ky[g].mul_add(y, self.phase[g]));
-            // sin θ = cos(θ − π/2)
-            let s = cos4(psi - f64x4::splat(std::f64::consts::FRAC_PI_2));
-            w = self.wg[g].mul_add(s, w);
-        }
-        w.reduce_add()
+        let mut out = [0.0];
+        vorticity_dispatch(&self.modes, std::slice::from_ref(p), &mut out);
+        out[0]
     }
 }
 
@@ -410,38 +604,27 @@ impl WindField for Synthetic {
         if period > 0 && self.step % period == 0 {
             self.draw_lambda();
         }
-        let lambda = f64x4::splat(self.lambda);
-        let tau = f64x4::splat(TAU);
-        let wrap = |a: f64x4| a - (a / tau).floor() * tau;
-        match self.params.phase {
-            PhaseMode::Literal => {
-                let t = f64x4::splat(self.time);
-                for (th, w0) in self.theta.iter_mut().zip(&self.omega0) {
-                    *th = wrap(lambda * *w0 * t);
-                }
-            }
-            PhaseMode::Accumulated => {
-                let dt = f64x4::splat(dt);
-                for (th, w0) in self.theta.iter_mut().zip(&self.omega0) {
-                    *th = wrap(*th + lambda * *w0 * dt);
-                }
-            }
-        }
-        for ((ph, th), p0) in self.phase.iter_mut().zip(&self.theta).zip(&self.phase0) {
-            *ph = *th + *p0;
-        }
+        let (step, accumulated) = match self.params.phase {
+            PhaseMode::Literal => (self.time, false),
+            PhaseMode::Accumulated => (dt, true),
+        };
+        update_phases(
+            &mut self.theta,
+            &self.omega0,
+            &self.phase0,
+            &mut self.modes.phase,
+            self.lambda,
+            step,
+            accumulated,
+        );
     }
 
     fn velocity(&self, points: &[Point<2>], out: &mut [Point<2>]) {
-        for (p, o) in points.iter().zip(out.iter_mut()) {
-            *o = self.velocity_at(p);
-        }
+        velocity_dispatch(&self.modes, points, out);
     }
 
     fn vorticity(&self, points: &[Point<2>], out: &mut [f64]) {
-        for (p, o) in points.iter().zip(out.iter_mut()) {
-            *o = self.vorticity_at(p);
-        }
+        vorticity_dispatch(&self.modes, points, out);
     }
 }
 
@@ -464,6 +647,14 @@ mod tests {
         u
     }
 
+    /// U at one point by the baseline kernel and by the dispatched one (the AVX2 + FMA kernel on a
+    /// CPU that has them).
+    fn velocity_paths(f: &Synthetic, p: &Point<2>) -> [(&'static str, Point<2>); 2] {
+        let mut out = [Point::<2>::zeros()];
+        velocity_baseline(&f.modes, std::slice::from_ref(p), &mut out);
+        [("baseline", out[0]), (simd_path(), f.velocity_at(p))]
+    }
+
     #[test]
     fn vectorised_field_equals_the_literal_sum() {
         let params = SyntheticParams { n_modes: 37, v0: 0.7, ..Default::default() };
@@ -478,8 +669,10 @@ mod tests {
             })
             .collect();
         for p in [Point::<2>::new(0.3, -1.2), Point::<2>::new(7.0, 2.5)] {
-            let (fast, slow) = (f.velocity_at(&p), literal_s1(&f, &p, &t_phase));
-            assert!((fast - slow).norm() < 1e-12 * (1.0 + slow.norm()), "{fast} vs {slow}");
+            let slow = literal_s1(&f, &p, &t_phase);
+            for (path, fast) in velocity_paths(&f, &p) {
+                assert!((fast - slow).norm() < 1e-12 * (1.0 + slow.norm()), "{path}: {fast} vs {slow}");
+            }
         }
         // Literal phase is λ ω⁰ t with the current λ (re-drawn at step 40).
         let w0: [f64; 4] = f.omega0[0].into();
@@ -487,17 +680,79 @@ mod tests {
         assert!((t_phase[0] - expected).abs() < 1e-9);
     }
 
+    /// `cos4` by the path this CPU runs (same targets as `velocity_dispatch`).
+    #[multiversion(targets("x86_64+avx+avx2+fma"))]
+    fn cos4_dispatched(x: [f64; 4]) -> [f64; 4] {
+        #[cfg(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma"))))]
+        multiversion::target::match_target! {
+            "x86_64+avx+avx2+fma" => avx2::cos4_array(x),
+            _ => cos4(f64x4::from(x)).to_array(),
+        }
+        #[cfg(not(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma")))))]
+        cos4(f64x4::from(x)).to_array()
+    }
+
     #[test]
     fn fast_cosine_matches_libm() {
-        let mut worst: f64 = 0.0;
-        for i in -20000..20000 {
-            let x = i as f64 * 0.0731 + 0.1234;
-            let c: [f64; 4] = cos4(f64x4::from([x, -x, x * 7.0, x + 1e-3])).into();
-            for (got, want) in c.iter().zip([x.cos(), (-x).cos(), (x * 7.0).cos(), (x + 1e-3).cos()]) {
-                worst = worst.max((got - want).abs());
+        let baseline = |x: [f64; 4]| cos4(f64x4::from(x)).to_array();
+        for (path, cos) in [("baseline", baseline as fn([f64; 4]) -> [f64; 4]), (simd_path(), cos4_dispatched)] {
+            let mut worst: f64 = 0.0;
+            for i in -20000..20000 {
+                let x = i as f64 * 0.0731 + 0.1234;
+                let c = cos([x, -x, x * 7.0, x + 1e-3]);
+                for (got, want) in c.iter().zip([x.cos(), (-x).cos(), (x * 7.0).cos(), (x + 1e-3).cos()]) {
+                    worst = worst.max((got - want).abs());
+                }
             }
+            assert!(worst < 1e-12, "{path}: worst error {worst}");
         }
-        assert!(worst < 1e-12, "worst error {worst}");
+    }
+
+    /// Whether this CPU can run the AVX2 + FMA clone (what `multiversion` detects).
+    fn cpu_has_avx2_fma() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            is_x86_feature_detected!("avx2") && is_x86_feature_detected!("fma")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
+    /// The baseline and the dispatched (AVX2 + FMA, where the CPU has it) kernels on the same
+    /// field and points. They differ only in rounding (FMA's single rounding, the order of the
+    /// four-lane sum) — about one ulp of ψ (|ψ| ≲ 2·10³ here) per mode, in a sum of 500 modes —
+    /// so they must agree to 1e−13 · (1 + |U|) for U and 1e−13 · (1 + Σ|wΓ|) for Γ (measured on
+    /// this project's x86-64 machine: 3.6e−15 and 1.7e−15). Without AVX2 + FMA the dispatched
+    /// kernel is the baseline, bit for bit.
+    #[test]
+    fn kernel_paths_agree() {
+        let avx2 = cpu_has_avx2_fma();
+        assert_eq!(simd_path(), if avx2 { "x86_64+avx2+fma" } else { "baseline" });
+        let mut f = Synthetic::new(&SyntheticParams { offset: [10.0, 10.0], ..Default::default() }, 4).unwrap();
+        (0..1000).for_each(|_| f.advance(0.01));
+        let points: Vec<Point<2>> =
+            (0..64).map(|i| Point::<2>::new((i as f64 * 0.37).sin() * 3.0, (i as f64 * 0.73).cos() * 3.0)).collect();
+        let weight: f64 = f.modes.wg.iter().map(|w| w.to_array().iter().map(|v| v.abs()).sum::<f64>()).sum();
+        let (mut u_base, mut g_base) = (vec![Point::<2>::zeros(); points.len()], vec![0.0; points.len()]);
+        velocity_baseline(&f.modes, &points, &mut u_base);
+        vorticity_baseline(&f.modes, &points, &mut g_base);
+        let (mut u, mut g) = (vec![Point::<2>::zeros(); points.len()], vec![0.0; points.len()]);
+        f.velocity(&points, &mut u);
+        f.vorticity(&points, &mut g);
+        let (mut worst_u, mut worst_g): (f64, f64) = (0.0, 0.0);
+        for (i, p) in points.iter().enumerate() {
+            // The batch calls of the trait and the per-point ones take the same path.
+            assert_eq!((u[i], g[i]), (f.velocity_at(p), f.vorticity_at(p)), "at {p}");
+            worst_u = worst_u.max((u[i] - u_base[i]).norm() / (1.0 + u_base[i].norm()));
+            worst_g = worst_g.max((g[i] - g_base[i]).abs() / (1.0 + weight));
+        }
+        if avx2 {
+            assert!(worst_u < 1e-13 && worst_g < 1e-13, "AVX2 vs baseline: U {worst_u:e}, Γ {worst_g:e}");
+        } else {
+            assert_eq!((u, g), (u_base, g_base));
+        }
     }
 
     #[test]
