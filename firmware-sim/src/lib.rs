@@ -6,6 +6,8 @@
 pub mod autopilot;
 pub mod cli;
 pub mod experiments;
+pub mod json_physics;
+pub mod multicopter;
 pub mod plant;
 pub mod sim;
 pub mod vehicle;
