@@ -20,6 +20,8 @@ enum Command {
     Run(cli::run::Args),
     /// 2-D direct numerical simulation: spin-up and state files.
     Dns(cli::dns::Args),
+    /// ArduPilot SITL's JSON external physics: 6-DoF multicopters for N instances in one wind.
+    JsonPhysics(cli::json_physics::Args),
 }
 
 fn main() -> anyhow::Result<()> {
@@ -30,5 +32,10 @@ fn main() -> anyhow::Result<()> {
         Command::Run(a) => cli::run::main(a),
         Command::Demo(a) => cli::demo::main(a),
         Command::Dns(a) => cli::dns::main(a),
+        Command::JsonPhysics(a) => cli::json_physics::main(a).or_else(|e| {
+            // The project's rule for binaries: `{:#}`, exit code 1, no backtrace.
+            eprintln!("stencil-sim json-physics: {e:#}");
+            std::process::exit(1)
+        }),
     }
 }

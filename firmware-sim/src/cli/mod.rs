@@ -3,5 +3,6 @@
 pub mod demo;
 pub mod dns;
 pub mod experiment;
+pub mod json_physics;
 pub mod procstat;
 pub mod run;
