@@ -107,7 +107,7 @@ fn ardupilot_parse(raw: &str) -> State {
         xs
     };
     let ts = value_at("", "timestamp");
-    let ts: f64 = ts[..ts.find(|c: char| c == ',' || c == '}').unwrap()].parse().unwrap();
+    let ts: f64 = ts[..ts.find([',', '}']).unwrap()].parse().unwrap();
     let gyro = vector("imu", "gyro", 3);
     let accel = vector("imu", "accel_body", 3);
     let position = vector("", "position", 3);
