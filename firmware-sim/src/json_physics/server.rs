@@ -203,6 +203,7 @@ pub async fn serve(
                 Arrival::Joined => {
                     world.reset(i);
                     ever_joined[i] = true;
+                    stats.joins += 1;
                     Some("joined")
                 }
                 Arrival::Reset => {
@@ -231,9 +232,6 @@ pub async fn serve(
                 }
             };
             if let Some(event) = event {
-                if event != "rejoined" {
-                    stats.joins += u64::from(event == "joined");
-                }
                 tracing::info!(instance = i, event, frame = pkt.frame_count, frame_rate = pkt.frame_rate, from = %d.from, "instance");
                 if let Some(t) = truth.as_mut() {
                     t.write(&Line::Event { t: world.time(), id: (i + 1) as u8, event, frame: pkt.frame_count })?;
