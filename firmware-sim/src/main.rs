@@ -24,19 +24,23 @@ enum Command {
     JsonPhysics(cli::json_physics::Args),
 }
 
-fn main() -> anyhow::Result<()> {
+fn main() -> std::process::ExitCode {
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
     tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_env_filter(filter).init();
-    match Cli::parse().command {
+    let result = match Cli::parse().command {
         Command::Experiment(a) => cli::experiment::main(a),
         Command::Run(a) => cli::run::main(a),
         Command::Demo(a) => cli::demo::main(a),
         Command::Dns(a) => cli::dns::main(a),
-        Command::JsonPhysics(a) => cli::json_physics::main(a).or_else(|e| {
-            // The project's rule for binaries: `{:#}`, exit code 1, no backtrace.
-            eprintln!("stencil-sim json-physics: {e:#}");
-            std::process::exit(1)
-        }),
+        Command::JsonPhysics(a) => cli::json_physics::main(a),
+    };
+    // The project's rule for binaries: `{:#}`, a clean exit code, never a backtrace.
+    match result {
+        Ok(()) => std::process::ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("stencil-sim: {e:#}");
+            std::process::ExitCode::FAILURE
+        }
     }
 }
