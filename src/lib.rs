@@ -14,6 +14,8 @@ pub mod config;
 pub mod daemon;
 pub mod fcu;
 pub mod formation;
+#[doc(hidden)]
+pub mod fuzzing;
 pub mod ground;
 pub mod inspect;
 pub mod mesh;
