@@ -70,6 +70,7 @@ pub struct Counters {
     pub foreign_frames: u64,
     pub rejected_positions: u64,
     pub home_changes_ignored: u64,
+    pub home_refused: u64,
     pub link_losses: u64,
     pub reconnects: u64,
 }
@@ -297,6 +298,19 @@ impl Autopilot {
             None => FrameOffset::IDENTITY,
         };
         if !offset.ned.iter().all(|c| c.is_finite()) {
+            return;
+        }
+        // A local frame whose origin lies outside the geofence would turn every slot into a
+        // setpoint that far away (found by the `fcu` fuzz target: 1 500 km): refused, and the
+        // drone stays not ready.
+        let far = offset.ned.iter().map(|c| c.abs()).fold(0.0, f64::max);
+        if far > self.plausible.fence_radius {
+            self.counters.home_refused += 1;
+            tracing::warn!(
+                sysid = self.sysid,
+                offset_m = far,
+                "HOME_POSITION outside the geofence of the swarm origin: refused"
+            );
             return;
         }
         match self.offset {
@@ -582,6 +596,11 @@ mod tests {
         a.on_frame(0.2, from(1), &hdr(3, 1), &home(11.4));
         assert_eq!(a.counters.home_changes_ignored, 1);
         assert_eq!(a.own(0.2).unwrap().pos[0], 1.0, "the frame did not move");
+        let mut far = session();
+        far.on_frame(0.0, from(1), &hdr(3, 1), &hb(false));
+        far.on_frame(0.0, from(1), &hdr(3, 1), &home(1.5e6));
+        assert_eq!(far.counters.home_refused, 1);
+        assert!(!far.view(0.0).unwrap().ready, "no frame, not ready");
         let mut b = session();
         b.on_frame(0.0, from(1), &hdr(3, 1), &hb(false));
         b.on_frame(0.0, from(1), &hdr(3, 1), &home(0.0));

@@ -109,6 +109,7 @@ impl Daemon {
         st.fcu_foreign_frames = c.foreign_frames;
         st.fcu_rejected_positions = c.rejected_positions;
         st.fcu_home_changes_ignored = c.home_changes_ignored;
+        st.fcu_home_refused = c.home_refused;
         st.fcu_link_losses = c.link_losses;
         st.fcu_reconnects = c.reconnects;
         st.fcu_streams_set = self.autopilot.streams_set();

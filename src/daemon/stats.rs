@@ -57,6 +57,8 @@ pub struct Stats {
     pub fcu_rejected_positions: u64,
     /// HOME_POSITION changes heard while armed (logged, not applied: the frame is frozen).
     pub fcu_home_changes_ignored: u64,
+    /// HOME_POSITIONs refused because they put the local frame outside the geofence.
+    pub fcu_home_refused: u64,
     pub last_force: f64,
     pub last_chi: Option<f64>,
     pub last_x: Option<f64>,
