@@ -60,22 +60,23 @@ pub enum LimitsError {
 }
 
 impl Limits {
-    /// Validates every field once, at start-up.
+    /// Validates every field once, at start-up: each positive and below what any multicopter
+    /// could use (so no value becomes an f32 infinity in a setpoint).
     pub fn validate(&self) -> Result<(), LimitsError> {
-        let positive = [
-            ("max_horizontal_accel", self.max_horizontal_accel),
-            ("max_vertical_accel", self.max_vertical_accel),
-            ("altitude", self.altitude),
-            ("geofence_radius", self.geofence_radius),
-            ("altitude_kp", self.altitude_kp),
-            ("altitude_kd", self.altitude_kd),
-            ("geofence_gain", self.geofence_gain),
-            ("max_speed", self.max_speed),
-            ("jump_tolerance", self.jump_tolerance),
+        let bounded = [
+            ("max_horizontal_accel", self.max_horizontal_accel, 50.0, "> 0 and ≤ 50 m s⁻²"),
+            ("max_vertical_accel", self.max_vertical_accel, 50.0, "> 0 and ≤ 50 m s⁻²"),
+            ("altitude", self.altitude, 10_000.0, "> 0 and ≤ 10 000 m"),
+            ("geofence_radius", self.geofence_radius, 100_000.0, "> 0 and ≤ 100 km"),
+            ("altitude_kp", self.altitude_kp, 100.0, "> 0 and ≤ 100 s⁻²"),
+            ("altitude_kd", self.altitude_kd, 100.0, "> 0 and ≤ 100 s⁻¹"),
+            ("geofence_gain", self.geofence_gain, 100.0, "> 0 and ≤ 100 s⁻²"),
+            ("max_speed", self.max_speed, 300.0, "> 0 and ≤ 300 m s⁻¹"),
+            ("jump_tolerance", self.jump_tolerance, 1_000.0, "> 0 and ≤ 1000 m"),
         ];
-        for (field, v) in positive {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(LimitsError::Field { field, rule: "finite and > 0", got: v });
+        for (field, v, max, rule) in bounded {
+            if !(v.is_finite() && v > 0.0 && v <= max) {
+                return Err(LimitsError::Field { field, rule, got: v });
             }
         }
         Ok(())

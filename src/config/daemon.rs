@@ -17,12 +17,21 @@ impl Roster {
         Self { system_ids: (1..=n).map(|i| i as u8).collect() }
     }
 
-    pub fn validate(&self, bots: usize) -> Result<(), String> {
+    /// `ground`: the ground stations' ids, which no vehicle may use.
+    pub fn validate(&self, bots: usize, ground: &[u8]) -> Result<(), String> {
+        if bots > 254 {
+            return Err(format!(
+                "a MAVLink swarm has at most 254 vehicles (system ids 1–254; 0 is the broadcast id, 255 the ground's), got {bots}"
+            ));
+        }
         if self.system_ids.len() != bots {
             return Err(format!("lists {} system ids for {bots} slots", self.system_ids.len()));
         }
         if let Some(id) = self.system_ids.iter().find(|&&id| id == 0) {
             return Err(format!("system id {id} is the broadcast id, not a vehicle"));
+        }
+        if let Some(id) = self.system_ids.iter().find(|id| ground.contains(id)) {
+            return Err(format!("system id {id} is a ground station's (mesh.ground_ids), not a vehicle"));
         }
         let mut seen = self.system_ids.clone();
         seen.sort_unstable();
@@ -111,6 +120,12 @@ impl MeshConfig {
             return Err(("mesh.shared_port", "needs multicast or broadcast addresses in mesh.send_to".into()));
         }
         rate("mesh.signing_window_s", self.signing_window_s, 0.5, 600.0)?;
+        if self.ground_ids.is_empty() {
+            return Err(("mesh.ground_ids", "is empty: no ground station could land the swarm".into()));
+        }
+        if self.ground_ids.contains(&0) {
+            return Err(("mesh.ground_ids", "0 is the broadcast id, not a ground station".into()));
+        }
         if self.key_hex.is_some() && self.key_file.is_some() {
             return Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into()));
         }
@@ -222,8 +237,11 @@ impl ControlConfig {
         rate("control.forming_tolerance_m", self.forming_tolerance_m, 0.01, 100.0)?;
         rate("control.damping.floppy", self.damping.floppy, 0.0, 100.0)?;
         rate("control.damping.rigid", self.damping.rigid, 0.0, 100.0)?;
-        if !self.centre.iter().all(|c| c.is_finite()) {
-            return Err(("control.centre", "must be finite".into()));
+        if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= 100_000.0) {
+            return Err((
+                "control.centre",
+                format!("must be finite and within 100 km of the origin, got {:?}", self.centre),
+            ));
         }
         Ok(())
     }

@@ -14,6 +14,11 @@ pub mod daemon;
 
 pub use daemon::{ControlConfig, FcuConfig, GeoPoint, MeshConfig, Roster};
 
+/// Largest |h_X| a swarm file may give, s⁻² per unit mass (kg s⁻²).
+pub const MAX_ABS_H_X: f64 = 1e6;
+/// Largest ring a swarm file may describe (the stencil's set-up is O(N²) in memory and time).
+pub const MAX_BOTS: usize = 65_536;
+
 #[derive(Debug, Error)]
 pub enum ConfigError {
     #[error("cannot read {path}: {source}")]
@@ -142,8 +147,15 @@ impl SwarmFile {
     /// Builds the pattern and both models' reference data, validating every field.
     pub fn build(&self) -> Result<AnySwarm, ConfigError> {
         for (field, h) in [("floppy.h_x", self.floppy.h_x), ("rigid.h_x", self.rigid.h_x)] {
-            if !h.is_finite() {
-                return Err(self.field(field, format!("must be a finite number, got {h}")));
+            // h_X < 0 resists non-affine deformation (eq. S9); h_X ≥ 0 amplifies it (a positive
+            // h_X tangled every ring it flew), and beyond 1e6 no airframe follows.
+            if !(-MAX_ABS_H_X..0.0).contains(&h) {
+                return Err(self.field(field, format!("must be negative and at least −{MAX_ABS_H_X:e}, got {h}")));
+            }
+        }
+        if let PatternSpec::Ring { bots, .. } = self.pattern {
+            if bots > MAX_BOTS {
+                return Err(self.field("pattern.bots", format!("at most {MAX_BOTS} bots, got {bots}")));
             }
         }
         let swarm = self.build_swarm()?;
@@ -163,8 +175,20 @@ impl SwarmFile {
         self.roster.clone().unwrap_or_else(|| Roster::sequential(bots))
     }
 
+    /// Whether the file configures daemons (then every vehicle needs a MAVLink system id).
+    pub fn has_daemon_sections(&self) -> bool {
+        self.roster.is_some()
+            || self.limits.is_some()
+            || self.mesh.is_some()
+            || self.control.is_some()
+            || self.fcu.is_some()
+    }
+
     fn validate_daemon_sections(&self, bots: usize) -> Result<(), ConfigError> {
-        self.roster(bots).validate(bots).map_err(|m| self.field("roster.system_ids", m))?;
+        if self.has_daemon_sections() {
+            let ground = self.mesh.as_ref().map_or(vec![255], |m| m.ground_ids.clone());
+            self.roster(bots).validate(bots, &ground).map_err(|m| self.field("roster.system_ids", m))?;
+        }
         if let Some(l) = &self.limits {
             l.validate().map_err(|e| self.field("limits", e.to_string()))?;
         }
@@ -275,6 +299,21 @@ mod tests {
             (("mass_kg = 1.5", "mass_kg = 0.0"), "control.mass_kg"),
             (("link = \"udpin:0.0.0.0:14540\"", "link = \"/dev/ttyUSB0\""), "fcu.link"),
             (("h_x = -1.0\nneighbours", "h_x = nan\nneighbours"), "floppy.h_x"),
+            (("h_x = -1.0\nneighbours", "h_x = 0.5\nneighbours"), "floppy.h_x"),
+            (("h_x = -1.0\nneighbours", "h_x = 0.0\nneighbours"), "floppy.h_x"),
+            (("h_x = -1.0\nneighbours", "h_x = -1e300\nneighbours"), "floppy.h_x"),
+            (("bots = 8", "bots = 1000000000000"), "pattern.bots"),
+            (("system_ids = [1, 2, 3, 4, 5, 6, 7, 8]", "system_ids = [1, 2, 3, 4, 5, 6, 7, 255]"), "roster.system_ids"),
+            (
+                ("send_to = [\"127.0.0.1:15001\"]", "send_to = [\"127.0.0.1:15001\"]\nground_ids = []"),
+                "mesh.ground_ids",
+            ),
+            (
+                ("send_to = [\"127.0.0.1:15001\"]", "send_to = [\"127.0.0.1:15001\"]\nground_ids = [3]"),
+                "roster.system_ids",
+            ),
+            (("max_horizontal_accel = 3.0", "max_horizontal_accel = 1e300"), "max_horizontal_accel"),
+            (("altitude = 10.0", "altitude = 1e40"), "altitude"),
             (("bind = \"127.0.0.1:15000\"", "bind = \"not an address\""), "bind"),
             (("mass_kg = 1.5", "mass_kg = 1.5\nmas_kg = 2"), "mas_kg"),
             (("mass_kg = 1.5", "mass_kg = 1.5\nlaw = \"hover\""), "law"),
@@ -295,6 +334,15 @@ mod tests {
             let e = error_of("", (from, to));
             assert!(e.contains(field), "{from} → {to}: {e}");
         }
+    }
+
+    #[test]
+    fn a_big_ring_without_daemon_sections_needs_no_system_ids() {
+        let text = BASE.replace("bots = 8", "bots = 300");
+        assert_eq!(build(&text).unwrap().len(), 300);
+        let e = build(&format!("{text}{DAEMON}").replace("[roster]\nsystem_ids = [1, 2, 3, 4, 5, 6, 7, 8]\n", ""))
+            .unwrap_err();
+        assert!(e.to_string().contains("at most 254 vehicles"), "{e}");
     }
 
     #[test]
