@@ -55,6 +55,20 @@ impl Net {
         self.d[to].daemon.on_mesh(t, SocketAddr::from(harness::GROUND_ADDR), 60, &harness::ground_header(sequence), m)
     }
 
+    /// A HEARTBEAT claiming to be slot 0's daemon (system id 1), heard by everyone else.
+    fn spoof_peer_1(&mut self, beat: &Beat) {
+        for f in &mut self.d[1..] {
+            let t = f.t;
+            f.daemon.on_mesh(
+                t,
+                SocketAddr::from(([127, 0, 0, 1], 1)),
+                21,
+                &harness::daemon_header(1),
+                &beat.heartbeat(),
+            );
+        }
+    }
+
     fn models(&self) -> Vec<Model> {
         self.d.iter().map(|f| f.daemon.model()).collect()
     }
@@ -111,16 +125,7 @@ fn sequence_65535_or_a_spoofed_heartbeat_cannot_lock_the_model() {
         net.ground(j, &model_cmd(6, 32_767, Model::Rigid), 0);
     }
     let spoof = Beat { model: Model::Rigid, seq: 65_535, phase: Phase::Formation, holding: false, fcu_link: true };
-    for j in 1..N {
-        let t = net.d[j].t;
-        net.d[j].daemon.on_mesh(
-            t,
-            SocketAddr::from(([127, 0, 0, 1], 1)),
-            21,
-            &harness::daemon_header(1),
-            &spoof.heartbeat(),
-        );
-    }
+    net.spoof_peer_1(&spoof);
     assert!(net.models().iter().all(|m| *m == Model::Rigid));
     // The operator: `stencil mode floppy` (the stateless "next" form) to one daemon.
     let out = net.ground(0, &model_cmd(8, SEQ_NEXT, Model::Floppy), 1);
@@ -131,16 +136,7 @@ fn sequence_65535_or_a_spoofed_heartbeat_cannot_lock_the_model() {
     assert_eq!(net.models(), vec![Model::Floppy; N], "everyone took the operator's command");
     // A spoofed heartbeat far ahead cannot drag anyone back.
     let far = Beat { seq: net.d[1].daemon.stats().model_seq.wrapping_add(GOSSIP_STEP + 5), ..spoof };
-    for j in 1..N {
-        let t = net.d[j].t;
-        net.d[j].daemon.on_mesh(
-            t,
-            SocketAddr::from(([127, 0, 0, 1], 1)),
-            21,
-            &harness::daemon_header(1),
-            &far.heartbeat(),
-        );
-    }
+    net.spoof_peer_1(&far);
     assert_eq!(net.models(), vec![Model::Floppy; N]);
 }
 
