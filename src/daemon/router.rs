@@ -101,7 +101,13 @@ impl Daemon {
         self.autopilot.source()
     }
 
-    /// The counters, brought up to date.
+    /// The shell's own counters (tick time, latency, deferred reads), without the sync of
+    /// [`Self::stats`]: cheap enough for every tick.
+    pub fn counters_mut(&mut self) -> &mut Stats {
+        &mut self.stats
+    }
+
+    /// The counters, brought up to date (for the stats file and tests).
     pub fn stats(&mut self) -> &mut Stats {
         let c = self.autopilot.counters;
         let st = &mut self.stats;

@@ -236,8 +236,8 @@ pub async fn run(
             }
             _ = status.tick() => daemon.status(clock.now()),
             _ = stats_tick.tick() => {
-                daemon.stats().sense_to_setpoint = latency.summary();
-                daemon.stats().fcu_foreign_datagrams = link.foreign();
+                daemon.counters_mut().sense_to_setpoint = latency.summary();
+                daemon.counters_mut().fcu_foreign_datagrams = link.foreign();
                 write_stats(&opts.stats, &mut daemon);
                 save_state(&state_file, &mut codec);
                 if deadline.is_some_and(|d| clock.now() >= d) {
@@ -271,7 +271,7 @@ pub async fn run(
             }
         }
     }
-    daemon.stats().sense_to_setpoint = latency.summary();
+    daemon.counters_mut().sense_to_setpoint = latency.summary();
     write_stats(&opts.stats, &mut daemon);
     save_state(&state_file, &mut codec);
     tracing::info!(sysid, "stencil daemon stopped");
@@ -307,7 +307,7 @@ impl MeshIn {
             match codec.decode(unix, &self.buf[..n]) {
                 Ok((h, m)) => out.extend(daemon.on_mesh(arrived, from, n, &h, &m)),
                 Err(e) => {
-                    let st = daemon.stats();
+                    let st = daemon.counters_mut();
                     match e {
                         crate::mesh::wire::WireError::Malformed(_) => st.mesh_malformed += 1,
                         _ => st.mesh_signature_refused += 1,
@@ -316,7 +316,7 @@ impl MeshIn {
                 }
             }
         }
-        daemon.stats().mesh_reads_deferred += 1;
+        daemon.counters_mut().mesh_reads_deferred += 1;
         out
     }
 }
@@ -328,7 +328,7 @@ fn timed_control(daemon: &mut Daemon, t: f64, sum: &mut f64, n: &mut u64) -> Vec
     let us = t0.elapsed().as_secs_f64() * 1e6;
     *sum += us;
     *n += 1;
-    let st = daemon.stats();
+    let st = daemon.counters_mut();
     st.tick_us_mean = *sum / *n as f64;
     st.tick_us_max = st.tick_us_max.max(us);
     o
