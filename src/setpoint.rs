@@ -60,6 +60,21 @@ pub enum LimitsError {
 }
 
 impl Limits {
+    /// The given bounds, every other field at its documented default.
+    pub fn new(max_horizontal_accel: f64, altitude: f64, geofence_radius: f64) -> Self {
+        Self {
+            max_horizontal_accel,
+            max_vertical_accel: default_vertical(),
+            altitude,
+            geofence_radius,
+            altitude_kp: default_kp(),
+            altitude_kd: default_kd(),
+            geofence_gain: default_fence_gain(),
+            max_speed: default_max_speed(),
+            jump_tolerance: default_jump_tolerance(),
+        }
+    }
+
     /// Validates every field once, at start-up: each positive and below what any multicopter
     /// could use (so no value becomes an f32 infinity in a setpoint).
     pub fn validate(&self) -> Result<(), LimitsError> {

@@ -110,6 +110,22 @@ fn default_stale() -> f64 {
 }
 
 impl MeshConfig {
+    /// A mesh on `bind` sending to `send_to`, every other field at its default (unsigned).
+    pub fn new(bind: SocketAddr, send_to: Vec<SocketAddr>) -> Self {
+        Self {
+            bind,
+            send_to,
+            rate_hz: default_mesh_rate(),
+            stale_after_s: default_stale(),
+            key_hex: None,
+            key_file: None,
+            signing_window_s: default_signing_window(),
+            state_dir: default_state_dir(),
+            ground_ids: default_ground_ids(),
+            shared_port: false,
+        }
+    }
+
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         rate("mesh.rate_hz", self.rate_hz, 1.0, 200.0)?;
         rate("mesh.stale_after_s", self.stale_after_s, 0.01, 60.0)?;
@@ -231,6 +247,18 @@ fn default_control_rate() -> f64 {
 }
 
 impl ControlConfig {
+    /// A control loop for a vehicle of `mass_kg`, every other field at its default.
+    pub fn new(mass_kg: f64) -> Self {
+        Self {
+            rate_hz: default_control_rate(),
+            mass_kg,
+            centre: [0.0; 2],
+            forming_tolerance_m: default_forming_tolerance(),
+            law: ControlLaw::default(),
+            damping: Damping::default(),
+        }
+    }
+
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         rate("control.rate_hz", self.rate_hz, 1.0, 500.0)?;
         rate("control.mass_kg", self.mass_kg, 1e-3, 1e3)?;
@@ -316,6 +344,18 @@ fn default_fcu_timeout() -> f64 {
 }
 
 impl FcuConfig {
+    /// An autopilot on `link`, every other field at its default.
+    pub fn new(link: impl Into<String>) -> Self {
+        Self {
+            link: link.into(),
+            component: default_fcu_component(),
+            heartbeat_timeout_s: default_fcu_timeout(),
+            swarm_origin: None,
+            unused_streams: default_unused_streams(),
+            readiness_rate_hz: default_readiness_rate(),
+        }
+    }
+
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         rate("fcu.heartbeat_timeout_s", self.heartbeat_timeout_s, 0.1, 60.0)?;
         let ok =

@@ -12,7 +12,7 @@ use crate::setpoint::Limits;
 
 pub mod daemon;
 
-pub use daemon::{ControlConfig, FcuConfig, GeoPoint, MeshConfig, Roster};
+pub use daemon::{ControlConfig, ControlLaw, Damping, FcuConfig, GeoPoint, MeshConfig, Roster};
 
 /// Largest |h_X| a swarm file may give, s⁻² per unit mass (kg s⁻²).
 pub const MAX_ABS_H_X: f64 = 1e6;

@@ -41,12 +41,8 @@ impl<const D: usize> Pattern<D> {
             return Err(FormationError::NonFinite { index });
         }
         let scale = points.iter().map(|p| p.norm()).fold(1e-300, f64::max);
-        for a in 0..points.len() {
-            for b in a + 1..points.len() {
-                if (points[a] - points[b]).norm() <= 1e-12 * scale {
-                    return Err(FormationError::Coincident { a, b });
-                }
-            }
+        if let Some((a, b)) = first_coincident(&points, 1e-12 * scale) {
+            return Err(FormationError::Coincident { a, b });
         }
         let tags = match tags {
             Some(t) if t.len() == points.len() => t,
@@ -95,6 +91,33 @@ impl<const D: usize> Pattern<D> {
     }
 }
 
+/// The first pair (a < b) closer than `tol`, in O(N) expected time: points hashed into cells of
+/// side `tol`, each compared only with the points of its own and the 3^D − 1 adjacent cells.
+fn first_coincident<const D: usize>(points: &[Point<D>], tol: f64) -> Option<(usize, usize)> {
+    use std::collections::HashMap;
+    let cell = |p: &Point<D>| -> [i64; D] { std::array::from_fn(|k| (p[k] / tol).floor() as i64) };
+    let mut grid: HashMap<[i64; D], Vec<usize>> = HashMap::with_capacity(points.len());
+    let mut found: Option<(usize, usize)> = None;
+    for (b, p) in points.iter().enumerate() {
+        let c = cell(p);
+        for offset in 0..3usize.pow(D as u32) {
+            let mut q = c;
+            let mut o = offset;
+            for k in q.iter_mut() {
+                *k += (o % 3) as i64 - 1;
+                o /= 3;
+            }
+            for &a in grid.get(&q).into_iter().flatten() {
+                if (points[a] - p).norm() <= tol && found.is_none_or(|f| (a, b) < f) {
+                    found = Some((a, b));
+                }
+            }
+        }
+        grid.entry(c).or_default().push(b);
+    }
+    found
+}
+
 pub(crate) fn centroid<const D: usize>(points: &[Point<D>]) -> Point<D> {
     points.iter().sum::<Point<D>>() / points.len().max(1) as f64
 }
@@ -118,5 +141,26 @@ mod tests {
         let e = Pattern::<2>::from_points(vec![Point::<2>::zeros(), Point::<2>::new(f64::NAN, 0.0)], None).unwrap_err();
         assert_eq!(e, FormationError::NonFinite { index: 1 });
         assert!(matches!(Pattern::ring(8, 0.0), Err(FormationError::BadRadius { .. })));
+    }
+
+    fn brute_force(points: &[Point<2>], tol: f64) -> Option<(usize, usize)> {
+        (0..points.len())
+            .flat_map(|a| (a + 1..points.len()).map(move |b| (a, b)))
+            .find(|&(a, b)| (points[a] - points[b]).norm() <= tol)
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_grid_finds_the_same_first_coincident_pair_as_every_pair(
+            raw in proptest::collection::vec((-3i32..3, -3i32..3, 0u8..3), 2..40),
+        ) {
+            // Points on a coarse lattice (many exact duplicates) nudged by less or more than tol.
+            let tol = 0.01;
+            let pts: Vec<Point<2>> = raw
+                .iter()
+                .map(|&(x, y, nudge)| Point::<2>::new(x as f64 + [0.0, 0.004, 0.02][nudge as usize], y as f64))
+                .collect();
+            proptest::prop_assert_eq!(first_coincident(&pts, tol), brute_force(&pts, tol));
+        }
     }
 }

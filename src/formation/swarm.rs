@@ -52,10 +52,11 @@ pub struct FloppySpec {
 #[serde(deny_unknown_fields)]
 pub struct RigidSpec {
     pub h_x: f64,
-    /// Ring only: inner ghost ring radius (default R_s − a, a = 2πR_s/N the arc spacing).
+    /// Ring only: inner ghost ring radius (default R_s − a, a = 2πR_s/N the arc spacing, or
+    /// R_s/2 for N ≤ 6: [`ghost_offset`]).
     #[serde(default)]
     pub inner_radius: Option<f64>,
-    /// Ring only: outer ghost ring radius (default R_s + a).
+    /// Ring only: outer ghost ring radius (default R_s + a, as the inner).
     #[serde(default)]
     pub outer_radius: Option<f64>,
     /// Non-ring patterns: radial offset of the ghost shells (default: the smallest spacing).
@@ -101,12 +102,26 @@ pub fn floppy<const D: usize>(pattern: &Pattern<D>, spec: &FloppySpec) -> Result
     Formation::new(pattern.points().to_vec(), Vec::new(), hoods, spec.h_x)
 }
 
+/// The default radial offset of a ring's ghost rings: the arc spacing a = 2πR_s/N (the
+/// paper's construction), or R_s/2 when a ≥ R_s (N ≤ 6), where R_s − a would put the inner
+/// ghost ring at or through the centre.
+pub fn ghost_offset(r: f64, n: usize) -> f64 {
+    let a = std::f64::consts::TAU * r / n as f64;
+    if a < r {
+        a
+    } else {
+        r / 2.0
+    }
+}
+
 /// Model B's reference data (ghosts and Ω) for a pattern.
 pub fn rigid<const D: usize>(pattern: &Pattern<D>, spec: &RigidSpec) -> Result<Formation<D>, FormationError> {
     let ring = pattern.ring_radius().filter(|_| spec.ghosts.is_none() && spec.ghost_offset.is_none());
     let (ghosts, hoods) = if let Some(r) = ring {
-        let a = std::f64::consts::TAU * r / pattern.len() as f64;
-        let (inner, outer) = (spec.inner_radius.unwrap_or(r - a), spec.outer_radius.unwrap_or(r + a));
+        let (inner, outer) = (
+            spec.inner_radius.unwrap_or(r - ghost_offset(r, pattern.len())),
+            spec.outer_radius.unwrap_or(r + ghost_offset(r, pattern.len())),
+        );
         if !(inner > 0.0 && inner < r && outer > r && outer.is_finite()) {
             return Err(FormationError::Parameter {
                 what: "ghost ring radii",
@@ -230,5 +245,22 @@ impl<const D: usize> Swarm<D> {
 
     pub fn force_on(&self, i: usize, bots: &[Point<D>]) -> Point<D> {
         self.active().force_on(i, bots, self.ghosts())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_rings_get_valid_default_ghost_rings_and_larger_ones_the_papers() {
+        for n in 5..=6 {
+            let p = Pattern::<2>::ring(n, 5.0).unwrap();
+            assert!(rigid(&p, &RigidSpec::with_h_x(-1.0)).is_ok(), "N = {n}");
+            assert_eq!(ghost_offset(5.0, n), 2.5);
+        }
+        for n in [7, 16, 32] {
+            assert_eq!(ghost_offset(5.0, n), std::f64::consts::TAU * 5.0 / n as f64);
+        }
     }
 }

@@ -29,7 +29,7 @@ const SUBSCRIBE_EVERY: Duration = Duration::from_millis(100);
 const RESEND_EVERY: Duration = Duration::from_millis(300);
 
 /// One daemon as the ground sees it.
-#[derive(Clone, Debug, Default, Serialize)]
+#[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
 pub struct Row {
     pub sysid: u8,
     pub model: Option<String>,

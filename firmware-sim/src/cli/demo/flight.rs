@@ -1,0 +1,203 @@
+//! One flight of the demo: the simulator and N daemons as child processes, the whole command
+//! sequence through the real ground tools, and what the flight left behind for judging.
+
+use std::io::{BufRead, BufReader};
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use stencil::config::GeoPoint;
+
+use super::ground::{fly, new_key, swarm_cmd, wait_phase};
+use super::processes::{binaries, cpu_of, proc_report, reserve_ports, Children, ProcReport};
+use super::swarm_file::{swarm_file, write, MeshPlan, Signing};
+use super::{judge, Args, Law, MeshKind};
+use crate::sim::config::SimConfig;
+
+/// What one flight left behind for judging.
+pub struct Flown {
+    /// Simulator times: formation reached, mode command, end of the flight.
+    pub t_floppy: f64,
+    pub t_switch: f64,
+    pub t_end: f64,
+    pub samples: Vec<judge::Sample>,
+    pub stats: Vec<serde_json::Value>,
+    pub mode_line: serde_json::Value,
+    pub unix_switch: f64,
+    pub landed: bool,
+    pub procs: ProcReport,
+    pub cfg: SimConfig,
+}
+
+impl MeshPlan {
+    fn new(kind: MeshKind, n: usize) -> Result<Self> {
+        use std::net::SocketAddr;
+        Ok(match kind {
+            MeshKind::Fanout => {
+                let a: Vec<SocketAddr> =
+                    reserve_ports(n)?.into_iter().map(|p| SocketAddr::from(([127, 0, 0, 1], p))).collect();
+                Self { binds: a.clone(), send_to: a, shared: false }
+            }
+            MeshKind::Multicast => {
+                let p = reserve_ports(1)?[0];
+                Self {
+                    binds: vec![SocketAddr::from(([0, 0, 0, 0], p)); n],
+                    send_to: vec![SocketAddr::from(([239, 255, 42, 1], p))],
+                    shared: true,
+                }
+            }
+        })
+    }
+}
+
+/// The simulator configuration of a flight: `--sim-config` or the demo's wind, with the
+/// demo's vehicles, autopilot flavour, loopback endpoints and ground-truth file.
+fn sim_config(a: &Args, truth: &Path) -> Result<SimConfig> {
+    let mut cfg = match &a.sim_config {
+        Some(p) => SimConfig::from_file(p)?,
+        None => SimConfig { wind: super::wind::demo_wind(a.speed, a.radius, a.wind_seed), ..Default::default() },
+    };
+    cfg.vehicles = a.vehicles;
+    cfg.spacing = a.spacing;
+    cfg.autopilot.flavour = a.autopilot;
+    cfg.autopilot.readiness_delay = cfg.autopilot.readiness_delay.min(2.0);
+    cfg.endpoints.onboard_bind = "127.0.0.1".into();
+    cfg.endpoints.onboard_port = 0;
+    cfg.endpoints.onboard_remote_port = 0;
+    cfg.endpoints.gcs = false;
+    cfg.truth.path = Some(truth.to_path_buf());
+    cfg.truth.rate_hz = 10.0;
+    cfg.validate()?;
+    Ok(cfg)
+}
+
+/// Starts `stencil-sim run` and reads the onboard UDP port of every vehicle from its first line.
+fn start_simulator(sim: &Path, out: &Path, n: usize, children: &mut Children) -> Result<Vec<u16>> {
+    let mut cmd = Command::new(sim);
+    cmd.args(["run", "--config"])
+        .arg(out.join("sim.toml"))
+        .stdout(Stdio::piped())
+        .stderr(std::fs::File::create(out.join("sim.log"))?);
+    let simc = children.spawn(cmd, "stencil-sim run")?;
+    let stdout = simc.stdout.take().context("sim stdout")?;
+    let mut line = String::new();
+    BufReader::new(stdout).read_line(&mut line)?;
+    let eps: serde_json::Value = serde_json::from_str(&line).context("the simulator's endpoints line")?;
+    let ports: Vec<u16> = eps["endpoints"]
+        .as_array()
+        .context("endpoints")?
+        .iter()
+        .filter_map(|e| e["onboard"].as_str()?.rsplit(':').next()?.parse().ok())
+        .collect();
+    if ports.len() != n {
+        bail!("the simulator reported {} endpoints for {n} vehicles", ports.len());
+    }
+    Ok(ports)
+}
+
+/// Starts daemon `i` on its vehicle's port.
+fn start_daemon(
+    stencil: &Path,
+    out: &Path,
+    i: usize,
+    fcu_port: u16,
+    mesh: &MeshPlan,
+    budget_s: f64,
+    children: &mut Children,
+) -> Result<()> {
+    let mut cmd = Command::new(stencil);
+    cmd.args(["daemon", "--slot", &i.to_string(), "--fcu-link", &format!("udpout:127.0.0.1:{fcu_port}")])
+        .args(["--mesh-bind", &mesh.binds[i].to_string(), "--duration", &budget_s.to_string()])
+        .arg("--stats")
+        .arg(out.join(format!("stats-{i}.json")))
+        .arg("--config")
+        .arg(out.join("swarm.toml"))
+        .env("RUST_LOG", "info")
+        .stderr(std::fs::File::create(out.join(format!("daemon-{i}.log")))?);
+    children.spawn(cmd, "stencil daemon")?;
+    Ok(())
+}
+
+/// The simulator's clock now (the last state line of the truth file).
+pub fn truth_time(path: &Path) -> f64 {
+    let text = std::fs::read_to_string(path).unwrap_or_default();
+    text.lines()
+        .rev()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .find_map(|v| (v["kind"] == "state").then(|| v["t"].as_f64()).flatten())
+        .unwrap_or(0.0)
+}
+
+/// The centre of the spawn grid (north, east), where the ring is flown.
+pub fn grid_centre(n: usize, spacing: f64) -> [f64; 2] {
+    let far = (0..n)
+        .map(|i| crate::sim::world::spawn(i, n, spacing))
+        .fold([0.0f64; 2], |m, p| [m[0].max(p.x), m[1].max(p.y)]);
+    [far[0] / 2.0, far[1] / 2.0]
+}
+
+/// Runs the simulator and N daemons flying `law`, the whole command sequence, into `out`. With
+/// `until`, keeps flying after the rigid phase until the simulator's clock reaches it.
+pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown> {
+    let (stencil, sim) = binaries()?;
+    std::fs::create_dir_all(out)?;
+    let truth = out.join("truth.jsonl");
+    let cfg = sim_config(a, &truth)?;
+    std::fs::write(out.join("sim.toml"), toml::to_string(&cfg)?)?;
+    let home = cfg.autopilot.home;
+    let n = a.vehicles;
+
+    println!("flying {n} vehicles with {law:?} ({:?}), output in {}", a.autopilot, out.display());
+    let mut children = Children::default();
+    let ports = start_simulator(&sim, out, n, &mut children)?;
+    // Mesh ports only now, while the simulator holds its own: a port reserved (and released)
+    // earlier could be handed to one of the simulator's sockets.
+    let mesh = MeshPlan::new(a.mesh, n)?;
+    let swarm_path = out.join("swarm.toml");
+    let signing = (!a.unsigned).then(|| Signing { key_file: "swarm.key".into(), state_dir: out.join("state") });
+    if let Some(s) = &signing {
+        new_key(&stencil, &out.join(&s.key_file))?;
+    }
+    let origin = GeoPoint { lat: home.lat, lon: home.lon, alt: home.alt };
+    write(&swarm_file(a, law, &mesh, signing.as_ref(), origin, grid_centre(n, a.spacing)), &swarm_path)?;
+    let budget = 6.0 * a.duration + 300.0;
+    for (i, p) in ports.iter().enumerate() {
+        start_daemon(&stencil, out, i, *p, &mesh, budget, &mut children)?;
+    }
+    println!("started {n} daemons; arming (waits for the autopilots' readiness)");
+    swarm_cmd(&stencil, &swarm_path, "arm", Duration::from_secs(30))?;
+    swarm_cmd(&stencil, &swarm_path, "takeoff", Duration::from_secs(10))?;
+    wait_phase(&stencil, &swarm_path, "hovering", n, Duration::from_secs(40))?;
+    swarm_cmd(&stencil, &swarm_path, "start", Duration::from_secs(10))?;
+    wait_phase(&stencil, &swarm_path, "formation", n, Duration::from_secs(90))?;
+    let t_floppy = truth_time(&truth);
+    let (wall0, cpu0) = (Instant::now(), cpu_of(&children));
+    println!("flying floppy (Model A) for {} s", a.duration);
+    fly(&stencil, &swarm_path, a.duration, n, |_| {});
+    let t_switch = truth_time(&truth);
+    let unix_switch = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_secs_f64();
+    let o = Command::new(&stencil).args(["mode", "rigid", "--config"]).arg(&swarm_path).output()?;
+    let mode_line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
+    println!("  stencil mode rigid: {}", String::from_utf8_lossy(&o.stdout).trim());
+    println!("flying rigid (Model B) for {} s", a.duration);
+    fly(&stencil, &swarm_path, a.duration, n, |_| {});
+    if let Some(t) = until {
+        let left = t - truth_time(&truth);
+        if left > 0.0 {
+            fly(&stencil, &swarm_path, left + 0.5, n, |_| {});
+        }
+    }
+    let t_end = truth_time(&truth);
+    let procs = proc_report(&children, &cpu0, wall0.elapsed().as_secs_f64(), t_end - t_floppy);
+    swarm_cmd(&stencil, &swarm_path, "land", Duration::from_secs(10))?;
+    let landed = wait_phase(&stencil, &swarm_path, "idle", n, Duration::from_secs(60)).is_ok();
+    std::thread::sleep(Duration::from_millis(1500));
+    drop(children);
+    let samples = judge::samples(&std::fs::read_to_string(&truth)?, n);
+    let stats = (0..n)
+        .filter_map(|i| std::fs::read_to_string(out.join(format!("stats-{i}.json"))).ok())
+        .filter_map(|t| serde_json::from_str(&t).ok())
+        .collect();
+    Ok(Flown { t_floppy, t_switch, t_end, samples, stats, mode_line, unix_switch, landed, procs, cfg })
+}

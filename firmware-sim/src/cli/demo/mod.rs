@@ -1,0 +1,317 @@
+//! `stencil-sim demo`: the localhost swarm demo. Starts `stencil-sim run` with N vehicles in
+//! wind, N `stencil daemon` processes on loopback, and flies the whole sequence through the
+//! real command-line tools (`stencil swarm arm|takeoff|start|land`, `stencil mode rigid`):
+//! floppy, then rigid, then land. Judged from the simulator's ground truth; writes
+//! `summary.json` and SVG pictures to `--out`.
+
+mod flight;
+mod ground;
+mod judge;
+mod plots;
+mod processes;
+mod report;
+mod swarm_file;
+mod wind;
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Result};
+use stencil::config::{AnySwarm, ControlLaw, SwarmFile};
+use stencil::formation::Model;
+
+use crate::autopilot::Flavour;
+use flight::{fly_swarm, grid_centre, Flown};
+use report::{latency_of, print_phases, sum_stat};
+
+/// Arguments of `stencil-sim demo`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Number of vehicles (and daemons).
+    #[arg(long, default_value_t = 16)]
+    pub vehicles: usize,
+    /// Seconds flown in each mode (floppy, then rigid).
+    #[arg(long, default_value_t = 30.0)]
+    pub duration: f64,
+    /// R.m.s. speed of the turbulent wind, m/s.
+    #[arg(long, default_value_t = 0.5)]
+    pub speed: f64,
+    /// Seed of the synthetic wind's realisation (the random angles of eq. S2 and the λ draws).
+    #[arg(long, default_value_t = 2026)]
+    pub wind_seed: u64,
+    /// Output directory (summary.json, pictures, logs, ground truth).
+    #[arg(long, default_value = "demo-out")]
+    pub out: PathBuf,
+    #[arg(long, value_enum, default_value = "px4")]
+    pub autopilot: Flavour,
+    /// A `stencil-sim run` configuration whose plant, estimate and wind are used.
+    #[arg(long)]
+    pub sim_config: Option<PathBuf>,
+    /// Ring radius R_s, m.
+    #[arg(long, default_value_t = 8.0)]
+    pub radius: f64,
+    /// h_X of Model A (floppy), per unit mass, s⁻².
+    #[arg(long, default_value_t = -0.5, allow_hyphen_values = true)]
+    pub h_floppy: f64,
+    /// h_X of Model B (rigid), per unit mass, s⁻².
+    #[arg(long, default_value_t = -0.3, allow_hyphen_values = true)]
+    pub h_rigid: f64,
+    /// Non-affine velocity damping of Model A, s⁻¹ (`control.damping`; 0 = the paper's force).
+    #[arg(long, default_value_t = 0.5)]
+    pub damping_floppy: f64,
+    /// Non-affine velocity damping of Model B, s⁻¹.
+    #[arg(long, default_value_t = 0.5)]
+    pub damping_rigid: f64,
+    /// Formation altitude, m.
+    #[arg(long, default_value_t = 10.0)]
+    pub altitude: f64,
+    /// Ground spacing of the vehicles' spawn grid, m (each has its own home and local frame).
+    #[arg(long, default_value_t = 5.0)]
+    pub spacing: f64,
+    /// What flies the slots: the non-affine force, or the baseline of per-drone absolute
+    /// position hold (the autopilot holding each fixed slot).
+    #[arg(long, value_enum, default_value = "stencil")]
+    pub law: Law,
+    /// After the flight, fly the same swarm in the same wind with position hold, judge both over
+    /// the same time windows, and write `comparison.json` (docs/results.md).
+    #[arg(long)]
+    pub compare: bool,
+    /// How the daemons' mesh is wired on this machine.
+    #[arg(long, value_enum, default_value = "fanout")]
+    pub mesh: MeshKind,
+    /// Fly an unsigned mesh (by default the demo makes a key with `stencil keygen` and every
+    /// daemon and ground command signs with it).
+    #[arg(long)]
+    pub unsigned: bool,
+}
+
+/// `--mesh`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum MeshKind {
+    /// Each daemon on its own loopback port, sending to every peer (no set-up, no root).
+    Fanout,
+    /// One multicast group (239.255.42.1) on a shared port, as between hosts on a radio
+    /// network: one send per report. Needs an interface with multicast and a route for
+    /// 224.0.0.0/4 — e.g. run the demo inside `unshare -rn` with `lo` set up (docs/deploy.md).
+    Multicast,
+}
+
+/// `--law`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Law {
+    Stencil,
+    PositionHold,
+}
+
+impl Law {
+    fn toml(self) -> &'static str {
+        match self {
+            Law::Stencil => "stencil",
+            Law::PositionHold => "position_hold",
+        }
+    }
+}
+
+impl From<Law> for ControlLaw {
+    fn from(l: Law) -> Self {
+        match l {
+            Law::Stencil => ControlLaw::Stencil,
+            Law::PositionHold => ControlLaw::PositionHold,
+        }
+    }
+}
+
+/// Start of the settled rigid window: 10 s after the switch, or half the rigid phase if shorter.
+fn settle_from(f: &Flown) -> f64 {
+    f.t_switch + (0.5 * (f.t_end - f.t_switch)).min(10.0)
+}
+
+/// The fixed slot places in the swarm frame (ring around the grid centre).
+fn slots(swarm: &stencil::formation::Swarm<2>, centre: [f64; 2]) -> Vec<stencil::formation::Point<2>> {
+    let c = stencil::formation::Point::<2>::new(centre[0], centre[1]);
+    swarm.formation(Model::Floppy).reference().iter().map(|r| r + c).collect()
+}
+
+pub fn main(a: Args) -> Result<()> {
+    if !(5..=254).contains(&a.vehicles) {
+        bail!("--vehicles must be 5 … 254 (a ring's Ω needs i±2; MAVLink has 254 vehicle ids), got {}", a.vehicles);
+    }
+    processes::end_children_on_signals()?;
+    if !(a.spacing.is_finite() && a.spacing >= 0.0) {
+        bail!("--spacing must be ≥ 0 m");
+    }
+    std::fs::create_dir_all(&a.out)?;
+    let out = a.out.canonicalize()?;
+    let n = a.vehicles;
+    println!(
+        "stencil-sim demo: {n} vehicles ({:?}), {:.2} m/s r.m.s. wind, R_s = {} m, h_X floppy {} rigid {} s⁻², law {:?}",
+        a.autopilot, a.speed, a.radius, a.h_floppy, a.h_rigid, a.law
+    );
+    let f = fly_swarm(&a, a.law, &out, None)?;
+    let (_, any) = SwarmFile::open(&out.join("swarm.toml"))?;
+    let AnySwarm::D2(swarm) = any else { bail!("the demo flies a 2-D ring") };
+    let slot_pts = slots(&swarm, grid_centre(n, a.spacing));
+
+    // ---- judge from the ground truth
+    let (floppy, sf) = judge::phase(&swarm, Model::Floppy, &slot_pts, &f.samples, f.t_floppy, f.t_switch);
+    // The first second after the command is the switch itself; judge rigid flight after it.
+    let (rigid, sr) = judge::phase(&swarm, Model::Rigid, &slot_pts, &f.samples, f.t_switch + 1.0, f.t_end);
+    // And the rigid flight after the switch transient (the sheared floppy ring made round).
+    let (settled, _) = judge::phase(&swarm, Model::Rigid, &slot_pts, &f.samples, settle_from(&f), f.t_end);
+    // From the moment `stencil mode` first sent the command (it listens 0.7 s before, to learn
+    // the current sequence number) to the last daemon's switch, on the wall clock.
+    let unix_switch = f.mode_line["sent_unix"].as_f64().unwrap_or(f.unix_switch);
+    let switch_times: Vec<f64> = f
+        .stats
+        .iter()
+        .filter_map(|s| {
+            s["model_switches_unix"].as_array()?.iter().filter_map(|e| e[1].as_f64()).find(|t| *t >= unix_switch - 0.05)
+        })
+        .collect();
+    let mode_switch_s =
+        (switch_times.len() == n).then(|| switch_times.iter().fold(0.0f64, |m, t| m.max(t - unix_switch).max(0.0)));
+    let accel_mean = (floppy.accel_mean * floppy.samples as f64 + rigid.accel_mean * rigid.samples as f64)
+        / (floppy.samples + rigid.samples).max(1) as f64;
+    let sum = |k: &str| sum_stat(&f.stats, k);
+    let summary = serde_json::json!({
+        "vehicles": n,
+        "autopilot": format!("{:?}", a.autopilot),
+        "law": a.law.toml(),
+        "wind": f.cfg.wind,
+        "radius_m": a.radius,
+        "h_x": { "floppy": a.h_floppy, "rigid": a.h_rigid },
+        "damping": { "floppy": a.damping_floppy, "rigid": a.damping_rigid },
+        "phases": { "floppy": floppy, "rigid": rigid, "rigid_settled": settled },
+        "x_mean": { "floppy": floppy.x_mean, "rigid": rigid.x_mean },
+        "x_max": { "floppy": floppy.x_max, "rigid": rigid.x_max },
+        "tangles": floppy.tangles + rigid.tangles,
+        "mode_switch_s": mode_switch_s,
+        "mode_command": f.mode_line,
+        "accel_mean": accel_mean,
+        "accel_max": floppy.accel_max.max(rigid.accel_max),
+        "setpoints_clamped": sum("setpoints_clamped"),
+        "setpoints_sent": sum("setpoints_sent"),
+        "hold_ticks": sum("hold_ticks"),
+        "stale_neighbour_events": sum("stale_neighbour_events"),
+        "mesh_unknown_system": sum("mesh_unknown_system"),
+        "mesh_malformed": sum("mesh_malformed"),
+        "sense_to_setpoint": latency_of(&f.stats),
+        "processes": f.procs,
+        "landed": f.landed,
+    });
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
+    pictures(&out, &f, (sf, sr))?;
+
+    // ---- the verdict
+    let switch_ok = mode_switch_s.is_some_and(|s| s <= 1.0);
+    let ok = floppy.tangles + rigid.tangles == 0 && switch_ok && f.landed;
+    println!("\n================ stencil-sim demo: verdict ================");
+    println!("vehicles {n}, law {:?}, wind {:.2} m/s r.m.s., judged from the simulator's ground truth", a.law, a.speed);
+    print_phases(&[("A", &floppy), ("B", &rigid), ("B settled", &settled)]);
+    match mode_switch_s {
+        Some(s) => println!("mode switch: all {n} rigid within {s:.3} s of `stencil mode rigid` (target ≤ 1 s)"),
+        None => println!("mode switch: not every daemon reported the switch to rigid (target: all {n} within 1 s)"),
+    }
+    println!(
+        "setpoints clamped {} of {}, stale-neighbour events {}, landed: {}",
+        sum("setpoints_clamped"),
+        sum("setpoints_sent"),
+        sum("stale_neighbour_events"),
+        f.landed
+    );
+    let l = &summary["sense_to_setpoint"];
+    println!(
+        "sense-to-setpoint: p50 {:.0} µs (median daemon), p99 {:.0} µs (worst daemon); CPU per daemon {:.2} % mean, {:.2} % max; RSS {:.1} MiB max; simulator real-time factor {:.4}",
+        l["p50_us_median_daemon"].as_f64().unwrap_or(f64::NAN),
+        l["p99_us_worst_daemon"].as_f64().unwrap_or(f64::NAN),
+        f.procs.daemon_cpu_percent_mean,
+        f.procs.daemon_cpu_percent_max,
+        f.procs.daemon_rss_mib_max,
+        f.procs.sim_realtime_factor
+    );
+    println!("files: summary.json trajectories.svg ring.svg x_t.svg truth.jsonl daemon-*.log in {}", out.display());
+    let mut ok_all = ok;
+    if a.compare {
+        ok_all &= compare(&a, &out, &swarm, &slot_pts, &f, [&floppy, &rigid, &settled])?;
+    }
+    println!("VERDICT: {}", if ok_all { "PASS — the ring held in both modes" } else { "FAIL — see above" });
+    if !ok_all {
+        bail!("demo verdict: FAIL");
+    }
+    Ok(())
+}
+
+/// Flies the baseline (position hold) in the same wind, judges it over the Stencil flight's own
+/// time windows, writes `comparison.json`. True when the baseline flew without tangles.
+fn compare(
+    a: &Args,
+    out: &Path,
+    swarm: &stencil::formation::Swarm<2>,
+    slot_pts: &[stencil::formation::Point<2>],
+    f: &Flown,
+    stencil_phases: [&judge::PhaseStats; 3],
+) -> Result<bool> {
+    println!("\n---- the same swarm in the same wind with per-drone position hold");
+    let h = fly_swarm(a, Law::PositionHold, &out.join("position-hold"), Some(f.t_end))?;
+    let hold_formation = h.t_floppy;
+    let w0 = f.t_floppy.max(hold_formation);
+    let (hf, _) = judge::phase(swarm, Model::Floppy, slot_pts, &h.samples, w0, f.t_switch);
+    let (hr, _) = judge::phase(swarm, Model::Rigid, slot_pts, &h.samples, f.t_switch + 1.0, f.t_end);
+    let (hs, _) = judge::phase(swarm, Model::Rigid, slot_pts, &h.samples, settle_from(f), f.t_end);
+    let cmp = serde_json::json!({
+        "note": "Both flights judged from the simulator's ground truth over the same simulator-time windows (the same wind). X of both models, r.m.s. distance from the fixed slots, and the horizontal thrust effort.",
+        "windows": { "floppy": [w0, f.t_switch], "rigid": [f.t_switch + 1.0, f.t_end], "rigid_settled": [settle_from(f), f.t_end] },
+        "stencil": { "floppy": stencil_phases[0], "rigid": stencil_phases[1], "rigid_settled": stencil_phases[2] },
+        "position_hold": { "floppy_window": hf, "rigid_window": hr, "rigid_settled_window": hs },
+        "position_hold_processes": h.procs,
+        "position_hold_landed": h.landed,
+    });
+    std::fs::write(out.join("comparison.json"), serde_json::to_string_pretty(&cmp)?)?;
+    println!("\n================ Stencil against per-drone position hold ================");
+    println!(
+        "window [{w0:.1}, {:.1}] s (floppy) and [{:.1}, {:.1}] s (rigid), the same wind",
+        f.t_switch,
+        f.t_switch + 1.0,
+        f.t_end
+    );
+    println!("X columns are X of the model in the row's label (A: Model A's measure, B: Model B's).");
+    print_phases(&[
+        ("Stencil", stencil_phases[0]),
+        ("hold", &hf),
+        ("Stencil", stencil_phases[1]),
+        ("hold", &hr),
+        ("Stencil settled", stencil_phases[2]),
+        ("hold", &hs),
+    ]);
+    println!("written: {}", out.join("comparison.json").display());
+    Ok(hf.tangles + hr.tangles == 0 && h.landed)
+}
+
+/// X(t) of a phase: (simulator time, X).
+type XSeries = Vec<(f64, f64)>;
+
+fn pictures(out: &Path, f: &Flown, (sf, sr): (XSeries, XSeries)) -> Result<()> {
+    let flown: Vec<judge::Sample> = f.samples.iter().filter(|s| s.t >= f.t_floppy && s.t <= f.t_end).cloned().collect();
+    let mut wind = crate::sim::world::wind_field(&f.cfg.wind).map_err(anyhow::Error::msg)?;
+    wind.advance(f.t_end);
+    let at = |t: f64| f.samples.iter().min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()));
+    let snaps: Vec<(String, &judge::Sample)> = [
+        ("floppy start", f.t_floppy),
+        ("before switch", f.t_switch),
+        ("rigid +5 s", f.t_switch + 5.0),
+        ("rigid end", f.t_end),
+    ]
+    .iter()
+    .filter_map(|(l, t)| at(*t).map(|s| (format!("{l} (t = {:.0} s)", s.t), s)))
+    .collect();
+    let pics = [
+        plots::trajectories(&out.join("trajectories.svg"), &flown, wind.as_ref()),
+        plots::snapshots(&out.join("ring.svg"), &snaps),
+        plots::x_of_t(&out.join("x_t.svg"), &[("floppy".into(), sf), ("rigid".into(), sr)], Some(f.t_switch)),
+    ];
+    for p in pics {
+        if let Err(e) = p {
+            eprintln!("picture failed: {e}");
+        }
+    }
+    Ok(())
+}

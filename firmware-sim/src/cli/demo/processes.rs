@@ -1,0 +1,188 @@
+//! The demo's child processes: one process group per demo, ended on SIGINT, SIGTERM, a panic
+//! or any return — the demo never leaves a simulator or a daemon behind. Also the binaries'
+//! paths, free loopback ports, and the children's CPU and memory.
+
+use std::net::UdpSocket;
+use std::path::PathBuf;
+use std::process::{Child, Command};
+use std::sync::Mutex;
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use nix::sys::signal::{killpg, Signal};
+use nix::unistd::Pid;
+
+/// Process groups of the demo's live flights, for the signal handler.
+static GROUPS: Mutex<Vec<i32>> = Mutex::new(Vec::new());
+
+/// Installs the SIGINT/SIGTERM handler once: it ends every live group, then exits 130/143.
+pub fn end_children_on_signals() -> Result<()> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("signal handler")?;
+    std::thread::spawn(move || {
+        if let Some(sig) = signals.forever().next() {
+            let groups = GROUPS.lock().map(|g| g.clone()).unwrap_or_default();
+            for g in &groups {
+                end_group(*g);
+            }
+            eprintln!("stencil-sim demo: signal {sig}; ended {} process group(s)", groups.len());
+            std::process::exit(128 + sig);
+        }
+    });
+    Ok(())
+}
+
+/// SIGTERM to the group, then SIGKILL to what is left after 2 s.
+fn end_group(pgid: i32) {
+    let pg = Pid::from_raw(pgid);
+    if killpg(pg, Signal::SIGTERM).is_err() {
+        return;
+    }
+    let t0 = Instant::now();
+    while t0.elapsed() < Duration::from_secs(2) {
+        // Signal 0 tests whether any member is left.
+        if killpg(pg, None).is_err() {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let _ = killpg(pg, Signal::SIGKILL);
+}
+
+/// The children of one flight, in one process group (the first child's id); all ended when
+/// this is dropped (also while a panic unwinds).
+#[derive(Default)]
+pub struct Children {
+    pub list: Vec<Child>,
+    group: Option<i32>,
+}
+
+impl Children {
+    /// Starts `cmd` in this flight's process group.
+    pub fn spawn(&mut self, mut cmd: Command, what: &str) -> Result<&mut Child> {
+        use std::os::unix::process::CommandExt;
+        cmd.process_group(self.group.unwrap_or(0));
+        let c = cmd.spawn().with_context(|| format!("starting {what}"))?;
+        if self.group.is_none() {
+            let g = c.id() as i32;
+            self.group = Some(g);
+            if let Ok(mut gs) = GROUPS.lock() {
+                gs.push(g);
+            }
+        }
+        self.list.push(c);
+        Ok(self.list.last_mut().expect("just pushed"))
+    }
+
+    /// Ends one child (a daemon killed on purpose, `--kill-daemons`).
+    pub fn kill(&mut self, i: usize) {
+        if let Some(c) = self.list.get_mut(i) {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+impl Drop for Children {
+    fn drop(&mut self) {
+        if let Some(g) = self.group {
+            end_group(g);
+            if let Ok(mut gs) = GROUPS.lock() {
+                gs.retain(|x| *x != g);
+            }
+        }
+        for c in &mut self.list {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// `stencil` and `stencil-sim`, side by side.
+pub fn binaries() -> Result<(PathBuf, PathBuf)> {
+    let me = std::env::current_exe().context("where is this executable?")?;
+    let dir = me.parent().context("executable has no directory")?;
+    let stencil = dir.join("stencil");
+    if !stencil.exists() {
+        bail!("{} not found: build both binaries with `cargo build --release --workspace`", stencil.display());
+    }
+    Ok((stencil, me))
+}
+
+/// `n` free loopback UDP ports *below* the kernel's ephemeral range: a port taken from that
+/// range and released could be handed to another socket (a daemon's autopilot link binds an
+/// ephemeral port) before its daemon binds it. Each is tested by binding it.
+pub fn reserve_ports(n: usize) -> Result<Vec<u16>> {
+    let range = std::fs::read_to_string("/proc/sys/net/ipv4/ip_local_port_range").unwrap_or_default();
+    let low: u16 = range.split_whitespace().next().and_then(|v| v.parse().ok()).unwrap_or(32768);
+    let span = low.saturating_sub(20_000).max(1);
+    // A different start per process, so that demos running side by side rarely meet.
+    let mut p = 20_000 + (std::process::id() % span as u32) as u16;
+    let mut out = Vec::with_capacity(n);
+    for _ in 0..span {
+        if out.len() == n {
+            break;
+        }
+        if UdpSocket::bind(("127.0.0.1", p)).is_ok() {
+            out.push(p);
+        }
+        p = if p + 1 >= low { 20_000 } else { p + 1 };
+    }
+    if out.len() < n {
+        bail!("only {} free UDP ports between 20000 and {low}", out.len());
+    }
+    Ok(out)
+}
+
+/// CPU seconds and resident memory of each child process, sampled at two moments.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct ProcReport {
+    /// Wall seconds between the two samples.
+    pub wall_s: f64,
+    /// Percent of one core per daemon over that time: mean and max.
+    pub daemon_cpu_percent_mean: f64,
+    pub daemon_cpu_percent_max: f64,
+    /// Each daemon's, in slot order.
+    pub daemon_cpu_percent: Vec<f64>,
+    /// Resident memory per daemon at the end (VmRSS), MiB: mean and max.
+    pub daemon_rss_mib_mean: f64,
+    pub daemon_rss_mib_max: f64,
+    /// The simulator (all vehicles), percent of one core.
+    pub sim_cpu_percent: f64,
+    /// Simulated seconds per wall second over the same time (1 = real time).
+    pub sim_realtime_factor: f64,
+}
+
+/// Every child's CPU seconds now (the simulator first).
+pub fn cpu_of(children: &Children) -> Vec<Option<f64>> {
+    children.list.iter().map(|c| crate::cli::procstat::cpu_seconds(&c.id().to_string())).collect()
+}
+
+/// Resident memory of every daemon now, MiB (killed ones left out).
+pub fn rss_of(children: &Children) -> Vec<f64> {
+    children.list[1..]
+        .iter()
+        .filter_map(|c| crate::cli::procstat::memory_bytes(&c.id().to_string(), "VmRSS"))
+        .map(|b| b as f64 / (1024.0 * 1024.0))
+        .collect()
+}
+
+pub fn proc_report(children: &Children, cpu0: &[Option<f64>], wall_s: f64, sim_s: f64) -> ProcReport {
+    let cpu1 = cpu_of(children);
+    let pct: Vec<f64> =
+        cpu0.iter().zip(&cpu1).map(|(a, b)| b.zip(*a).map_or(f64::NAN, |(b, a)| 100.0 * (b - a) / wall_s)).collect();
+    let rss = rss_of(children);
+    let daemons: Vec<f64> = pct[1..].iter().copied().filter(|p| p.is_finite()).collect();
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len().max(1) as f64;
+    let max = |v: &[f64]| v.iter().fold(0.0f64, |m, x| m.max(*x));
+    ProcReport {
+        wall_s,
+        daemon_cpu_percent_mean: mean(&daemons),
+        daemon_cpu_percent_max: max(&daemons),
+        daemon_cpu_percent: pct[1..].to_vec(),
+        daemon_rss_mib_mean: mean(&rss),
+        daemon_rss_mib_max: max(&rss),
+        sim_cpu_percent: pct[0],
+        sim_realtime_factor: sim_s / wall_s,
+    }
+}
