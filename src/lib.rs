@@ -8,6 +8,7 @@
 //! - [`daemon`]: `stencil daemon`, a pure router over its parts + a tokio shell.
 //! - [`ground`]: the ground station (`stencil mode|status|swarm|keygen`).
 //! - [`fcu`]: PX4/ArduPilot conventions and the autopilot link's shell.
+//! - [`separation`]: keeping clear of other vehicles (a setpoint filter).
 //! - [`setpoint`]: force → bounded acceleration setpoint (limits, geofence, altitude hold).
 
 pub mod config;
@@ -19,4 +20,5 @@ pub mod fuzzing;
 pub mod ground;
 pub mod inspect;
 pub mod mesh;
+pub mod separation;
 pub mod setpoint;

@@ -32,6 +32,10 @@ pub struct Limits {
     /// Position noise allowed on top of the distance flown at `max_speed`, m.
     #[serde(default = "default_jump_tolerance")]
     pub jump_tolerance: f64,
+    /// Closest a drone may come to another vehicle (flying member, or a dead drone's last
+    /// position), m; 0 turns the separation filter off ([`crate::separation`]).
+    #[serde(default = "default_min_separation")]
+    pub min_separation: f64,
 }
 
 fn default_vertical() -> f64 {
@@ -51,6 +55,9 @@ fn default_max_speed() -> f64 {
 }
 fn default_jump_tolerance() -> f64 {
     1.0
+}
+fn default_min_separation() -> f64 {
+    2.0
 }
 
 #[derive(Debug, Error, PartialEq)]
@@ -72,6 +79,7 @@ impl Limits {
             geofence_gain: default_fence_gain(),
             max_speed: default_max_speed(),
             jump_tolerance: default_jump_tolerance(),
+            min_separation: default_min_separation(),
         }
     }
 
@@ -93,6 +101,13 @@ impl Limits {
             if !(v.is_finite() && v > 0.0 && v <= max) {
                 return Err(LimitsError::Field { field, rule, got: v });
             }
+        }
+        if !(0.0..=100.0).contains(&self.min_separation) {
+            return Err(LimitsError::Field {
+                field: "min_separation",
+                rule: "0 (off) … 100 m",
+                got: self.min_separation,
+            });
         }
         Ok(())
     }
@@ -169,6 +184,7 @@ mod tests {
             geofence_gain: 1.0,
             max_speed: 20.0,
             jump_tolerance: 1.0,
+            min_separation: 2.0,
         }
     }
 

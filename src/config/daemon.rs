@@ -214,6 +214,15 @@ pub struct ControlConfig {
     /// needs it for any useful stiffness.
     #[serde(default)]
     pub damping: Damping,
+    /// A member not flying the formation (silent, or on the ground) for this long is gone:
+    /// the survivors re-slot into the pattern of N − k bots (`formation::reslot`); 0 never
+    /// re-slots (the reduced Ω only), s.
+    #[serde(default = "default_reslot_after")]
+    pub reslot_after_s: f64,
+}
+
+fn default_reslot_after() -> f64 {
+    5.0
 }
 
 /// `control.damping`, s⁻¹.
@@ -256,6 +265,7 @@ impl ControlConfig {
             forming_tolerance_m: default_forming_tolerance(),
             law: ControlLaw::default(),
             damping: Damping::default(),
+            reslot_after_s: default_reslot_after(),
         }
     }
 
@@ -265,6 +275,12 @@ impl ControlConfig {
         rate("control.forming_tolerance_m", self.forming_tolerance_m, 0.01, 100.0)?;
         rate("control.damping.floppy", self.damping.floppy, 0.0, 100.0)?;
         rate("control.damping.rigid", self.damping.rigid, 0.0, 100.0)?;
+        if !(self.reslot_after_s == 0.0 || (0.5..=3600.0).contains(&self.reslot_after_s)) {
+            return Err((
+                "control.reslot_after_s",
+                format!("must be 0 (never) or 0.5 … 3600 s, got {}", self.reslot_after_s),
+            ));
+        }
         if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= 100_000.0) {
             return Err((
                 "control.centre",

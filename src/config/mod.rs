@@ -160,6 +160,7 @@ impl SwarmFile {
         }
         let swarm = self.build_swarm()?;
         self.validate_daemon_sections(swarm.len())?;
+        self.validate_separation(&swarm)?;
         Ok(swarm)
     }
 
@@ -201,6 +202,28 @@ impl SwarmFile {
             return Err(self.field(field, message));
         }
         self.mesh_key().map(|_| ())
+    }
+
+    /// The separation filter acts within 1.5 × `limits.min_separation`: a pattern tighter than
+    /// that would fight its own neighbours (only checked for daemon files: ≤ 254 vehicles).
+    fn validate_separation(&self, swarm: &AnySwarm) -> Result<(), ConfigError> {
+        let Some(l) = self.limits.as_ref().filter(|l| l.min_separation > 0.0) else { return Ok(()) };
+        let spacing = match (&self.pattern, swarm) {
+            (PatternSpec::Ring { bots, radius }, _) => 2.0 * radius * (std::f64::consts::PI / *bots as f64).sin(),
+            (_, AnySwarm::D2(s)) => min_distance(s.formation(Model::Floppy).reference()),
+            (_, AnySwarm::D3(s)) => min_distance(s.formation(Model::Floppy).reference()),
+        };
+        let needed = crate::separation::safety_distance(l.min_separation);
+        if spacing < needed {
+            return Err(self.field(
+                "limits.min_separation",
+                format!(
+                    "{} m needs slots at least {needed} m apart (1.5×), but the pattern's closest slots are {spacing:.3} m apart: space the pattern out or lower it (0 turns the filter off)",
+                    l.min_separation
+                ),
+            ));
+        }
+        Ok(())
     }
 
     fn build_swarm(&self) -> Result<AnySwarm, ConfigError> {
@@ -266,6 +289,16 @@ impl SwarmFile {
     }
 }
 
+fn min_distance<const D: usize>(p: &[crate::formation::Point<D>]) -> f64 {
+    let mut best = f64::INFINITY;
+    for (a, pa) in p.iter().enumerate() {
+        for pb in &p[a + 1..] {
+            best = best.min((pa - pb).norm());
+        }
+    }
+    best
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -313,6 +346,9 @@ mod tests {
                 "roster.system_ids",
             ),
             (("max_horizontal_accel = 3.0", "max_horizontal_accel = 1e300"), "max_horizontal_accel"),
+            (("geofence_radius = 100.0", "geofence_radius = 100.0\nmin_separation = 3.0"), "limits.min_separation"),
+            (("geofence_radius = 100.0", "geofence_radius = 100.0\nmin_separation = -1.0"), "min_separation"),
+            (("mass_kg = 1.5", "mass_kg = 1.5\nreslot_after_s = 0.1"), "control.reslot_after_s"),
             (("altitude = 10.0", "altitude = 1e40"), "altitude"),
             (("bind = \"127.0.0.1:15000\"", "bind = \"not an address\""), "bind"),
             (("mass_kg = 1.5", "mass_kg = 1.5\nmas_kg = 2"), "mas_kg"),

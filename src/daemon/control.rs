@@ -2,14 +2,19 @@
 //! (starting, or whenever the own position is unknown or refused), flies to the slot (forming),
 //! or flies the formation: the non-affine force of the current model on this slot from the
 //! members present (reduced Ω), Model B's ghosts by the best rigid fit, the optional non-affine
-//! damping, then the limits ([`crate::setpoint::decide`]). Pure: `now`-free; the router passes
-//! the phase, the own state and the neighbours.
+//! damping, the separation filter ([`crate::separation`]), then the limits
+//! ([`crate::setpoint::decide`]). When the router reports members gone for good, the survivors
+//! fly the pattern of N − k bots ([`crate::formation::reslot`]). Pure: `now`-free; the router
+//! passes the phase, the own state and the neighbours.
 
 use super::autopilot::{NoOwn, Own};
 use super::flight::Phase;
 use super::settings::Settings;
 use crate::config::daemon::{ControlLaw, Damping};
-use crate::formation::{Ghosts, Model, Point, ReducedCache, Swarm};
+use crate::formation::reslot::{rank, survivors_pattern, MIN_SURVIVORS};
+use crate::formation::swarm::{FloppySpec, RigidSpec};
+use crate::formation::{Ghosts, Model, Pattern, Point, ReducedCache, Swarm};
+use crate::separation::{self, Other};
 use crate::setpoint::{decide, Limits, OwnState, Setpoint};
 
 /// What to send the autopilot.
@@ -41,10 +46,21 @@ pub struct Members<'a> {
     pub positions: &'a [Option<Point<2>>],
     /// Their velocities, where known.
     pub velocities: &'a [Option<Point<2>>],
+    /// Every other airborne vehicle to keep clear of (members, drones forming up, dead
+    /// drones' last positions).
+    pub others: &'a [Other],
 }
 
 pub struct FormationControl {
     slot: usize,
+    /// The slots flying the current swarm (all, or the survivors), ascending.
+    flying: Vec<usize>,
+    /// This slot's index in `flying`.
+    local: usize,
+    full: Pattern<2>,
+    specs: (FloppySpec, RigidSpec),
+    /// Each slot's fixed place in the swarm frame (forming up, position hold).
+    slot_points: Vec<Point<2>>,
     swarm: Swarm<2>,
     caches: [ReducedCache<2>; 2],
     hold_at: Option<[f64; 3]>,
@@ -59,8 +75,20 @@ pub struct FormationControl {
 
 impl FormationControl {
     pub fn new(s: &Settings, swarm: Swarm<2>) -> Self {
+        let reference = swarm.formation(Model::Floppy).reference().to_vec();
+        let n = reference.len();
+        let centre = Point::<2>::new(s.centre[0], s.centre[1]);
+        let full = match s.ring_radius.map(|r| Pattern::ring(n, r)) {
+            Some(Ok(p)) => p,
+            _ => Pattern::from_points(reference.clone(), None).expect("the swarm's own reference is a valid pattern"),
+        };
         Self {
             slot: s.slot,
+            flying: (0..n).collect(),
+            local: s.slot,
+            full,
+            specs: (s.floppy.clone(), s.rigid.clone()),
+            slot_points: reference.iter().map(|r| r + centre).collect(),
             swarm,
             caches: [ReducedCache::new(), ReducedCache::new()],
             hold_at: None,
@@ -87,24 +115,74 @@ impl FormationControl {
         self.hold_at.is_some()
     }
 
-    /// The slot's place in the swarm frame (pattern point + centre).
+    /// The slot's fixed place in the swarm frame (pattern point + centre).
     pub fn slot_point(&self, slot: usize) -> Point<2> {
-        self.swarm.formation(Model::Floppy).reference()[slot] + self.centre
+        self.slot_points[slot]
+    }
+
+    /// The slots flying the formation now (all, or the survivors after a re-slot).
+    pub fn flying(&self) -> &[usize] {
+        &self.flying
     }
 
     /// Switches the model; unknown positions are taken at their slots.
     pub fn switch(&mut self, model: Model, positions: &[Option<Point<2>>]) {
-        let fill: Vec<Point<2>> =
-            positions.iter().enumerate().map(|(s, p)| p.unwrap_or_else(|| self.slot_point(s))).collect();
+        let fill = self.filled(positions);
         self.swarm.switch(model, &fill);
     }
 
-    /// (χ of this slot, X) of the current model at these positions.
+    /// The flying slots' positions (every slot's in, the flying ones out, in order).
+    fn local_positions(&self, all: &[Option<Point<2>>]) -> Vec<Option<Point<2>>> {
+        self.flying.iter().map(|&s| all.get(s).copied().flatten()).collect()
+    }
+
+    /// The flying slots' positions, unknown ones at their current reference place.
+    fn filled(&self, all: &[Option<Point<2>>]) -> Vec<Point<2>> {
+        let reference = self.swarm.formation(Model::Floppy).reference();
+        self.local_positions(all).iter().zip(reference).map(|(p, r)| p.unwrap_or(r + self.centre)).collect()
+    }
+
+    /// Re-slots when the set of members still with the swarm (`present`, ascending; this slot
+    /// always among them) changes: the survivors fly the pattern of their number, everyone
+    /// flies the full pattern again when all are back, and fewer than [`MIN_SURVIVORS`] keep
+    /// the full pattern with its reduced Ω. True if the flying set changed.
+    pub fn reslot(&mut self, present: &[usize], positions: &[Option<Point<2>>]) -> bool {
+        let n = self.full.len();
+        let flying: Vec<usize> = if present.len() >= MIN_SURVIVORS && present.contains(&self.slot) {
+            present.to_vec()
+        } else {
+            (0..n).collect()
+        };
+        if flying == self.flying {
+            return false;
+        }
+        let model = self.swarm.model();
+        let swarm =
+            survivors_pattern(&self.full, &flying).and_then(|p| Swarm::new(&p, &self.specs.0, &self.specs.1, model));
+        let swarm = match swarm {
+            Ok(s) => s,
+            Err(why) => {
+                tracing::warn!(%why, survivors = flying.len(), "cannot re-slot: keeping the current pattern");
+                return false;
+            }
+        };
+        tracing::info!(survivors = flying.len(), of = n, ?flying, "re-slotted");
+        self.swarm = swarm;
+        self.local = rank(&flying, self.slot).expect("this slot flies");
+        self.flying = flying;
+        self.caches = [ReducedCache::new(), ReducedCache::new()];
+        let fill = self.filled(positions);
+        self.swarm.switch(model, &fill);
+        true
+    }
+
+    /// (χ of this slot, X) of the current model at these positions (every slot's).
     pub fn evaluate(&mut self, positions: &[Option<Point<2>>]) -> (Option<f64>, Option<f64>) {
+        let local = self.local_positions(positions);
         let model = self.swarm.model();
         let cache = &mut self.caches[model as usize];
-        let eval = self.swarm.formation(model).evaluate_partial(positions, self.swarm.ghosts(), cache);
-        (eval.chi[self.slot], eval.x)
+        let eval = self.swarm.formation(model).evaluate_partial(&local, self.swarm.ghosts(), cache);
+        (eval.chi[self.local], eval.x)
     }
 
     /// The control tick. `last_trusted`: where the own position was last believed (a refused
@@ -157,7 +235,8 @@ impl FormationControl {
     }
 
     fn formation(&mut self, own: Own, members: &Members) -> Decided {
-        let bots = members.positions;
+        let local = self.local_positions(members.positions);
+        let bots = &local[..];
         let reduced = bots.iter().any(Option::is_none);
         let model = self.swarm.model();
         if model == Model::Rigid {
@@ -173,10 +252,20 @@ impl FormationControl {
             }
         }
         let cache = &mut self.caches[model as usize];
-        let f = self.swarm.formation(model).force_on_partial(self.slot, bots, self.swarm.ghosts(), cache);
+        let f = self.swarm.formation(model).force_on_partial(self.local, bots, self.swarm.ghosts(), cache);
         let f = f.map(|f| f + self.damping_force(model, members));
         let accel = match &f {
-            Ok(f) => Some([f.x / self.mass, f.y / self.mass]),
+            Ok(f) => {
+                let a = separation::filter(
+                    f / self.mass,
+                    Point::<2>::new(own.pos[0], own.pos[1]),
+                    Point::<2>::new(own.vel[0], own.vel[1]),
+                    members.others,
+                    self.limits.min_separation,
+                    self.limits.max_horizontal_accel,
+                );
+                Some([a.x, a.y])
+            }
             Err(why) => {
                 if self.hold_at.is_none() {
                     tracing::warn!(%why, "cannot compute the formation force: holding position");
@@ -184,7 +273,7 @@ impl FormationControl {
                 None
             }
         };
-        self.last_force = accel.map_or(f64::NAN, |a| a[0].hypot(a[1]));
+        self.last_force = f.as_ref().map_or(f64::NAN, |f| f.norm() / self.mass);
         let d = decide(accel, &OwnState { position_ned: own.pos, velocity_ned: own.vel }, &self.limits);
         let mut out = Decided { clamped: d.clamped, fenced: d.fenced, reduced, ..Default::default() };
         match d.setpoint {
@@ -211,12 +300,15 @@ impl FormationControl {
         if c == 0.0 {
             return Point::<2>::zeros();
         }
-        let vel: Vec<Option<Point<2>>> =
-            members.positions.iter().zip(members.velocities).map(|(b, v)| b.and(*v)).collect();
+        let vel: Vec<Option<Point<2>>> = self
+            .flying
+            .iter()
+            .map(|&s| members.positions.get(s).copied().flatten().and(members.velocities.get(s).copied().flatten()))
+            .collect();
         let cache = &mut self.caches[model as usize];
         self.swarm
             .formation(model)
-            .damping_on_partial(self.slot, &vel, c, cache)
+            .damping_on_partial(self.local, &vel, c, cache)
             .unwrap_or_else(|_| Point::<2>::zeros())
     }
 }
@@ -246,7 +338,7 @@ mod tests {
     #[test]
     fn outside_the_streaming_phases_nothing_is_sent() {
         let mut c = control();
-        let none = Members { positions: &[], velocities: &[] };
+        let none = Members { positions: &[], velocities: &[], others: &[] };
         for phase in [Phase::Idle, Phase::Hovering, Phase::Landing] {
             assert_eq!(c.tick(phase, Ok(own_at(Point::<2>::zeros())), None, &none).target, None);
         }
@@ -255,7 +347,7 @@ mod tests {
     #[test]
     fn a_refused_own_position_holds_at_the_last_trusted_one() {
         let mut c = control();
-        let none = Members { positions: &[], velocities: &[] };
+        let none = Members { positions: &[], velocities: &[], others: &[] };
         let d = c.tick(Phase::Formation, Err(NoOwn::Fault("jump")), Some([3.0, 4.0, -9.0]), &none);
         assert_eq!(d.target, Some(Target::Position([3.0, 4.0, -10.0])));
         assert!(d.held);
@@ -271,19 +363,21 @@ mod tests {
         let me = ring.points()[0] + Point::<2>::new(0.5, 0.0);
         pos[0] = Some(me);
         let vel = vec![Some(Point::<2>::zeros()); 8];
-        let d = c.tick(Phase::Formation, Ok(own_at(me)), None, &Members { positions: &pos, velocities: &vel });
+        let d =
+            c.tick(Phase::Formation, Ok(own_at(me)), None, &Members { positions: &pos, velocities: &vel, others: &[] });
         let Some(Target::Accel(a)) = d.target else { panic!("{d:?}") };
         assert!(a[0] < 0.0 && a[0].hypot(a[1]) <= 3.0 + 1e-12, "{a:?}");
         assert!(!d.reduced && !d.held);
         pos[4] = None;
-        let r = c.tick(Phase::Formation, Ok(own_at(me)), None, &Members { positions: &pos, velocities: &vel });
+        let r =
+            c.tick(Phase::Formation, Ok(own_at(me)), None, &Members { positions: &pos, velocities: &vel, others: &[] });
         assert!(r.reduced);
     }
 
     #[test]
     fn forming_reports_arrival_at_the_slot() {
         let mut c = control();
-        let none = Members { positions: &[], velocities: &[] };
+        let none = Members { positions: &[], velocities: &[], others: &[] };
         let slot = c.slot_point(0);
         assert!(!c.tick(Phase::Forming, Ok(own_at(slot + Point::<2>::new(2.0, 0.0))), None, &none).formed);
         assert!(c.tick(Phase::Forming, Ok(own_at(slot)), None, &none).formed);

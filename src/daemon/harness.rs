@@ -103,12 +103,17 @@ impl Flying {
 
     /// Every other slot reports its reference place, flying the formation.
     pub fn peers_at_slots(&mut self, n: usize) {
+        self.peers_at_slots_except(n, &[]);
+    }
+
+    /// As [`Self::peers_at_slots`], but the slots in `silent` say nothing.
+    pub fn peers_at_slots_except(&mut self, n: usize, silent: &[usize]) {
         let ring = Pattern::ring(n, RADIUS).expect("ring");
         let me = self.daemon.sysid();
         let model = self.daemon.model();
         for s in 0..n {
             let sysid = s as u8 + 1;
-            if sysid == me {
+            if sysid == me || silent.contains(&s) {
                 continue;
             }
             let p = ring.points()[s];

@@ -23,6 +23,7 @@ use crate::mesh::mode::{ModeAgreement, Outcome};
 use crate::mesh::peers::{Peers, Report};
 use crate::mesh::protocol::{self, Beat, Command, Inbound, Order, COMPONENT};
 use crate::mesh::subscribers::{Subscribed, Subscribers};
+use crate::separation::Other;
 
 /// Where a message goes.
 #[derive(Clone, Debug, PartialEq)]
@@ -47,6 +48,10 @@ pub struct Daemon {
     /// as members of Ω (one still forming up is treated as missing).
     peer_phase: Vec<Option<Phase>>,
     fresh: Vec<bool>,
+    /// When each peer was last seen with the swarm (fresh and in a streaming phase), for
+    /// re-slotting; reset when this daemon starts streaming.
+    with_swarm_at: Vec<f64>,
+    was_streaming: bool,
     agreement: ModeAgreement,
     recent: Recent,
     relays: Budget,
@@ -66,6 +71,7 @@ impl Daemon {
             sysid: s.sysid,
             model: model.to_string(),
             phase: Phase::Idle.name().into(),
+            flying_slots: n,
             ..Default::default()
         };
         Ok(Self {
@@ -75,6 +81,8 @@ impl Daemon {
             peers: Peers::new(&s.roster, s.stale_after, s.plausibility()),
             peer_phase: vec![None; n],
             fresh: vec![false; n],
+            with_swarm_at: vec![0.0; n],
+            was_streaming: false,
             agreement: ModeAgreement::new(model),
             recent: Recent::default(),
             relays: Budget::relays(),
@@ -300,8 +308,10 @@ impl Daemon {
         }
         let mut velocities = self.peers.velocities_at(now);
         velocities[self.s.slot] = own.ok().map(|o| Point::<2>::new(o.vel[0], o.vel[1]));
-        let members = Members { positions: &positions, velocities: &velocities };
         let phase = self.flight.phase();
+        self.track_membership(now, phase, &positions);
+        let others = self.others(now);
+        let members = Members { positions: &positions, velocities: &velocities, others: &others };
         let d = self.control.tick(phase, own, self.autopilot.last_trusted(), &members);
         if d.formed {
             self.flight.formed(now);
@@ -317,6 +327,46 @@ impl Daemon {
             Target::Accel(a) => self.autopilot.accel_setpoint(a),
             Target::Position(p) => self.autopilot.position_setpoint(p),
         })]
+    }
+
+    /// Who is still with the swarm, and the re-slot when that changes: a peer is with it
+    /// while its reports are fresh and its heartbeat says it streams (starting, forming or in
+    /// formation); away longer than `control.reslot_after_s`, it is gone.
+    fn track_membership(&mut self, now: f64, phase: Phase, positions: &[Option<Point<2>>]) {
+        let streaming = phase.streams();
+        if streaming && !self.was_streaming {
+            self.with_swarm_at.fill(now);
+        }
+        self.was_streaming = streaming;
+        for s in 0..self.with_swarm_at.len() {
+            let streams = self.peer_phase[s].is_some_and(|p| p.streams());
+            if s == self.s.slot || (self.fresh[s] && streams) {
+                self.with_swarm_at[s] = now;
+            }
+        }
+        if !streaming || self.s.reslot_after <= 0.0 {
+            return;
+        }
+        let present: Vec<usize> =
+            (0..self.with_swarm_at.len()).filter(|&s| now - self.with_swarm_at[s] <= self.s.reslot_after).collect();
+        if self.control.reslot(&present, positions) {
+            self.stats.reslots += 1;
+            self.stats.flying_slots = self.control.flying().len();
+            self.stats.reslots_unix.push(self.s.unix_at_zero + now);
+        }
+    }
+
+    /// Every other vehicle in the air, to keep clear of: fresh peers where they are now, stale
+    /// ones (a dead drone hovers where it was) at their last report; peers whose heartbeat
+    /// says they are on the ground (idle) are left out.
+    fn others(&self, now: f64) -> Vec<Other> {
+        (0..self.fresh.len())
+            .filter(|&s| s != self.s.slot && self.peer_phase[s].is_some_and(|p| p != Phase::Idle))
+            .filter_map(|s| match self.peers.fresh(s, now) {
+                Some(r) => Some(Other { pos: r.position + r.velocity * (now - r.measured_at), vel: r.velocity }),
+                None => self.peers.last(s).map(|r| Other { pos: r.position, vel: Point::<2>::zeros() }),
+            })
+            .collect()
     }
 
     /// The mesh tick: our position and velocity in the swarm frame, to every peer (ground

@@ -1,7 +1,8 @@
 //! What the swarm file says, for one daemon's slot: read once at start-up.
 
 use crate::config::daemon::{ControlLaw, Damping};
-use crate::config::{GeoPoint, SwarmFile};
+use crate::config::{GeoPoint, PatternSpec, SwarmFile};
+use crate::formation::swarm::{FloppySpec, RigidSpec};
 use crate::mesh::peers::Plausibility;
 use crate::setpoint::Limits;
 
@@ -22,6 +23,12 @@ pub struct Settings {
     pub ground_ids: Vec<u8>,
     pub law: ControlLaw,
     pub damping: Damping,
+    /// Seconds a member may be away before the survivors re-slot (0: never).
+    pub reslot_after: f64,
+    /// The models' specs and the ring's radius (a ring re-slots into a ring), for re-slotting.
+    pub floppy: FloppySpec,
+    pub rigid: RigidSpec,
+    pub ring_radius: Option<f64>,
     /// Autopilot streams to turn off (message ids).
     pub unused_streams: Vec<u32>,
     /// Rate of SYS_STATUS, GPS_RAW_INT, EKF_STATUS_REPORT, Hz (0: not asked).
@@ -55,6 +62,13 @@ impl Settings {
             ground_ids: mesh.ground_ids,
             law: control.law,
             damping: control.damping,
+            reslot_after: control.reslot_after_s,
+            floppy: f.floppy.clone(),
+            rigid: f.rigid.clone(),
+            ring_radius: match f.pattern {
+                PatternSpec::Ring { radius, .. } => Some(radius),
+                PatternSpec::Points { .. } => None,
+            },
             unused_streams: crate::config::daemon::message_ids(&fcu.unused_streams)?,
             readiness_rate: fcu.readiness_rate_hz,
             unix_at_zero: 0.0,

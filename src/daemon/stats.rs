@@ -24,6 +24,10 @@ pub struct Stats {
     pub stale_neighbour_events: u64,
     /// Ticks computed with a reduced Ω (some member missing).
     pub reduced_ticks: u64,
+    /// Re-slots (the flying set changed), the slots flying now, and the UNIX times of each.
+    pub reslots: u64,
+    pub flying_slots: usize,
+    pub reslots_unix: Vec<f64>,
     pub mesh_in: u64,
     pub mesh_unknown_system: u64,
     pub mesh_malformed: u64,

@@ -18,6 +18,7 @@ pub mod projection;
 #[cfg(test)]
 mod proptests;
 pub mod reduced;
+pub mod reslot;
 pub mod swarm;
 
 pub use error::FormationError;

@@ -81,6 +81,9 @@ impl<const D: usize> Pattern<D> {
 
     /// Smallest distance between two reference points (the lattice/arc spacing scale).
     pub fn min_spacing(&self) -> f64 {
+        if let Some(r) = self.ring_radius {
+            return 2.0 * r * (std::f64::consts::PI / self.points.len() as f64).sin();
+        }
         let mut best = f64::INFINITY;
         for a in 0..self.points.len() {
             for b in a + 1..self.points.len() {

@@ -160,6 +160,11 @@ impl<const D: usize> Peers<D> {
         (0..self.latest.len()).map(|s| self.fresh(s, now).map(|r| r.velocity)).collect()
     }
 
+    /// The latest believed report of a slot, however old.
+    pub fn last(&self, slot: usize) -> Option<&Report<D>> {
+        self.latest.get(slot).and_then(Option::as_ref)
+    }
+
     /// Slots that have been heard but are now stale.
     pub fn stale(&self, now: f64) -> Vec<usize> {
         (0..self.latest.len()).filter(|&s| self.latest[s].is_some() && self.fresh(s, now).is_none()).collect()

@@ -8,6 +8,7 @@ use mavlink::MavHeader;
 
 use super::*;
 use crate::daemon::harness::{self, flying, Flying};
+use crate::formation::Pattern;
 use crate::mesh::mode::GOSSIP_STEP;
 use crate::mesh::protocol::{CommandKey, Request, GROUND_SYSID, SEQ_NEXT};
 use crate::mesh::subscribers::MAX_CREDIT;
@@ -224,4 +225,49 @@ fn no_setpoint_leaves_the_limits_whatever_the_neighbours_report() {
         let out = f.daemon.control(t);
         assert_eq!(harness::setpoint_violation(&out, &limits), None);
     }
+}
+
+/// Flies `secs` of 20 Hz ticks with the slots in `silent` saying nothing.
+fn fly_with_silent(f: &mut harness::Flying, n: usize, silent: &[usize], secs: f64) -> Vec<Out> {
+    let me = Pattern::ring(n, harness::RADIUS).unwrap().points()[f.daemon.sysid() as usize - 1];
+    let mut last = Vec::new();
+    for _ in 0..(secs * 20.0) as usize {
+        f.t += 0.05;
+        f.fcu_ms += 50;
+        let (t, ms) = (f.t, f.fcu_ms);
+        f.fcu(&harness::local_position(ms, me.x as f32, me.y as f32, -10.0));
+        f.peers_at_slots_except(n, silent);
+        last = f.daemon.control(t);
+    }
+    last
+}
+
+#[test]
+fn survivors_reslot_after_the_timeout_and_a_returning_drone_gets_its_slot_back() {
+    let n = 8;
+    let mut f = flying("floppy", n, 0);
+    fly_with_silent(&mut f, n, &[3, 4], 4.0);
+    assert_eq!(f.daemon.stats().reslots, 0, "within control.reslot_after_s (5 s) the reduced Ω flies");
+    fly_with_silent(&mut f, n, &[3, 4], 2.0);
+    let st = f.daemon.stats();
+    assert_eq!((st.reslots, st.flying_slots), (1, 6), "the six survivors fly the ring of six");
+    fly_with_silent(&mut f, n, &[], 1.0);
+    let st = f.daemon.stats();
+    assert_eq!((st.reslots, st.flying_slots), (2, 8), "both back: the ring of eight again");
+}
+
+#[test]
+fn a_dead_drones_last_position_pushes_a_neighbour_away() {
+    let n = 8;
+    let mut f = flying("floppy", n, 0);
+    // Slot 1 goes stale, reports once from 1 m beside slot 0 (a fresh start, so no jump), then
+    // dies there.
+    fly_with_silent(&mut f, n, &[1], 1.0);
+    let me = Pattern::ring(n, harness::RADIUS).unwrap().points()[0];
+    let t = f.t + 0.05;
+    let m = crate::mesh::protocol::state((t * 1e3) as u32 + 7, [me.x, me.y + 1.0, -10.0], [0.0; 3]);
+    f.daemon.on_mesh(t, SocketAddr::from(([127, 0, 0, 1], 15_001)), 60, &harness::daemon_header(2), &m);
+    let out = fly_with_silent(&mut f, n, &[1], 1.0);
+    let Some(Out::Fcu(apm::MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp))) = out.first() else { panic!("{out:?}") };
+    assert!(sp.afy < -1.0, "pushed away from the dead drone (east of it): {sp:?}");
 }

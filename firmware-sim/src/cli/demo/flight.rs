@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use stencil::config::GeoPoint;
 
-use super::ground::{fly, new_key, swarm_cmd, wait_phase};
+use super::ground::{fly, new_key, swarm_cmd, swarm_cmd_without, wait_phase};
 use super::processes::{binaries, cpu_of, proc_report, reserve_ports, Children, ProcReport};
 use super::swarm_file::{swarm_file, write, MeshPlan, Signing};
 use super::{judge, Args, Law, MeshKind};
@@ -28,6 +28,9 @@ pub struct Flown {
     pub landed: bool,
     pub procs: ProcReport,
     pub cfg: SimConfig,
+    /// Slots whose daemons were killed (`--kill-daemons`), and when (simulator time).
+    pub killed: Vec<usize>,
+    pub t_kill: Option<f64>,
 }
 
 impl MeshPlan {
@@ -174,7 +177,17 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     let t_floppy = truth_time(&truth);
     let (wall0, cpu0) = (Instant::now(), cpu_of(&children));
     println!("flying floppy (Model A) for {} s", a.duration);
-    fly(&stencil, &swarm_path, a.duration, n, |_| {});
+    let killed: Vec<usize> = (1..=a.kill_daemons).collect();
+    let mut t_kill = None;
+    fly(&stencil, &swarm_path, a.duration, n, |flown| {
+        if t_kill.is_none() && !killed.is_empty() && flown >= a.duration / 3.0 {
+            for &s in &killed {
+                children.kill(1 + s);
+            }
+            t_kill = Some(truth_time(&truth));
+            println!("  killed the daemons of slots {killed:?} (their vehicles hover where they were)");
+        }
+    });
     let t_switch = truth_time(&truth);
     let unix_switch = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_secs_f64();
     let o = Command::new(&stencil).args(["mode", "rigid", "--config"]).arg(&swarm_path).output()?;
@@ -190,8 +203,9 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     }
     let t_end = truth_time(&truth);
     let procs = proc_report(&children, &cpu0, wall0.elapsed().as_secs_f64(), t_end - t_floppy);
-    swarm_cmd(&stencil, &swarm_path, "land", Duration::from_secs(10))?;
-    let landed = wait_phase(&stencil, &swarm_path, "idle", n, Duration::from_secs(60)).is_ok();
+    let gone: Vec<u8> = killed.iter().map(|s| *s as u8 + 1).collect();
+    swarm_cmd_without(&stencil, &swarm_path, "land", Duration::from_secs(10), &gone)?;
+    let landed = wait_phase(&stencil, &swarm_path, "idle", n - killed.len(), Duration::from_secs(60)).is_ok();
     std::thread::sleep(Duration::from_millis(1500));
     drop(children);
     let samples = judge::samples(&std::fs::read_to_string(&truth)?, n);
@@ -199,5 +213,5 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
         .filter_map(|i| std::fs::read_to_string(out.join(format!("stats-{i}.json"))).ok())
         .filter_map(|t| serde_json::from_str(&t).ok())
         .collect();
-    Ok(Flown { t_floppy, t_switch, t_end, samples, stats, mode_line, unix_switch, landed, procs, cfg })
+    Ok(Flown { t_floppy, t_switch, t_end, samples, stats, mode_line, unix_switch, landed, procs, cfg, killed, t_kill })
 }

@@ -38,10 +38,20 @@ pub fn new_key(stencil: &Path, path: &Path) -> Result<()> {
 
 /// Runs `stencil swarm CMD` until every daemon accepts (the autopilots may not be ready yet).
 pub fn swarm_cmd(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration) -> Result<()> {
+    swarm_cmd_without(stencil, swarm, cmd, timeout, &[])
+}
+
+/// As [`swarm_cmd`], but the daemons of `gone` (system ids, killed on purpose) are expected
+/// to be named silent, and every other daemon to accept.
+pub fn swarm_cmd_without(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration, gone: &[u8]) -> Result<()> {
     let t0 = Instant::now();
     loop {
         let o = Command::new(stencil).args(["swarm", cmd, "--timeout", "2", "--config"]).arg(swarm).output()?;
-        if o.status.success() {
+        let line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
+        let silent: Vec<u8> = serde_json::from_value(line["silent"].clone()).unwrap_or_default();
+        let refused = line["refused"].as_array().map_or(1, Vec::len);
+        let only_gone = !gone.is_empty() && refused == 0 && silent == gone;
+        if o.status.success() || only_gone {
             println!("  stencil swarm {cmd}: {}", String::from_utf8_lossy(&o.stdout).trim());
             return Ok(());
         }

@@ -48,6 +48,39 @@ pub fn samples(text: &str, n: usize) -> Vec<Sample> {
     out
 }
 
+impl Sample {
+    /// The sample of the vehicles in `slots` only, in that order.
+    pub fn subset(&self, slots: &[usize]) -> Sample {
+        let pick = |v: &[Point<2>]| slots.iter().map(|&i| v[i]).collect();
+        Sample { t: self.t, pos: pick(&self.pos), vel: pick(&self.vel), acc: pick(&self.acc) }
+    }
+}
+
+/// The closest two vehicles came over `[t0, t1]`: (distance, m; simulator time), or None if
+/// no sample falls in the window.
+pub fn closest_approach(samples: &[Sample], t0: f64, t1: f64) -> Option<(f64, f64)> {
+    samples
+        .iter()
+        .filter(|s| s.t >= t0 && s.t <= t1)
+        .flat_map(|s| {
+            let n = s.pos.len();
+            (0..n).flat_map(move |i| (i + 1..n).map(move |j| ((s.pos[i] - s.pos[j]).norm(), s.t)))
+        })
+        .filter(|(d, _)| d.is_finite())
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+}
+
+/// How long after `t_kill` the survivors' X (of `series`, time-ordered) fell to `threshold`
+/// for good (until the series ends), s; None if it never settled.
+pub fn settle_time(series: &[(f64, f64)], t_kill: f64, threshold: f64) -> Option<f64> {
+    let last_above = series.iter().rposition(|&(_, x)| x > threshold || x.is_nan());
+    let settled_from = match last_above {
+        None => series.first()?.0,
+        Some(i) => series.get(i + 1)?.0,
+    };
+    Some((settled_from - t_kill).max(0.0))
+}
+
 /// X of `model` at these positions (Model B: ghosts by the best rigid fit, as the daemons do).
 pub fn x_of(swarm: &Swarm<2>, model: Model, pos: &[Point<2>]) -> f64 {
     let f = swarm.formation(model);
@@ -166,6 +199,23 @@ mod tests {
         pos.swap(2, 3);
         assert!(tangled(&pos));
         assert!(x_of(&s, Model::Floppy, &pos) > 0.1);
+    }
+
+    #[test]
+    fn closest_approach_and_settle_time_follow_from_the_samples() {
+        let smp = |t: f64, d: f64| Sample {
+            t,
+            pos: vec![Point::<2>::zeros(), Point::<2>::new(d, 0.0), Point::<2>::new(0.0, 10.0)],
+            vel: vec![Point::<2>::zeros(); 3],
+            acc: vec![Point::<2>::zeros(); 3],
+        };
+        let s = [smp(0.0, 3.0), smp(1.0, 1.5), smp(2.0, 4.0)];
+        assert_eq!(closest_approach(&s, 0.0, 2.0), Some((1.5, 1.0)));
+        assert_eq!(closest_approach(&s, 1.5, 2.0), Some((4.0, 2.0)));
+        assert_eq!(s[1].subset(&[2, 0]).pos, vec![Point::<2>::new(0.0, 10.0), Point::<2>::zeros()]);
+        let series = [(10.0, 5.0), (11.0, 0.5), (12.0, 2.0), (13.0, 0.4), (14.0, 0.3)];
+        assert_eq!(settle_time(&series, 10.0, 1.0), Some(3.0));
+        assert_eq!(settle_time(&series[..3], 10.0, 1.0), None, "above the threshold at the end");
     }
 
     #[test]

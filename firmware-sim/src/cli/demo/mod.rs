@@ -82,6 +82,10 @@ pub struct Args {
     /// daemon and ground command signs with it).
     #[arg(long)]
     pub unsigned: bool,
+    /// Kill this many daemons (slots 1…K, SIGKILL) a third into the floppy phase: their
+    /// vehicles hover where they were; the survivors re-slot and keep clear of them.
+    #[arg(long, default_value_t = 0)]
+    pub kill_daemons: usize,
 }
 
 /// `--mesh`.
@@ -135,6 +139,9 @@ pub fn main(a: Args) -> Result<()> {
     if !(5..=254).contains(&a.vehicles) {
         bail!("--vehicles must be 5 … 254 (a ring's Ω needs i±2; MAVLink has 254 vehicle ids), got {}", a.vehicles);
     }
+    if a.kill_daemons > 0 && a.vehicles - a.kill_daemons.min(a.vehicles) < 5 {
+        bail!("--kill-daemons {} leaves fewer than 5 of {} vehicles: a ring needs 5", a.kill_daemons, a.vehicles);
+    }
     processes::end_children_on_signals()?;
     if !(a.spacing.is_finite() && a.spacing >= 0.0) {
         bail!("--spacing must be ≥ 0 m");
@@ -152,23 +159,44 @@ pub fn main(a: Args) -> Result<()> {
     let slot_pts = slots(&swarm, grid_centre(n, a.spacing));
 
     // ---- judge from the ground truth
-    let (floppy, sf) = judge::phase(&swarm, Model::Floppy, &slot_pts, &f.samples, f.t_floppy, f.t_switch);
+    // With killed daemons the survivors are judged as the ring they re-slot into, from the kill.
+    let survivors: Vec<usize> = (0..n).filter(|s| !f.killed.contains(s)).collect();
+    let (jswarm, jsamples, jslots) = match f.t_kill {
+        Some(_) => {
+            let file = SwarmFile::load(&out.join("swarm.toml"))?;
+            let ring = stencil::formation::Pattern::ring(survivors.len(), a.radius)?;
+            let s = stencil::formation::Swarm::new(&ring, &file.floppy, &file.rigid, Model::Floppy)?;
+            let samples: Vec<judge::Sample> = f.samples.iter().map(|x| x.subset(&survivors)).collect();
+            (s, samples, survivors.iter().map(|&i| slot_pts[i]).collect())
+        }
+        None => (swarm.clone(), f.samples.clone(), slot_pts.clone()),
+    };
+    let floppy_from = f.t_kill.unwrap_or(f.t_floppy);
+    let (floppy, sf) = judge::phase(&jswarm, Model::Floppy, &jslots, &jsamples, floppy_from, f.t_switch);
+    let before_kill = f.t_kill.map(|t| judge::phase(&swarm, Model::Floppy, &slot_pts, &f.samples, f.t_floppy, t).0);
     // The first second after the command is the switch itself; judge rigid flight after it.
-    let (rigid, sr) = judge::phase(&swarm, Model::Rigid, &slot_pts, &f.samples, f.t_switch + 1.0, f.t_end);
+    let (rigid, sr) = judge::phase(&jswarm, Model::Rigid, &jslots, &jsamples, f.t_switch + 1.0, f.t_end);
     // And the rigid flight after the switch transient (the sheared floppy ring made round).
-    let (settled, _) = judge::phase(&swarm, Model::Rigid, &slot_pts, &f.samples, settle_from(&f), f.t_end);
+    let (settled, _) = judge::phase(&jswarm, Model::Rigid, &jslots, &jsamples, settle_from(&f), f.t_end);
+    let min_sep_limit = SwarmFile::load(&out.join("swarm.toml"))?.limits.map_or(0.0, |l| l.min_separation);
+    let closest = judge::closest_approach(&f.samples, f.t_floppy, f.t_end);
+    // Re-slotted: the survivors' X (ring of N − K) down to 5× the floppy X before the kill (or
+    // 1e-4 R_s² if that was smaller) and staying there.
+    let reslot_threshold = before_kill.as_ref().map(|b| (5.0 * b.x_mean).max(1e-4 * a.radius * a.radius));
+    let reslot_s = f.t_kill.zip(reslot_threshold).and_then(|(t, thr)| judge::settle_time(&sf, t, thr));
     // From the moment `stencil mode` first sent the command (it listens 0.7 s before, to learn
     // the current sequence number) to the last daemon's switch, on the wall clock.
     let unix_switch = f.mode_line["sent_unix"].as_f64().unwrap_or(f.unix_switch);
     let switch_times: Vec<f64> = f
         .stats
         .iter()
+        .filter(|s| s["slot"].as_u64().is_some_and(|slot| survivors.contains(&(slot as usize))))
         .filter_map(|s| {
             s["model_switches_unix"].as_array()?.iter().filter_map(|e| e[1].as_f64()).find(|t| *t >= unix_switch - 0.05)
         })
         .collect();
-    let mode_switch_s =
-        (switch_times.len() == n).then(|| switch_times.iter().fold(0.0f64, |m, t| m.max(t - unix_switch).max(0.0)));
+    let mode_switch_s = (switch_times.len() == survivors.len())
+        .then(|| switch_times.iter().fold(0.0f64, |m, t| m.max(t - unix_switch).max(0.0)));
     let accel_mean = (floppy.accel_mean * floppy.samples as f64 + rigid.accel_mean * rigid.samples as f64)
         / (floppy.samples + rigid.samples).max(1) as f64;
     let sum = |k: &str| sum_stat(&f.stats, k);
@@ -184,6 +212,15 @@ pub fn main(a: Args) -> Result<()> {
         "x_mean": { "floppy": floppy.x_mean, "rigid": rigid.x_mean },
         "x_max": { "floppy": floppy.x_max, "rigid": rigid.x_max },
         "tangles": floppy.tangles + rigid.tangles,
+        "min_separation_m": closest.map(|c| c.0),
+        "min_separation_at_s": closest.map(|c| c.1),
+        "min_separation_limit_m": min_sep_limit,
+        "killed_slots": f.killed,
+        "t_kill": f.t_kill,
+        "floppy_before_kill": before_kill,
+        "reslot_s": reslot_s,
+        "reslot_threshold_m2": reslot_threshold,
+        "reslots": sum("reslots"),
         "mode_switch_s": mode_switch_s,
         "mode_command": f.mode_line,
         "accel_mean": accel_mean,
@@ -203,13 +240,28 @@ pub fn main(a: Args) -> Result<()> {
 
     // ---- the verdict
     let switch_ok = mode_switch_s.is_some_and(|s| s <= 1.0);
-    let ok = floppy.tangles + rigid.tangles == 0 && switch_ok && f.landed;
+    let clear = closest.is_some_and(|c| c.0 >= min_sep_limit);
+    let reslotted = f.t_kill.is_none() || reslot_s.is_some();
+    let ok = floppy.tangles + rigid.tangles == 0 && switch_ok && f.landed && clear && reslotted;
     println!("\n================ stencil-sim demo: verdict ================");
     println!("vehicles {n}, law {:?}, wind {:.2} m/s r.m.s., judged from the simulator's ground truth", a.law, a.speed);
     print_phases(&[("A", &floppy), ("B", &rigid), ("B settled", &settled)]);
+    let m = survivors.len();
     match mode_switch_s {
-        Some(s) => println!("mode switch: all {n} rigid within {s:.3} s of `stencil mode rigid` (target ≤ 1 s)"),
-        None => println!("mode switch: not every daemon reported the switch to rigid (target: all {n} within 1 s)"),
+        Some(s) => println!("mode switch: all {m} rigid within {s:.3} s of `stencil mode rigid` (target ≤ 1 s)"),
+        None => println!("mode switch: not every daemon reported the switch to rigid (target: all {m} within 1 s)"),
+    }
+    if let Some((d, t)) = closest {
+        let verdict = if clear { "ok" } else { "TOO CLOSE" };
+        println!("closest approach of any two vehicles: {d:.2} m at t = {t:.1} s (limits.min_separation {min_sep_limit} m): {verdict}");
+    }
+    if let Some(t) = f.t_kill {
+        match reslot_s {
+            Some(r) => println!("killed {:?} at t = {t:.1} s: the {m} survivors re-slotted within {r:.1} s", f.killed),
+            None => {
+                println!("killed {:?} at t = {t:.1} s: the {m} survivors did NOT settle into the ring of {m}", f.killed)
+            }
+        }
     }
     println!(
         "setpoints clamped {} of {}, stale-neighbour events {}, landed: {}",
