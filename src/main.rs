@@ -101,7 +101,12 @@ fn main() -> std::process::ExitCode {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("stencil: {e:#}");
-            std::process::ExitCode::FAILURE
+            // A bad swarm file (or a bad value in it) is a usage error: exit 2, as clap's own.
+            if e.chain().any(|c| c.is::<stencil::config::ConfigError>()) {
+                std::process::ExitCode::from(2)
+            } else {
+                std::process::ExitCode::FAILURE
+            }
         }
     }
 }

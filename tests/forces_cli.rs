@@ -121,3 +121,34 @@ fn every_shipped_swarm_file_checks() {
         assert!(out.status.success(), "{f}: {}", String::from_utf8_lossy(&out.stderr));
     }
 }
+
+/// Every bad swarm file of issue 11 is refused by `stencil check` with one line naming the
+/// field, exit code 2, and no panic or backtrace even with RUST_BACKTRACE=1.
+#[test]
+fn bad_swarm_files_exit_2_naming_the_field_without_a_backtrace() {
+    let base = std::fs::read_to_string(repo("configs/demo-ring16.toml")).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let cases: [(&str, &str, &str); 10] = [
+        ("h_x = -0.5", "h_x = 0.5", "floppy.h_x"),
+        ("h_x = -0.5", "h_x = 0.0", "floppy.h_x"),
+        ("bots = 16", "bots = 1000000000000", "pattern.bots"),
+        ("bots = 16", "bots = 300", "254 vehicles"),
+        ("link = \"udpin:127.0.0.1:14540\"", "link = \"tcpout:\"", "fcu.link"),
+        ("link = \"udpin:127.0.0.1:14540\"", "link = \"udpout:127.0.0.1:99999\"", "fcu.link"),
+        ("link = \"udpin:127.0.0.1:14540\"", "link = \"udpbcast:0.0.0.0:14550\"", "fcu.link"),
+        ("max_horizontal_accel = 3.0", "max_horizontal_accel = 1e300", "max_horizontal_accel"),
+        ("[limits]", "[limits]\nmin_separation = 5.0", "limits.min_separation"),
+        ("[mesh]", "[mesh]\nground_ids = []", "mesh.ground_ids"),
+    ];
+    for (i, (from, to, field)) in cases.iter().enumerate() {
+        assert!(base.contains(from), "configs/demo-ring16.toml has {from:?}");
+        let path = dir.path().join(format!("bad{i}.toml"));
+        std::fs::write(&path, base.replacen(from, to, 1)).unwrap();
+        let out = bin().env("RUST_BACKTRACE", "1").arg("check").arg("--config").arg(&path).output().unwrap();
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert_eq!(out.status.code(), Some(2), "{to}: {err}");
+        assert!(err.contains(field), "{to}: {err}");
+        assert!(!err.contains("backtrace") && !err.contains("panicked"), "{to}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{to}: one line: {err}");
+    }
+}

@@ -129,8 +129,11 @@ impl MeshConfig {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         rate("mesh.rate_hz", self.rate_hz, 1.0, 200.0)?;
         rate("mesh.stale_after_s", self.stale_after_s, 0.01, 60.0)?;
-        if self.send_to.is_empty() {
-            return Err(("mesh.send_to", "needs at least one address".into()));
+        if self.send_to.is_empty() || self.send_to.len() > 256 {
+            return Err(("mesh.send_to", format!("needs 1 … 256 addresses, got {}", self.send_to.len())));
+        }
+        if let Some(a) = self.send_to.iter().find(|a| a.port() == 0 || a.ip().is_unspecified()) {
+            return Err(("mesh.send_to", format!("{a} is not an address a peer listens on (port 0 or 0.0.0.0)")));
         }
         if self.shared_port && !self.send_to.iter().all(is_group) {
             return Err(("mesh.shared_port", "needs multicast or broadcast addresses in mesh.send_to".into()));
@@ -374,11 +377,7 @@ impl FcuConfig {
 
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         rate("fcu.heartbeat_timeout_s", self.heartbeat_timeout_s, 0.1, 60.0)?;
-        let ok =
-            ["udpin:", "udpout:", "udpbcast:", "tcpin:", "tcpout:", "serial:"].iter().any(|p| self.link.starts_with(p));
-        if !ok {
-            return Err(("fcu.link", format!("{:?} is not udpin:/udpout:/tcpout:/serial: address", self.link)));
-        }
+        crate::fcu::endpoint::Endpoint::parse(&self.link).map_err(|e| ("fcu.link", e.to_string()))?;
         if !(self.readiness_rate_hz == 0.0 || (0.2..=50.0).contains(&self.readiness_rate_hz)) {
             return Err(("fcu.readiness_rate_hz", format!("must be 0 or 0.2 … 50, got {}", self.readiness_rate_hz)));
         }

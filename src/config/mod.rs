@@ -16,6 +16,8 @@ pub use daemon::{ControlConfig, ControlLaw, Damping, FcuConfig, GeoPoint, MeshCo
 
 /// Largest |h_X| a swarm file may give, s⁻² per unit mass (kg s⁻²).
 pub const MAX_ABS_H_X: f64 = 1e6;
+/// Largest swarm file or points file read, bytes (a pattern of 65 536 points fits in ~3 MB).
+pub const MAX_FILE_BYTES: u64 = 4 << 20;
 /// Largest ring a swarm file may describe (the stencil's set-up is O(N²) in memory and time).
 pub const MAX_BOTS: usize = 65_536;
 
@@ -126,7 +128,8 @@ impl AnySwarm {
 impl SwarmFile {
     /// Reads and parses a swarm file (no validation of the physics yet: see [`SwarmFile::build`]).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.into(), source })?;
+        let text = daemon::read_small(path, MAX_FILE_BYTES)
+            .map_err(|message| ConfigError::Parse { path: path.into(), message })?;
         Self::parse(&text, path)
     }
 
@@ -255,10 +258,20 @@ impl SwarmFile {
             (Some(p), None) => Ok((p.clone(), tags.clone())),
             (None, Some(rel)) => {
                 let path = self.path.parent().unwrap_or(Path::new(".")).join(rel);
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|source| ConfigError::Read { path: path.clone(), source })?;
-                let pf: PointsFile = toml::from_str(&text)
-                    .map_err(|e| ConfigError::Parse { path: path.clone(), message: e.to_string() })?;
+                let text =
+                    daemon::read_small(&path, MAX_FILE_BYTES).map_err(|message| self.field("pattern.file", message))?;
+                // The message only, never the file's text: `file` may name any file.
+                let pf: PointsFile = toml::from_str(&text).map_err(|e| {
+                    let line = e.span().map(|s| text[..s.start].lines().count().max(1));
+                    let at = line.map_or(String::new(), |l| format!(" at line {l}"));
+                    self.field(
+                        "pattern.file",
+                        format!(
+                            "{}: not a points file{at} (expected `points = [[x, y], …]` and optional `tags`)",
+                            path.display()
+                        ),
+                    )
+                })?;
                 Ok((pf.points, tags.clone().or(pf.tags)))
             }
             _ => Err(self.field("pattern", "give exactly one of `points` and `file`".into())),
@@ -328,6 +341,10 @@ mod tests {
             (("system_ids = [1, 2, 3, 4, 5, 6, 7, 8]", "system_ids = [1, 2, 3]"), "roster.system_ids"),
             (("max_horizontal_accel = 3.0", "max_horizontal_accel = -3.0"), "max_horizontal_accel"),
             (("send_to = [\"127.0.0.1:15001\"]", "send_to = []"), "mesh.send_to"),
+            (("send_to = [\"127.0.0.1:15001\"]", "send_to = [\"127.0.0.1:0\"]"), "mesh.send_to"),
+            (("link = \"udpin:0.0.0.0:14540\"", "link = \"tcpout:\""), "fcu.link"),
+            (("link = \"udpin:0.0.0.0:14540\"", "link = \"udpout:127.0.0.1:99999\""), "fcu.link"),
+            (("link = \"udpin:0.0.0.0:14540\"", "link = \"serial:/dev/ttyUSB0\""), "fcu.link"),
             (("bind = \"127.0.0.1:15000\"", "bind = \"127.0.0.1:15000\"\nkey_hex = \"xyz\""), "mesh.key_hex"),
             (("mass_kg = 1.5", "mass_kg = 0.0"), "control.mass_kg"),
             (("link = \"udpin:0.0.0.0:14540\"", "link = \"/dev/ttyUSB0\""), "fcu.link"),
@@ -370,6 +387,21 @@ mod tests {
             let e = error_of("", (from, to));
             assert!(e.contains(field), "{from} → {to}: {e}");
         }
+    }
+
+    #[test]
+    fn a_points_file_is_size_limited_and_never_echoed() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("secret.txt"), "root:$6$hunter2:19000:0:99999:7:::\n").unwrap();
+        let swarm = |file: &str| {
+            format!("{BASE}")
+                .replace("shape = \"ring\"\nbots = 8\nradius = 5.0", &format!("shape = \"points\"\nfile = \"{file}\""))
+        };
+        let path = dir.path().join("swarm.toml");
+        let e = SwarmFile::parse(&swarm("secret.txt"), &path).unwrap().build().unwrap_err().to_string();
+        assert!(e.contains("pattern.file") && e.contains("line 1") && !e.contains("hunter2"), "{e}");
+        let e = SwarmFile::parse(&swarm("/dev/zero"), &path).unwrap().build().unwrap_err().to_string();
+        assert!(e.contains("larger than"), "{e}");
     }
 
     #[test]

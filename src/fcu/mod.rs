@@ -1,5 +1,6 @@
 //! The link to the flight controller: which autopilot it is, how its modes are encoded, when
 //! its position estimate is usable ([`flavour`], pure), and the async link itself ([`link`]).
 
+pub mod endpoint;
 pub mod flavour;
 pub mod link;
