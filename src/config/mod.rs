@@ -394,7 +394,7 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         std::fs::write(dir.path().join("secret.txt"), "root:$6$hunter2:19000:0:99999:7:::\n").unwrap();
         let swarm = |file: &str| {
-            format!("{BASE}")
+            BASE.to_string()
                 .replace("shape = \"ring\"\nbots = 8\nradius = 5.0", &format!("shape = \"points\"\nfile = \"{file}\""))
         };
         let path = dir.path().join("swarm.toml");
