@@ -1,7 +1,8 @@
 //! End to end, real processes: one `stencil daemon` flying a `stencil-sim run` PX4 vehicle
 //! through a UDP relay that this test can cut. A lost autopilot link must leave the vehicle to
-//! the autopilot's own failsafe (offboard loss → Hold, in the ground truth) and the daemon must
-//! reconnect by itself and take commands again. Loopback only, ephemeral ports, bounded waits.
+//! the autopilot's own failsafe (offboard loss → Hold, in the ground truth); the daemon must
+//! reconnect by itself and, the drone still airborne and holding, rejoin the formation without
+//! a new `start` (issue 11, item 3). Loopback only, ephemeral ports, bounded waits.
 
 use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
@@ -49,7 +50,7 @@ fn relay(sim: SocketAddr, up: Arc<AtomicBool>) -> u16 {
 }
 
 #[test]
-fn a_lost_autopilot_link_leaves_the_failsafe_to_the_autopilot_and_the_daemon_reconnects() {
+fn a_lost_autopilot_link_leaves_the_failsafe_to_the_autopilot_and_the_drone_rejoins_when_it_is_back() {
     let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
     let sim_bin = stencil.with_file_name("stencil-sim");
     assert!(sim_bin.exists(), "{} is missing: `cargo test --workspace --release` builds it", sim_bin.display());
@@ -137,22 +138,22 @@ fn a_lost_autopilot_link_leaves_the_failsafe_to_the_autopilot_and_the_daemon_rec
     std::thread::sleep(Duration::from_secs(4));
     let s = stats();
     assert_eq!(s["fcu_link_losses"], 1, "the daemon did not notice the lost link: {s}");
-    assert_eq!(s["phase"], "hovering", "after a lost link the daemon waits for `start`: {s}");
+    assert_eq!(s["phase"], "hovering", "without its autopilot the daemon stops streaming: {s}");
     let text = std::fs::read_to_string(&truth).unwrap();
     assert!(
         text.lines().any(|l| l.contains("\"offboard_loss\"")),
         "the autopilot's own failsafe (offboard loss → Hold) did not act"
     );
 
-    // Restore it: the daemon reconnects by itself and flies again on command.
+    // Restore it: the daemon reconnects and rejoins the formation by itself (no `start`).
     up.store(true, Ordering::SeqCst);
     let t0 = Instant::now();
     while stats()["fcu_reconnects"] != 1 {
         assert!(t0.elapsed() < Duration::from_secs(10), "no reconnect: {}", stats());
         std::thread::sleep(Duration::from_millis(200));
     }
-    cmd("start", Duration::from_secs(10));
-    wait("formation", Duration::from_secs(30));
+    wait("formation", Duration::from_secs(20));
+    eprintln!("link restored → formation again in {:.1} s, without `start`", t0.elapsed().as_secs_f64());
     cmd("land", Duration::from_secs(10));
     wait("idle", Duration::from_secs(40));
 }

@@ -1,6 +1,9 @@
 //! The flight sequence, on command only: arm → take off → (stream setpoints, then) OFFBOARD /
 //! GUIDED → form up on the slot → fly the formation → land. Pure: the shell passes `now` and
-//! what the autopilot reports; this says what to ask of it. Nothing here ever starts by itself.
+//! what the autopilot reports; this says what to ask of it. Nothing here ever starts by itself,
+//! with one exception: a drone whose autopilot link dropped while it streamed rejoins through
+//! the same sequence as `start` when the link is back and the autopilot is still airborne and
+//! holding (its own failsafe) — unless the operator landed or disarmed it meanwhile.
 
 use crate::fcu::flavour::{Flavour, FlightMode};
 
@@ -33,6 +36,8 @@ pub struct Flight {
     since: f64,
     last_action: f64,
     altitude: f64,
+    /// The link dropped while streaming: rejoin when it is back (see the module's doc).
+    rejoin: bool,
 }
 
 /// Seconds between repeats of an unanswered request, and before giving up.
@@ -43,7 +48,7 @@ const PRESTREAM: f64 = 0.5;
 
 impl Flight {
     pub fn new(altitude: f64) -> Self {
-        Self { phase: Phase::Idle, since: 0.0, last_action: f64::NEG_INFINITY, altitude }
+        Self { phase: Phase::Idle, since: 0.0, last_action: f64::NEG_INFINITY, altitude, rejoin: false }
     }
 
     pub fn phase(&self) -> Phase {
@@ -73,8 +78,15 @@ impl Flight {
             (Request::Land, Landing) => return Ok(()),
             _ => return Err("not possible in this flight phase"),
         };
+        // Any operator command decides what the drone does next: no rejoin on its own.
+        self.rejoin = false;
         self.enter(next, now);
         Ok(())
+    }
+
+    /// Whether the drone will rejoin the formation by itself when its autopilot link is back.
+    pub fn rejoining(&self) -> bool {
+        self.rejoin
     }
 
     /// The formation took over from forming (the drone reached its slot).
@@ -84,11 +96,14 @@ impl Flight {
         }
     }
 
-    /// The autopilot link was lost: whatever the autopilot does now is its own fallback; the
-    /// daemon does not resume external control by itself.
+    /// The autopilot link was lost: whatever the autopilot does now is its own fallback (PX4's
+    /// offboard-loss action, ArduPilot's GUIDED timeout); when the link is back the drone
+    /// rejoins if it was streaming.
     pub fn link_lost(&mut self, now: f64) {
         if self.phase.streams() {
             self.enter(Phase::Hovering, now);
+            self.rejoin = true;
+            tracing::warn!("autopilot link lost while flying the formation: will rejoin when it is back");
         }
     }
 
@@ -99,7 +114,21 @@ impl Flight {
         match self.phase {
             Idle if f.armed && in_air => self.enter(Hovering, now),
             Arming if f.armed => self.enter(Armed, now),
-            Armed | TakingOff | Hovering | Starting | Forming | Formation if !f.armed => self.enter(Idle, now),
+            Armed | TakingOff | Hovering | Starting | Forming | Formation if !f.armed => {
+                self.rejoin = false;
+                self.enter(Idle, now)
+            }
+            // Back, airborne, and holding (its failsafe) or still in external control: rejoin.
+            // Any other mode (Land, RTL, a pilot's choice) is respected and ends the rejoin.
+            Hovering if self.rejoin && in_air => {
+                self.rejoin = false;
+                if matches!(f.mode, FlightMode::Hold | FlightMode::External) {
+                    tracing::info!(mode = ?f.mode, "autopilot link back: rejoining the formation");
+                    self.enter(Starting, now)
+                } else {
+                    tracing::warn!(mode = ?f.mode, "autopilot link back in another mode: not rejoining");
+                }
+            }
             Landing if !f.armed => self.enter(Idle, now),
             TakingOff if f.height.is_some_and(|h| h > self.altitude - 0.3) => self.enter(Hovering, now),
             Starting | Forming if f.mode == FlightMode::External && self.phase == Starting => self.enter(Forming, now),
@@ -180,6 +209,49 @@ mod tests {
         assert_eq!(f.update(13.0, &view(true, FlightMode::Hold, 5.0)), Some(Action::SetMode(FlightMode::Land)));
         f.update(20.0, &view(false, FlightMode::Land, 0.0));
         assert_eq!(f.phase(), Phase::Idle);
+    }
+
+    fn in_formation() -> Flight {
+        let mut f = Flight::new(5.0);
+        let hold = view(true, FlightMode::Hold, 5.0);
+        f.update(0.0, &hold);
+        assert_eq!(f.phase(), Phase::Hovering, "found airborne");
+        f.request(Request::Start, 1.0, Some(&hold)).unwrap();
+        f.update(1.1, &view(true, FlightMode::External, 5.0));
+        f.formed(2.0);
+        assert_eq!(f.phase(), Phase::Formation);
+        f
+    }
+
+    #[test]
+    fn a_drone_whose_link_came_back_rejoins_through_the_start_sequence() {
+        let mut f = in_formation();
+        f.link_lost(3.0);
+        assert_eq!((f.phase(), f.rejoining()), (Phase::Hovering, true));
+        // Back 6 s later, the autopilot in Hold (PX4's offboard-loss action).
+        let hold = view(true, FlightMode::Hold, 5.0);
+        assert_eq!(f.update(9.0, &hold), None, "streams hold setpoints first");
+        assert_eq!(f.phase(), Phase::Starting);
+        assert_eq!(f.update(9.6, &hold), Some(Action::SetMode(FlightMode::External)));
+        f.update(9.7, &view(true, FlightMode::External, 5.0));
+        f.formed(10.5);
+        assert_eq!((f.phase(), f.rejoining()), (Phase::Formation, false));
+    }
+
+    #[test]
+    fn no_rejoin_after_the_operator_landed_or_the_autopilot_chose_another_mode() {
+        let mut f = in_formation();
+        f.link_lost(3.0);
+        f.request(Request::Land, 4.0, Some(&view(true, FlightMode::Hold, 5.0))).unwrap();
+        assert!(!f.rejoining());
+        f.update(5.0, &view(true, FlightMode::Hold, 5.0));
+        assert_eq!(f.phase(), Phase::Landing);
+        let mut g = in_formation();
+        g.link_lost(3.0);
+        g.update(9.0, &view(true, FlightMode::Land, 4.0));
+        assert_eq!((g.phase(), g.rejoining()), (Phase::Hovering, false), "RTL/Land on return is respected");
+        g.update(10.0, &view(true, FlightMode::Hold, 4.0));
+        assert_eq!(g.phase(), Phase::Hovering, "and not later either");
     }
 
     #[test]
