@@ -31,6 +31,38 @@ pub struct Flown {
     /// Slots whose daemons were killed (`--kill-daemons`), and when (simulator time).
     pub killed: Vec<usize>,
     pub t_kill: Option<f64>,
+    /// The daemons over the flight, about once a minute (a soak's evidence).
+    pub health: Vec<Health>,
+}
+
+/// One sample of the daemons' health in flight.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Health {
+    /// Wall seconds since formation was reached.
+    pub wall_s: f64,
+    /// Resident memory per live daemon, MiB: mean and max.
+    pub rss_mib_mean: f64,
+    pub rss_mib_max: f64,
+    /// Stale-neighbour events so far, summed over the daemons' stats files.
+    pub stale_neighbour_events: u64,
+}
+
+/// Seconds between health samples.
+const HEALTH_EVERY: f64 = 60.0;
+
+fn health(children: &Children, out: &Path, n: usize, wall_s: f64) -> Health {
+    let rss = super::processes::rss_of(children);
+    let stale = (0..n)
+        .filter_map(|i| std::fs::read_to_string(out.join(format!("stats-{i}.json"))).ok())
+        .filter_map(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+        .filter_map(|v| v["stale_neighbour_events"].as_u64())
+        .sum();
+    Health {
+        wall_s,
+        rss_mib_mean: rss.iter().sum::<f64>() / rss.len().max(1) as f64,
+        rss_mib_max: rss.iter().fold(0.0f64, |m, x| m.max(*x)),
+        stale_neighbour_events: stale,
+    }
 }
 
 impl MeshPlan {
@@ -179,7 +211,11 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     println!("flying floppy (Model A) for {} s", a.duration);
     let killed: Vec<usize> = (1..=a.kill_daemons).collect();
     let mut t_kill = None;
+    let mut samples_h = vec![health(&children, out, n, 0.0)];
     fly(&stencil, &swarm_path, a.duration, n, |flown| {
+        if flown - samples_h.last().map_or(0.0, |h| h.wall_s) >= HEALTH_EVERY {
+            samples_h.push(health(&children, out, n, wall0.elapsed().as_secs_f64()));
+        }
         if t_kill.is_none() && !killed.is_empty() && flown >= a.duration / 3.0 {
             for &s in &killed {
                 children.kill(1 + s);
@@ -194,7 +230,13 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     let mode_line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
     println!("  stencil mode rigid: {}", String::from_utf8_lossy(&o.stdout).trim());
     println!("flying rigid (Model B) for {} s", a.duration);
-    fly(&stencil, &swarm_path, a.duration, n, |_| {});
+    let floppy_wall = wall0.elapsed().as_secs_f64();
+    fly(&stencil, &swarm_path, a.duration, n, |flown| {
+        if floppy_wall + flown - samples_h.last().map_or(0.0, |h| h.wall_s) >= HEALTH_EVERY {
+            samples_h.push(health(&children, out, n, wall0.elapsed().as_secs_f64()));
+        }
+    });
+    samples_h.push(health(&children, out, n, wall0.elapsed().as_secs_f64()));
     if let Some(t) = until {
         let left = t - truth_time(&truth);
         if left > 0.0 {
@@ -213,5 +255,19 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
         .filter_map(|i| std::fs::read_to_string(out.join(format!("stats-{i}.json"))).ok())
         .filter_map(|t| serde_json::from_str(&t).ok())
         .collect();
-    Ok(Flown { t_floppy, t_switch, t_end, samples, stats, mode_line, unix_switch, landed, procs, cfg, killed, t_kill })
+    Ok(Flown {
+        t_floppy,
+        t_switch,
+        t_end,
+        samples,
+        stats,
+        mode_line,
+        unix_switch,
+        landed,
+        procs,
+        cfg,
+        killed,
+        t_kill,
+        health: samples_h,
+    })
 }

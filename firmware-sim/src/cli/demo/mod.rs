@@ -233,6 +233,7 @@ pub fn main(a: Args) -> Result<()> {
         "mesh_malformed": sum("mesh_malformed"),
         "sense_to_setpoint": latency_of(&f.stats),
         "processes": f.procs,
+        "soak": report::soak(&f.health),
         "landed": f.landed,
     });
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;

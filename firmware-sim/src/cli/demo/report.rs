@@ -34,3 +34,42 @@ pub fn latency_of(stats: &[serde_json::Value]) -> serde_json::Value {
         "max_us_worst_daemon": worst("max_us"),
     })
 }
+
+/// Least-squares slope of y over x (0 with fewer than two distinct x).
+pub fn slope(points: &[(f64, f64)]) -> f64 {
+    let n = points.len() as f64;
+    let (mx, my) = points.iter().fold((0.0, 0.0), |(a, b), (x, y)| (a + x / n, b + y / n));
+    let sxx: f64 = points.iter().map(|(x, _)| (x - mx).powi(2)).sum();
+    let sxy: f64 = points.iter().map(|(x, y)| (x - mx) * (y - my)).sum();
+    if sxx > 0.0 {
+        sxy / sxx
+    } else {
+        0.0
+    }
+}
+
+/// The soak's evidence: RSS and stale-neighbour events over the flight, with their slopes per
+/// hour.
+pub fn soak(h: &[super::flight::Health]) -> serde_json::Value {
+    let per_hour = |f: &dyn Fn(&super::flight::Health) -> f64| {
+        3600.0 * slope(&h.iter().map(|s| (s.wall_s, f(s))).collect::<Vec<_>>())
+    };
+    serde_json::json!({
+        "samples": h,
+        "rss_mib_mean_slope_per_hour": per_hour(&|s| s.rss_mib_mean),
+        "rss_mib_max_slope_per_hour": per_hour(&|s| s.rss_mib_max),
+        "stale_neighbour_events_per_hour": per_hour(&|s| s.stale_neighbour_events as f64),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn slope_of_a_line_and_of_a_constant() {
+        assert!((slope(&[(0.0, 1.0), (1.0, 3.0), (2.0, 5.0)]) - 2.0).abs() < 1e-12);
+        assert_eq!(slope(&[(0.0, 4.0), (10.0, 4.0)]), 0.0);
+        assert_eq!(slope(&[(1.0, 4.0)]), 0.0);
+    }
+}
