@@ -222,6 +222,35 @@ pub struct ControlConfig {
     /// re-slots (the reduced Ω only), s.
     #[serde(default = "default_reslot_after")]
     pub reslot_after_s: f64,
+    /// Model A's weak hold on the ring's affine mode (`formation::affine`): stiffness k, s⁻²,
+    /// and damping c of the affine velocity field, s⁻¹ (per unit mass). Keeps a floppy ring's
+    /// size and orientation on autopilots that track commanded velocity (docs/physics.md).
+    #[serde(default)]
+    pub affine_hold: AffineHold,
+}
+
+/// `control.affine_hold`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AffineHold {
+    #[serde(default = "default_affine_k")]
+    pub stiffness: f64,
+    #[serde(default = "default_affine_c")]
+    pub damping: f64,
+}
+
+impl Default for AffineHold {
+    fn default() -> Self {
+        Self { stiffness: default_affine_k(), damping: default_affine_c() }
+    }
+}
+
+fn default_affine_k() -> f64 {
+    0.01
+}
+
+fn default_affine_c() -> f64 {
+    0.3
 }
 
 fn default_reslot_after() -> f64 {
@@ -269,6 +298,7 @@ impl ControlConfig {
             law: ControlLaw::default(),
             damping: Damping::default(),
             reslot_after_s: default_reslot_after(),
+            affine_hold: AffineHold::default(),
         }
     }
 
@@ -278,6 +308,8 @@ impl ControlConfig {
         rate("control.forming_tolerance_m", self.forming_tolerance_m, 0.01, 100.0)?;
         rate("control.damping.floppy", self.damping.floppy, 0.0, 100.0)?;
         rate("control.damping.rigid", self.damping.rigid, 0.0, 100.0)?;
+        rate("control.affine_hold.stiffness", self.affine_hold.stiffness, 0.0, 10.0)?;
+        rate("control.affine_hold.damping", self.affine_hold.damping, 0.0, 10.0)?;
         if !(self.reslot_after_s == 0.0 || (0.5..=3600.0).contains(&self.reslot_after_s)) {
             return Err((
                 "control.reslot_after_s",

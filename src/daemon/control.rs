@@ -71,6 +71,7 @@ pub struct FormationControl {
     forming_tolerance: f64,
     law: ControlLaw,
     damping: Damping,
+    affine_hold: crate::config::daemon::AffineHold,
 }
 
 impl FormationControl {
@@ -99,6 +100,7 @@ impl FormationControl {
             forming_tolerance: s.forming_tolerance,
             law: s.law,
             damping: s.damping,
+            affine_hold: s.affine_hold,
         }
     }
 
@@ -253,7 +255,7 @@ impl FormationControl {
         }
         let cache = &mut self.caches[model as usize];
         let f = self.swarm.formation(model).force_on_partial(self.local, bots, self.swarm.ghosts(), cache);
-        let f = f.map(|f| f + self.damping_force(model, members));
+        let f = f.map(|f| f + self.damping_force(model, members) + self.affine_force(model, bots, members));
         let accel = match &f {
             Ok(f) => {
                 let a = separation::filter(
@@ -288,6 +290,20 @@ impl FormationControl {
             }
         }
         out
+    }
+
+    /// Model A's weak hold on the affine mode (`control.affine_hold`, `formation::affine`), as a
+    /// force (× mass); zero in Model B, whose ghosts hold the ring already.
+    fn affine_force(&self, model: Model, bots: &[Option<Point<2>>], members: &Members) -> Point<2> {
+        let h = self.affine_hold;
+        if model != Model::Floppy || (h.stiffness == 0.0 && h.damping == 0.0) {
+            return Point::<2>::zeros();
+        }
+        let reference = self.swarm.formation(Model::Floppy).reference();
+        let vel: Vec<Option<Point<2>>> =
+            self.flying.iter().map(|&s| members.velocities.get(s).copied().flatten()).collect();
+        let a = crate::formation::affine::hold(reference, bots, &vel, reference[self.local], h.stiffness, h.damping);
+        a * self.mass
     }
 
     /// Non-affine velocity damping (`control.damping`, `formation::damping`) from the velocities

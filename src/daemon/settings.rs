@@ -25,6 +25,8 @@ pub struct Settings {
     pub damping: Damping,
     /// Seconds a member may be away before the survivors re-slot (0: never).
     pub reslot_after: f64,
+    /// Model A's hold on the affine mode.
+    pub affine_hold: crate::config::daemon::AffineHold,
     /// The models' specs and the ring's radius (a ring re-slots into a ring), for re-slotting.
     pub floppy: FloppySpec,
     pub rigid: RigidSpec,
@@ -63,6 +65,7 @@ impl Settings {
             law: control.law,
             damping: control.damping,
             reslot_after: control.reslot_after_s,
+            affine_hold: control.affine_hold,
             floppy: f.floppy.clone(),
             rigid: f.rigid.clone(),
             ring_radius: match f.pattern {

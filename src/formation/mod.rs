@@ -7,6 +7,7 @@
 //! [`harmonic`] the spring controller of eq. S15 that the paper shows failing, and [`damping`]
 //! the daemon's optional non-affine velocity damping.
 
+pub mod affine;
 pub mod damping;
 pub mod error;
 pub mod force;

@@ -229,9 +229,10 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     let o = Command::new(&stencil).args(["mode", "rigid", "--config"]).arg(&swarm_path).output()?;
     let mode_line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
     println!("  stencil mode rigid: {}", String::from_utf8_lossy(&o.stdout).trim());
-    println!("flying rigid (Model B) for {} s", a.duration);
+    let rigid_s = a.rigid_duration.unwrap_or(a.duration);
+    println!("flying rigid (Model B) for {rigid_s} s");
     let floppy_wall = wall0.elapsed().as_secs_f64();
-    fly(&stencil, &swarm_path, a.duration, n, |flown| {
+    fly(&stencil, &swarm_path, rigid_s, n, |flown| {
         if floppy_wall + flown - samples_h.last().map_or(0.0, |h| h.wall_s) >= HEALTH_EVERY {
             samples_h.push(health(&children, out, n, wall0.elapsed().as_secs_f64()));
         }

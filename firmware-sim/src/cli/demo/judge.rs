@@ -126,6 +126,19 @@ pub struct PhaseStats {
     pub x_rigid_mean: f64,
     /// R.m.s. distance of each vehicle from its fixed slot in the swarm frame, m.
     pub slot_rms: f64,
+    /// The ring's radius (mean distance from the centroid), m: at the first and last sample,
+    /// and its extremes over the phase.
+    pub radius_start: f64,
+    pub radius_end: f64,
+    pub radius_min: f64,
+    pub radius_max: f64,
+}
+
+/// Mean distance of the vehicles from their centroid, m.
+pub fn radius(pos: &[Point<2>]) -> f64 {
+    let n = pos.len().max(1) as f64;
+    let c: Point<2> = pos.iter().sum::<Point<2>>() / n;
+    pos.iter().map(|p| (p - c).norm()).sum::<f64>() / n
 }
 
 /// The verdict numbers of `model`'s flight over `[t0, t1]`; `slots` are the fixed slot places
@@ -138,7 +151,13 @@ pub fn phase(
     t0: f64,
     t1: f64,
 ) -> (PhaseStats, Vec<(f64, f64)>) {
-    let mut s = PhaseStats { model: model.to_string(), t_start: t0, t_end: t1, ..Default::default() };
+    let mut s = PhaseStats {
+        model: model.to_string(),
+        t_start: t0,
+        t_end: t1,
+        radius_min: f64::INFINITY,
+        ..Default::default()
+    };
     let mut series = Vec::new();
     let mut was = false;
     let (mut asum, mut asq, mut psum, mut dsq, mut an) = (0.0, 0.0, 0.0, 0.0, 0usize);
@@ -146,6 +165,13 @@ pub fn phase(
         let (xa, xb) = (x_of(swarm, Model::Floppy, &smp.pos), x_of(swarm, Model::Rigid, &smp.pos));
         let x = if model == Model::Floppy { xa } else { xb };
         series.push((smp.t, x));
+        let r = radius(&smp.pos);
+        if s.samples == 0 {
+            s.radius_start = r;
+        }
+        s.radius_end = r;
+        s.radius_min = s.radius_min.min(r);
+        s.radius_max = s.radius_max.max(r);
         s.samples += 1;
         s.x_mean += x;
         s.x_floppy_mean += xa;

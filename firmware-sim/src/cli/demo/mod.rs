@@ -86,6 +86,15 @@ pub struct Args {
     /// vehicles hover where they were; the survivors re-slot and keep clear of them.
     #[arg(long, default_value_t = 0)]
     pub kill_daemons: usize,
+    /// Seconds flown rigid (default: `--duration`).
+    #[arg(long)]
+    pub rigid_duration: Option<f64>,
+    /// Model A's hold on the ring's affine mode: stiffness, s⁻² (`control.affine_hold`).
+    #[arg(long, default_value_t = 0.01)]
+    pub affine_k: f64,
+    /// … and damping of the affine velocity field, s⁻¹.
+    #[arg(long, default_value_t = 0.3)]
+    pub affine_c: f64,
 }
 
 /// `--mesh`.

@@ -5,12 +5,25 @@ use super::judge::PhaseStats;
 /// The phase table of the verdict.
 pub fn print_phases(rows: &[(&str, &PhaseStats)]) {
     println!(
-        "phase            model   samples   X mean (m²)   X max (m²)  tangles  |a| mean  |a| max (m/s²)  |a·v| (W/kg)  slot r.m.s. (m)"
+        "phase            model   samples   X mean (m²)   X max (m²)  tangles  |a| mean  |a| max (m/s²)  |a·v| (W/kg)  slot r.m.s. (m)  radius start→end [min, max] (m)"
     );
     for (name, p) in rows {
         println!(
-            "{:<16} {:<7} {:>7}   {:>11.5}   {:>10.5}  {:>7}  {:>8.3}  {:>7.3}         {:>8.3}      {:>8.2}",
-            name, p.model, p.samples, p.x_mean, p.x_max, p.tangles, p.accel_mean, p.accel_max, p.power_mean, p.slot_rms
+            "{:<16} {:<7} {:>7}   {:>11.5}   {:>10.5}  {:>7}  {:>8.3}  {:>7.3}         {:>8.3}      {:>8.2}     {:.2}→{:.2} [{:.2}, {:.2}]",
+            name,
+            p.model,
+            p.samples,
+            p.x_mean,
+            p.x_max,
+            p.tangles,
+            p.accel_mean,
+            p.accel_max,
+            p.power_mean,
+            p.slot_rms,
+            p.radius_start,
+            p.radius_end,
+            p.radius_min,
+            p.radius_max
         );
     }
 }

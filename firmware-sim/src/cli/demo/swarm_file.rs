@@ -45,6 +45,8 @@ pub fn swarm_file(
     control.law = law.into();
     control.damping.floppy = a.damping_floppy;
     control.damping.rigid = a.damping_rigid;
+    control.affine_hold.stiffness = a.affine_k;
+    control.affine_hold.damping = a.affine_c;
     let mut fcu = FcuConfig::new("udpin:127.0.0.1:14540");
     fcu.swarm_origin = Some(origin);
     let mut limits = Limits::new(3.0, a.altitude, 200.0);
