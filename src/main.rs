@@ -8,8 +8,30 @@ use clap::{Parser, Subcommand};
 #[derive(Parser)]
 #[command(name = "stencil", version, about = "Non-affine formation control for drone swarms")]
 struct Cli {
+    /// Log lines on stderr: `text` (colour only on a terminal, never with NO_COLOR set) or
+    /// `json` (one object per line, for journald and log shippers). Level: RUST_LOG (default info).
+    #[arg(long, global = true, value_enum, default_value = "text")]
+    log_format: LogFormat,
     #[command(subcommand)]
     command: Command,
+}
+
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+enum LogFormat {
+    Text,
+    Json,
+}
+
+/// Logs to stderr in `format`; ANSI colour only on a terminal and without NO_COLOR.
+fn init_logs(format: LogFormat) {
+    let b = tracing_subscriber::fmt().with_writer(std::io::stderr).with_env_filter(env_filter());
+    match format {
+        LogFormat::Json => b.json().init(),
+        LogFormat::Text => {
+            let no_color = std::env::var_os("NO_COLOR").is_some_and(|v| !v.is_empty());
+            b.with_ansi(!no_color && std::io::IsTerminal::is_terminal(&std::io::stderr())).init()
+        }
+    }
 }
 
 #[derive(Subcommand)]
@@ -95,9 +117,9 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
-    tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_env_filter(env_filter()).init();
-    match run(Cli::parse().command) {
+    let cli = Cli::parse();
+    init_logs(cli.log_format);
+    match run(cli.command) {
         Ok(()) => std::process::ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("stencil: {e:#}");
@@ -163,7 +185,7 @@ fn keygen(out: &std::path::Path) -> Result<()> {
 }
 
 fn env_filter() -> tracing_subscriber::EnvFilter {
-    tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "warn".into())
+    tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into())
 }
 
 fn forces(

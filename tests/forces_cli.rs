@@ -152,3 +152,38 @@ fn bad_swarm_files_exit_2_naming_the_field_without_a_backtrace() {
         assert_eq!(err.trim().lines().count(), 1, "{to}: one line: {err}");
     }
 }
+
+fn free_udp_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+}
+
+/// A hand-started daemon logs at info by default; `--log-format json` gives one JSON object
+/// per line, and text logs carry no ANSI colour off a terminal.
+#[test]
+fn daemon_logs_are_info_by_default_json_on_request_and_never_coloured_off_a_terminal() {
+    let dir = tempfile::tempdir().unwrap();
+    for format in ["json", "text"] {
+        let out = bin()
+            .env_remove("RUST_LOG")
+            .args(["--log-format", format, "daemon", "--slot", "0", "--duration", "1"])
+            .args(["--fcu-link", &format!("udpin:127.0.0.1:{}", free_udp_port())])
+            .args(["--mesh-bind", &format!("127.0.0.1:{}", free_udp_port())])
+            .arg("--state-dir")
+            .arg(dir.path())
+            .arg("--config")
+            .arg(repo("configs/demo-ring16.toml"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8(out.stderr).unwrap();
+        assert!(out.status.success(), "{format}: {err}");
+        let lines: Vec<&str> = err.lines().filter(|l| !l.trim().is_empty()).collect();
+        assert!(lines.iter().any(|l| l.contains("INFO") || l.contains("\"level\":\"INFO\"")), "{format}: {err}");
+        assert!(!err.contains('\u{1b}'), "{format}: ANSI codes: {err:?}");
+        if format == "json" {
+            for l in &lines {
+                let v: Value = serde_json::from_str(l).unwrap_or_else(|e| panic!("not JSON ({e}): {l}"));
+                assert!(v["level"].is_string() && v["fields"].is_object(), "{l}");
+            }
+        }
+    }
+}
