@@ -106,13 +106,19 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// The flight sequence over the mesh: arm, takeoff, start (formation), land.
+    /// The flight sequence over the mesh: arm, takeoff, start (formation), land. Waits until
+    /// every drone is there (armed; at altitude; in formation; landed and disarmed), prints each
+    /// drone's outcome, and exits non-zero naming those that did not make it.
     Swarm {
         command: stencil::mesh::protocol::Request,
         #[arg(long)]
         config: PathBuf,
-        #[arg(long, default_value_t = 3.0)]
-        timeout: f64,
+        /// Seconds to wait (default 120; with --no-wait 3).
+        #[arg(long)]
+        timeout: Option<f64>,
+        /// Return once every daemon has accepted the command.
+        #[arg(long)]
+        no_wait: bool,
     },
 }
 
@@ -150,7 +156,10 @@ fn run(command: Command) -> Result<()> {
         Command::Keygen { out } => keygen(&out),
         Command::Mode { model, config, to, timeout } => mode(&config, model, to, timeout),
         Command::Status { config, once, json } => status(&config, once, json),
-        Command::Swarm { command, config, timeout } => swarm(&config, command, timeout),
+        Command::Swarm { command, config, timeout, no_wait: true } => swarm(&config, command, timeout.unwrap_or(3.0)),
+        Command::Swarm { command, config, timeout, no_wait: false } => {
+            swarm_wait(&config, command, timeout.unwrap_or(120.0))
+        }
     }
 }
 
@@ -283,6 +292,32 @@ fn status(config: &std::path::Path, once: bool, json: bool) -> Result<()> {
             return Ok(());
         }
     }
+}
+
+fn swarm_wait(config: &std::path::Path, req: stencil::mesh::protocol::Request, timeout: f64) -> Result<()> {
+    let (mut g, _) = ground(config)?;
+    let r = g.flight_and_wait(req, std::time::Duration::from_secs_f64(timeout));
+    println!("{}", serde_json::to_string(&r)?);
+    if !r.all_reached() {
+        let failed: Vec<String> = r
+            .drones
+            .iter()
+            .filter(|d| !d.reached)
+            .map(|d| match (&d.phase, d.accepted) {
+                (None, _) => format!("{} silent", d.sysid),
+                (Some(p), true) => format!("{} accepted but {p}", d.sysid),
+                (Some(p), false) => format!("{} refused ({p})", d.sysid),
+            })
+            .collect();
+        anyhow::bail!(
+            "{} of {} drones reached {} within {timeout} s: {}",
+            r.drones.len() - failed.len(),
+            r.drones.len(),
+            r.goal,
+            failed.join(", ")
+        );
+    }
+    Ok(())
 }
 
 fn swarm(config: &std::path::Path, req: stencil::mesh::protocol::Request, timeout: f64) -> Result<()> {

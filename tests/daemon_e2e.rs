@@ -212,9 +212,9 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
 
     // `stencil swarm takeoff` then `stencil swarm land`, one after the other (the old relay
     // storm): takeoff is refused in formation, land is taken, and nothing circulates after.
-    let (ok, out) = rig.cli(&["swarm", "takeoff", "--timeout", "1"]);
+    let (ok, out) = rig.cli(&["swarm", "takeoff", "--no-wait", "--timeout", "1"]);
     assert!(!ok, "takeoff in formation must be refused: {out}");
-    let (ok, out) = rig.cli(&["swarm", "land", "--timeout", "2"]);
+    let (ok, out) = rig.cli(&["swarm", "land", "--no-wait", "--timeout", "2"]);
     assert!(!ok && out.contains("\"accepted\":7"), "the 7 survivors accept land: {out}");
     assert!(out.contains(&format!("\"silent\":[{}]", victim + 1)), "the silent one is named: {out}");
     rig.wait_phase(&rest, "idle", Duration::from_secs(40));

@@ -109,8 +109,11 @@ fn a_lost_autopilot_link_leaves_the_failsafe_to_the_autopilot_and_the_drone_rejo
     let cmd = |c: &str, deadline: Duration| {
         let t0 = Instant::now();
         loop {
-            let o =
-                Command::new(&stencil).args(["swarm", c, "--timeout", "2", "--config"]).arg(&swarm).output().unwrap();
+            let o = Command::new(&stencil)
+                .args(["swarm", c, "--no-wait", "--timeout", "2", "--config"])
+                .arg(&swarm)
+                .output()
+                .unwrap();
             // One daemon of the ring's 8 slots flies here: one acceptance is everyone.
             if String::from_utf8_lossy(&o.stdout).contains("\"accepted\":1,") {
                 return;

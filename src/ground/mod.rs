@@ -13,6 +13,8 @@ use mavlink::dialects::common::{self as cm, MavMessage};
 use mavlink::MavHeader;
 use serde::Serialize;
 
+use crate::mesh::protocol::Phase;
+
 use crate::formation::Model;
 use crate::mesh::mode::newer;
 use crate::mesh::protocol::{
@@ -59,6 +61,46 @@ pub struct ModeResult {
     pub switched: Vec<u8>,
     /// Roster members that did not confirm.
     pub missing: Vec<u8>,
+}
+
+/// One drone's outcome of a waited `stencil swarm` command.
+#[derive(Clone, Debug, Serialize)]
+pub struct DroneOutcome {
+    pub sysid: u8,
+    pub accepted: bool,
+    /// The flight phase its last heartbeat showed (None: never heard).
+    pub phase: Option<String>,
+    /// It reached the command's goal phase.
+    pub reached: bool,
+}
+
+/// What a waited `stencil swarm` command found: every drone's outcome.
+#[derive(Clone, Debug, Serialize)]
+pub struct WaitResult {
+    pub command: String,
+    /// The phase every drone had to reach.
+    pub goal: String,
+    pub seconds: f64,
+    pub drones: Vec<DroneOutcome>,
+    /// Roster members that never answered.
+    pub silent: Vec<u8>,
+}
+
+impl WaitResult {
+    pub fn all_reached(&self) -> bool {
+        self.drones.iter().all(|d| d.reached)
+    }
+}
+
+/// The phase a flight command brings a drone to: armed; at altitude (hovering); in formation;
+/// landed and disarmed (idle).
+pub fn goal_of(req: Request) -> Phase {
+    match req {
+        Request::Arm => Phase::Armed,
+        Request::Takeoff => Phase::Hovering,
+        Request::Start => Phase::Formation,
+        Request::Land => Phase::Idle,
+    }
 }
 
 /// What `stencil swarm` found.
@@ -262,6 +304,59 @@ impl Ground {
         let (accepted, refused) = (by(&|r| *r == ok), by(&|r| *r != ok));
         let silent = self.roster.iter().copied().filter(|id| !self.acks.contains_key(id)).collect();
         FlightResult { command: format!("{req:?}").to_lowercase(), accepted, refused, silent }
+    }
+}
+
+impl Ground {
+    /// Sends a flight command and waits until every roster member has reached its goal phase
+    /// ([`goal_of`]) or `timeout`: members that refuse (an autopilot not ready yet, a phase
+    /// still in progress) are asked again each second with a fresh command id.
+    pub fn flight_and_wait(&mut self, req: Request, timeout: Duration) -> WaitResult {
+        let goal = goal_of(req).name();
+        let t0 = Instant::now();
+        let mut accepted: BTreeMap<u8, bool> = BTreeMap::new();
+        let mut cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: random_u16() }, req).encode();
+        let mut last_new_id = Instant::now();
+        self.acks.clear();
+        loop {
+            let reached = |g: &Self, id: &u8| g.rows.get(id).is_some_and(|r| r.phase.as_deref() == Some(goal));
+            let done = self.roster.iter().all(|id| accepted.get(id) == Some(&true) && reached(self, id));
+            if done || t0.elapsed() > timeout {
+                let drones = self
+                    .roster
+                    .iter()
+                    .map(|&id| DroneOutcome {
+                        sysid: id,
+                        accepted: accepted.get(&id) == Some(&true),
+                        phase: self.rows.get(&id).and_then(|r| r.phase.clone()),
+                        reached: accepted.get(&id) == Some(&true) && reached(self, &id),
+                    })
+                    .collect();
+                let silent = self.roster.iter().copied().filter(|id| !accepted.contains_key(id)).collect();
+                return WaitResult {
+                    command: format!("{req:?}").to_lowercase(),
+                    goal: goal.into(),
+                    seconds: t0.elapsed().as_secs_f64(),
+                    drones,
+                    silent,
+                };
+            }
+            let refused = self.acks.values().any(|r| *r != cm::MavResult::MAV_RESULT_ACCEPTED);
+            if refused && last_new_id.elapsed() >= Duration::from_secs(1) {
+                cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: random_u16() }, req).encode();
+                last_new_id = Instant::now();
+                self.acks.retain(|_, r| *r == cm::MavResult::MAV_RESULT_ACCEPTED);
+            }
+            if self.roster.iter().any(|id| accepted.get(id) != Some(&true)) {
+                self.send(&cmd, None);
+            }
+            self.listen(RESEND_EVERY);
+            for (id, r) in &self.acks {
+                let ok = *r == cm::MavResult::MAV_RESULT_ACCEPTED;
+                let e = accepted.entry(*id).or_insert(ok);
+                *e |= ok;
+            }
+        }
     }
 }
 

@@ -169,7 +169,7 @@ impl Rig {
     pub fn swarm_cmd(&self, cmd: &str, deadline: Duration) {
         let t0 = Instant::now();
         loop {
-            let (ok, out) = self.cli(&["swarm", cmd, "--timeout", "2"]);
+            let (ok, out) = self.cli(&["swarm", cmd, "--no-wait", "--timeout", "2"]);
             if ok {
                 return;
             }

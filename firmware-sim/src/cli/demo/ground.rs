@@ -46,7 +46,10 @@ pub fn swarm_cmd(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration) -> 
 pub fn swarm_cmd_without(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration, gone: &[u8]) -> Result<()> {
     let t0 = Instant::now();
     loop {
-        let o = Command::new(stencil).args(["swarm", cmd, "--timeout", "2", "--config"]).arg(swarm).output()?;
+        let o = Command::new(stencil)
+            .args(["swarm", cmd, "--no-wait", "--timeout", "2", "--config"])
+            .arg(swarm)
+            .output()?;
         let line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
         let silent: Vec<u8> = serde_json::from_value(line["silent"].clone()).unwrap_or_default();
         let refused = line["refused"].as_array().map_or(1, Vec::len);
