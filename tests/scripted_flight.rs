@@ -4,7 +4,6 @@
 //! altitude; in formation; landed and disarmed), print every drone's outcome, and exit 0.
 //! Loopback only; signed mesh.
 
-#[allow(dead_code)]
 mod rig;
 
 use rig::Rig;
