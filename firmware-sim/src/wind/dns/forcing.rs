@@ -5,8 +5,8 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use rustfft::num_complex::Complex64;
 
+use super::ops::Ops;
 use super::params::{DnsParams, ForcingNorm};
-use super::vorticity::Ops;
 
 /// The normaliser of the literal (or exact-energy) forcing and its floor, `None` if that
 /// forcing is off (f₀ = 0, no shell, or the random-phase option).

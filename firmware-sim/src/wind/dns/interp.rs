@@ -11,7 +11,8 @@ use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 
 use super::fft2::{wavenumber, Fft2, Fft2Scratch};
-use super::vorticity::{derive, Deriv, Dns};
+use super::ops::{derive, Deriv};
+use super::vorticity::Dns;
 
 /// Fields (u, v, Γ) sampled on an m×m grid, m = refine·n.
 #[derive(Clone, Debug)]

@@ -4,6 +4,8 @@
 //! - [`params`]: the run's parameters (the seed's 512² run and rescaled presets).
 //! - [`fft2`]: the parallel 2-D real FFT.
 //! - [`vorticity`]: the IF-RK4 pseudo-spectral solver of eq. S19.
+//! - `ops`: the wavenumber tables and spectral derivatives the solver, forcing and
+//!   interpolation share (so none of them imports another).
 //! - [`forcing`]: its shell forcing f_Γ (literal S19 form and options).
 //! - [`interp`]: velocity at off-grid points (spectrally refined grid + bicubic) and the exact
 //!   spectral sum it is checked against.
@@ -15,6 +17,7 @@ pub mod fft2;
 pub mod field;
 pub mod forcing;
 pub mod interp;
+mod ops;
 pub mod params;
 pub mod spectrum;
 pub mod state_file;
