@@ -128,6 +128,8 @@ fn modes_fly_each_distinct_row_once_and_summarise_per_model() {
         // S4 at γ = 1 is Table SI's B2: flown once, reported twice.
         rows: vec![experiments::modes::s4_row(1.0), t[0].clone(), t[9].clone()],
         modes: vec![2, 10, 40],
+        fit_kc_rs: 3.0,
+        bootstrap: 20,
     };
     assert_eq!(cfg.runs(), 2 * 3 * 2);
     let meter = Meter::default();

@@ -98,6 +98,15 @@ pub struct Args {
     pub k_lo: Option<usize>,
     #[arg(long)]
     pub k_hi: Option<usize>,
+    /// modes: smallest k_c R_s of the tail fit compared with −2/3 (3: n ≥ 10 at L/R_s = 20).
+    #[arg(long, default_value_t = 3.0)]
+    pub fit_kc_rs: f64,
+    /// modes: bootstrap resamples of the tail fit's interval.
+    #[arg(long, default_value_t = 1000)]
+    pub bootstrap: usize,
+    /// modes: refit a stored run's summary.json (no flights) with --fit-kc-rs / --bootstrap.
+    #[arg(long)]
+    pub refit: Option<PathBuf>,
 }
 
 fn apply(common: &mut Common, a: &Args) {
@@ -266,8 +275,12 @@ pub fn main(a: Args) -> anyhow::Result<()> {
             Ok(())
         }
         Name::Modes => {
+            if let Some(path) = &a.refit {
+                return refit_modes(path, &out, &a);
+            }
             let mut c = if a.quick { experiments::modes::Config::quick() } else { experiments::modes::Config::paper() };
             apply(&mut c.common, &a);
+            (c.fit_kc_rs, c.bootstrap) = (a.fit_kc_rs, a.bootstrap);
             go(&name, &out, c.runs(), threads, |x| experiments::modes::run(&c, x), experiments::modes::plot)
         }
         Name::Snapshots => {
@@ -278,4 +291,16 @@ pub fn main(a: Args) -> anyhow::Result<()> {
             go(&name, &out, c.runs(), threads, |x| experiments::snapshots::run(&c, x), experiments::snapshots::plot)
         }
     })
+}
+
+/// `experiment modes --refit FILE`: the tail fit of a stored run, written as a new summary.
+fn refit_modes(path: &Path, out: &Path, a: &Args) -> anyhow::Result<()> {
+    #[derive(serde::Deserialize)]
+    struct Stored {
+        result: experiments::modes::Summary,
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let stored: Stored = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let summary = experiments::modes::refit(&stored.result, a.fit_kc_rs, a.bootstrap);
+    go("modes", out, 0, 1, |_| Ok(summary), experiments::modes::plot)
 }

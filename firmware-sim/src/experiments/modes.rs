@@ -7,7 +7,12 @@
 //! Rows with identical parameters (S4's γ = 1 curve is Table SI's Model B row 2) are flown once.
 //!
 //! X_c (the saturation value) is not measurable at finite n; we fit ⟨X⟩(n) = X_c (1 − c n^p)
-//! (least squares in X_c and X_c c for each p on a grid, best p kept) and report p as `exponent`.
+//! (least squares in X_c and X_c c for each p on a grid, best p kept). Eq. S18's n^(−2/3) is a
+//! tail law (the ring must resolve the field's cut-off, k_c R_s ≫ 1), so the fit that is compared
+//! with −2/3 ([`TailFit`]) uses only the n with k_c R_s = 2πn R_s/L ≥ `fit_kc_rs` (default 3:
+//! n ≥ 10 for L/R_s = 20, n ≥ 20 for L/R_s = 40), with a parametric bootstrap interval (each
+//! point redrawn from N(⟨X⟩, s.e.), refitted); `exponent` is the fit over every n (onset
+//! included), kept to show how much the onset pulls it.
 //!
 //! Beside every row the summary carries the same fit applied to two deterministic mode sums of
 //! that row's field (no flight): the total variance Σ E(kₙ)Δkₙ (the V*² of S16/S17, which
@@ -60,6 +65,11 @@ impl Row {
     fn same_flight(&self, o: &Row) -> bool {
         (self.model, self.v0, self.h_x, self.gamma, self.c, self.box_size, self.radius, self.n_bots)
             == (o.model, o.v0, o.h_x, o.gamma, o.c, o.box_size, o.radius, o.n_bots)
+    }
+
+    /// k_c R_s = 2πn R_s/L of the field with n modes.
+    pub fn kc_rs(&self, n: usize) -> f64 {
+        std::f64::consts::TAU * n as f64 * self.radius / self.box_size
     }
 
     /// Nearest-neighbour spacing of the ring, 2R_s sin(π/N).
@@ -128,6 +138,20 @@ pub struct Config {
     pub common: Common,
     pub rows: Vec<Row>,
     pub modes: Vec<usize>,
+    /// Smallest k_c R_s of the tail fit (the n^(−2/3) law's range).
+    #[serde(default = "default_fit_kc_rs")]
+    pub fit_kc_rs: f64,
+    /// Bootstrap resamples of the tail fit.
+    #[serde(default = "default_bootstrap")]
+    pub bootstrap: usize,
+}
+
+fn default_fit_kc_rs() -> f64 {
+    3.0
+}
+
+fn default_bootstrap() -> usize {
+    1000
 }
 
 impl Config {
@@ -135,7 +159,13 @@ impl Config {
     pub fn paper() -> Self {
         let mut rows = vec![s4_row(1.0), s4_row(2.0)];
         rows.extend(table_si());
-        Self { common: Common::paper(50), rows, modes: vec![2, 5, 10, 20, 50, 100, 200, 500] }
+        Self {
+            common: Common::paper(50),
+            rows,
+            modes: vec![2, 5, 10, 20, 50, 100, 200, 500],
+            fit_kc_rs: default_fit_kc_rs(),
+            bootstrap: default_bootstrap(),
+        }
     }
 
     /// S4 at γ = 1, Table SI rows A1 and B1; 4 realisations of 4000 steps.
@@ -228,6 +258,61 @@ pub struct Curve {
     /// Log-log slope of δX against n over the points with δX > 0.
     pub delta_x_slope: f64,
     pub mode_sums: ModeSums,
+    /// The fit over the tail k_c R_s ≥ `fit_kc_rs` (the one compared with −2/3).
+    pub tail: Option<TailFit>,
+}
+
+/// ⟨X⟩(n) = X_c (1 − c n^p) fitted over the tail only, with a bootstrap interval for p.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct TailFit {
+    /// Smallest n in the fit.
+    pub n_min: usize,
+    pub points: usize,
+    pub x_c: f64,
+    pub exponent: f64,
+    /// 2.5 % and 97.5 % bootstrap percentiles of p.
+    pub ci: (f64, f64),
+    pub resamples: usize,
+    /// −2/3 lies inside `ci`.
+    pub consistent_with_two_thirds: bool,
+    /// δX(n) = 1 − ⟨X⟩/X_c with the tail's X_c, every n (the onset's too).
+    pub delta_x: Vec<(usize, f64)>,
+}
+
+impl TailFit {
+    /// The tail fit of (n, ⟨X⟩, s.e.) points for a row, `None` if fewer than 4 tail points.
+    pub fn of(points: &[(usize, f64, f64)], row: &Row, kc_rs: f64, resamples: usize, seed: u64) -> Option<Self> {
+        use rand::SeedableRng;
+        use rand_distr::{Distribution, Normal};
+        let tail: Vec<&(usize, f64, f64)> = points.iter().filter(|p| row.kc_rs(p.0) >= kc_rs - 1e-9).collect();
+        if tail.len() < 4 {
+            return None;
+        }
+        let n: Vec<f64> = tail.iter().map(|p| p.0 as f64).collect();
+        let y: Vec<f64> = tail.iter().map(|p| p.1).collect();
+        let (x_c, _, exponent) = fit_saturation(&n, &y);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xb007);
+        let z = Normal::new(0.0, 1.0).expect("unit normal");
+        let mut ps: Vec<f64> = (0..resamples)
+            .map(|_| {
+                let yb: Vec<f64> = tail.iter().map(|p| p.1 + p.2 * z.sample(&mut rng)).collect();
+                fit_saturation(&n, &yb).2
+            })
+            .collect();
+        ps.sort_by(f64::total_cmp);
+        let q = |f: f64| ps.get(((ps.len() as f64 - 1.0) * f).round() as usize).copied().unwrap_or(f64::NAN);
+        let ci = (q(0.025), q(0.975));
+        Some(Self {
+            n_min: tail[0].0,
+            points: tail.len(),
+            x_c,
+            exponent,
+            ci,
+            resamples,
+            consistent_with_two_thirds: ci.0 <= -2.0 / 3.0 && -2.0 / 3.0 <= ci.1,
+            delta_x: points.iter().map(|p| (p.0, 1.0 - p.1 / x_c)).collect(),
+        })
+    }
 }
 
 /// Per model over its Table SI rows.
@@ -241,6 +326,12 @@ pub struct ModelExponent {
     pub exponent_max: f64,
     /// Mean of the rows' δX log-log slopes.
     pub delta_x_slope: f64,
+    /// Mean, min and max of the rows' tail exponents.
+    #[serde(default)]
+    pub tail_exponent: (f64, f64, f64),
+    /// Labels of the rows whose tail interval contains −2/3.
+    #[serde(default)]
+    pub consistent_rows: Vec<String>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -363,20 +454,44 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
             Ok((u, m, x.mean()))
         })
         .collect::<Result<_, ExperimentError>>()?;
-    let (mut curves, mut table) = (Vec::new(), Vec::new());
-    for (i, row) in cfg.rows.iter().enumerate() {
-        let u = map[i];
-        let points: Vec<(usize, f64, f64)> = cfg
-            .modes
+    let points: Vec<Vec<(usize, f64, f64)>> = (0..cfg.rows.len())
+        .map(|i| {
+            let u = map[i];
+            cfg.modes
+                .iter()
+                .enumerate()
+                .map(|(m, &n)| {
+                    let xs: Vec<f64> = res.iter().filter(|r| r.0 == u && r.1 == m).map(|r| r.2).collect();
+                    let (mean, sd) = mean_std(&xs);
+                    (n, mean, sd / (xs.len().max(2) as f64 - 1.0).sqrt())
+                })
+                .collect()
+        })
+        .collect();
+    Ok(analyse(cfg, points))
+}
+
+/// Refits a finished run's ⟨X⟩(n) points (e.g. a stored summary.json) with `cfg`'s fit range.
+pub fn refit(old: &Summary, fit_kc_rs: f64, bootstrap: usize) -> Summary {
+    let cfg = Config { fit_kc_rs, bootstrap, ..old.config.clone() };
+    let by_label = |r: &Row| {
+        old.curves
             .iter()
-            .enumerate()
-            .map(|(m, &n)| {
-                let xs: Vec<f64> = res.iter().filter(|r| r.0 == u && r.1 == m).map(|r| r.2).collect();
-                let (mean, sd) = mean_std(&xs);
-                (n, mean, sd / (xs.len().max(2) as f64 - 1.0).sqrt())
-            })
-            .collect();
+            .chain(&old.table_si)
+            .find(|c| c.row.label == r.label)
+            .map(|c| c.points.clone())
+            .unwrap_or_default()
+    };
+    let points = cfg.rows.iter().map(by_label).collect();
+    analyse(&cfg, points)
+}
+
+/// The fits of every row from its (n, ⟨X⟩, s.e.) points (`points[i]` belongs to `cfg.rows[i]`).
+fn analyse(cfg: &Config, points: Vec<Vec<(usize, f64, f64)>>) -> Summary {
+    let (mut curves, mut table) = (Vec::new(), Vec::new());
+    for (row, points) in cfg.rows.iter().zip(points) {
         let s = Saturation::of(&points.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>());
+        let tail = TailFit::of(&points, row, cfg.fit_kc_rs, cfg.bootstrap, cfg.common.seed);
         let curve = Curve {
             row: row.clone(),
             points,
@@ -386,6 +501,7 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
             delta_x: s.delta_x,
             delta_x_slope: s.delta_x_slope,
             mode_sums: row_mode_sums(row, &cfg.modes),
+            tail,
         };
         match row.figure {
             Figure::S4 => curves.push(curve),
@@ -401,7 +517,21 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
             }
             let n = rows.len() as f64;
             let ex = rows.iter().map(|c| c.exponent);
+            let tails: Vec<&TailFit> = rows.iter().filter_map(|c| c.tail.as_ref()).collect();
+            let te = tails.iter().map(|t| t.exponent);
+            let tail_exponent = (
+                te.clone().sum::<f64>() / tails.len().max(1) as f64,
+                te.clone().fold(f64::INFINITY, f64::min),
+                te.fold(f64::NEG_INFINITY, f64::max),
+            );
+            let consistent_rows = rows
+                .iter()
+                .filter(|c| c.tail.as_ref().is_some_and(|t| t.consistent_with_two_thirds))
+                .map(|c| c.row.label.clone())
+                .collect();
             Some(ModelExponent {
+                tail_exponent,
+                consistent_rows,
                 model,
                 rows: rows.len(),
                 exponent: ex.clone().sum::<f64>() / n,
@@ -413,34 +543,64 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
         .collect();
     let pool = if table.is_empty() { &curves } else { &table };
     let exponent = pool.iter().map(|c| c.exponent).sum::<f64>() / pool.len().max(1) as f64;
-    Ok(Summary { config: cfg.clone(), curves, table_si: table, models, exponent })
+    Summary { config: cfg.clone(), curves, table_si: table, models, exponent }
 }
 
-fn delta_series(c: &Curve, label: String) -> Series {
-    Series {
-        label,
-        points: c.delta_x.iter().filter(|d| d.1 > 0.0).map(|d| ((d.0 as f64).log10(), d.1.log10())).collect(),
+/// δX of a curve with its tail's X_c over the tail, labelled with p and its interval.
+fn delta_series(c: &Curve, label: &str) -> Option<Series> {
+    let t = c.tail.as_ref()?;
+    Some(Series {
+        label: format!("{label}: p = {:.2} [{:.2}, {:.2}]", t.exponent, t.ci.0, t.ci.1),
+        points: t.delta_x.iter().filter(|d| d.1 > 0.0 && d.0 >= t.n_min).map(|d| (d.0 as f64, d.1)).collect(),
         style: Style::LineAndPoints,
-    }
+    })
 }
 
-/// A n^(−2/3) line through the mean of the curves' first positive δX (log space).
+/// The onset points (k_c R_s below the fit range) of all curves, as one series.
+fn onset_series(curves: &[&Curve], kc_rs: f64) -> Series {
+    let points = curves
+        .iter()
+        .filter_map(|c| c.tail.as_ref())
+        .flat_map(|t| t.delta_x.iter().filter(|d| d.1 > 0.0 && d.0 < t.n_min).map(|d| (d.0 as f64, d.1)))
+        .collect();
+    Series { label: format!("onset, k_c R_s < {kc_rs} (not fitted)"), points, style: Style::Points }
+}
+
+/// A n^(−2/3) line through the mean of the curves' first tail δX.
 fn two_thirds_line(curves: &[&Curve], modes: &[usize]) -> Option<Series> {
     let firsts: Vec<(f64, f64)> = curves
         .iter()
-        .filter_map(|c| c.delta_x.iter().find(|d| d.1 > 0.0).map(|d| ((d.0 as f64).log10(), d.1.log10())))
+        .filter_map(|c| c.tail.as_ref())
+        .filter_map(|t| t.delta_x.iter().find(|d| d.0 >= t.n_min && d.1 > 0.0).map(|d| (d.0 as f64, d.1)))
         .collect();
-    let (x0, y0) = firsts.first().map(|f| (f.0, firsts.iter().map(|f| f.1).sum::<f64>() / firsts.len() as f64))?;
-    let last = (*modes.iter().max()? as f64).log10();
-    Some(Series {
+    let x0 = firsts.iter().map(|f| f.0).fold(f64::INFINITY, f64::min);
+    let y0 = (firsts.iter().map(|f| f.1.ln()).sum::<f64>() / firsts.len().max(1) as f64).exp();
+    let last = *modes.iter().max()? as f64;
+    (!firsts.is_empty()).then(|| Series {
         label: "n^(-2/3)".into(),
-        points: vec![(x0, y0), (last, y0 - 2.0 / 3.0 * (last - x0))],
+        points: vec![(x0, y0), (last, y0 * (last / x0).powf(-2.0 / 3.0))],
         style: Style::Line,
     })
 }
 
+/// δX against n for some curves: tails, onsets, and the n^(−2/3) line, log–log.
+fn delta_chart(title: String, curves: &[&Curve], cfg: &Config, label: impl Fn(&Curve) -> String) -> Chart {
+    let mut series: Vec<Series> = curves.iter().filter_map(|c| delta_series(c, &label(c))).collect();
+    series.push(onset_series(curves, cfg.fit_kc_rs));
+    series.extend(two_thirds_line(curves, &cfg.modes));
+    Chart {
+        title,
+        x_label: "number of modes n (k_c = 2 pi n / L)".into(),
+        y_label: "delta X = 1 - <X>/X_c (dimensionless)".into(),
+        series,
+        log_x: true,
+        log_y: true,
+    }
+}
+
 pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
-    let modes = &summary.config.modes;
+    let cfg = &summary.config;
+    let kc = cfg.fit_kc_rs;
     let mut files = Vec::new();
     if !summary.curves.is_empty() {
         let x_series = summary
@@ -448,59 +608,87 @@ pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentErr
             .iter()
             .map(|c| Series {
                 label: format!("gamma = {}", c.row.gamma),
-                points: c.points.iter().map(|p| ((p.0 as f64).log10(), p.1)).collect(),
+                points: c.points.iter().map(|p| (p.0 as f64, p.1)).collect(),
                 style: Style::LineAndPoints,
             })
             .collect();
         let stem_x = out.join("modes_x");
-        plot::chart(
-            &stem_x,
-            &Chart {
-                title: "Fig. S4, Model B: <X> vs number of modes n".into(),
-                x_label: "log10 n".into(),
-                y_label: "<X>".into(),
-                series: x_series,
-            },
-        )?;
+        let chart = Chart {
+            title: "Fig. S4, Model B: <X> vs number of modes n".into(),
+            x_label: "number of modes n".into(),
+            y_label: "<X> (dimensionless)".into(),
+            series: x_series,
+            log_x: true,
+            ..Default::default()
+        };
+        plot::chart(&stem_x, &chart)?;
         let refs: Vec<&Curve> = summary.curves.iter().collect();
-        let mut d_series: Vec<Series> = summary
-            .curves
-            .iter()
-            .map(|c| delta_series(c, format!("gamma = {} (p = {:.2})", c.row.gamma, c.exponent)))
-            .collect();
-        d_series.extend(two_thirds_line(&refs, modes));
+        let title = format!("Fig. S4 curves: delta X, tail fit k_c R_s >= {kc}");
         let stem_d = out.join("modes_delta_x");
-        plot::chart(
-            &stem_d,
-            &Chart {
-                title: "Fig. S4 curves: delta X = 1 - <X>/X_c".into(),
-                x_label: "log10 n".into(),
-                y_label: "log10 delta X".into(),
-                series: d_series,
-            },
-        )?;
+        plot::chart(&stem_d, &delta_chart(title, &refs, cfg, |c| format!("gamma = {}", c.row.gamma)))?;
         files.extend([stem_x.with_extension("png"), stem_d.with_extension("png")]);
     }
     for m in &summary.models {
         let rows: Vec<&Curve> = summary.table_si.iter().filter(|c| c.row.model == m.model).collect();
-        let mut series: Vec<Series> =
-            rows.iter().map(|c| delta_series(c, format!("{} (p = {:.2})", c.row.label, c.exponent))).collect();
-        series.extend(two_thirds_line(&rows, modes));
         let (tag, name) = match m.model {
             Model::Floppy => ("a", "Model A"),
             Model::Rigid => ("b", "Model B"),
         };
+        let title = format!("Fig. S5{tag}, {name}: delta X, tail k_c R_s >= {kc} (mean p = {:.2})", m.tail_exponent.0);
         let stem = out.join(format!("modes_s5_{tag}"));
-        plot::chart(
-            &stem,
-            &Chart {
-                title: format!("Fig. S5{tag}, {name}: delta X vs n, Table SI rows (mean p = {:.3})", m.exponent),
-                x_label: "log10 n".into(),
-                y_label: "log10 delta X".into(),
-                series,
-            },
-        )?;
+        plot::chart(&stem, &delta_chart(title, &rows, cfg, |c| c.row.label.clone()))?;
         files.push(stem.with_extension("png"));
     }
     Ok(files)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// ⟨X⟩ = X_c (1 − c n^p) on the paper's n, with a different law over the onset n < 10.
+    fn law(x_c: f64, c: f64, p: f64, se: f64) -> Vec<(usize, f64, f64)> {
+        Config::paper()
+            .modes
+            .iter()
+            .map(|&n| (n, x_c * (1.0 - c * (n as f64).powf(p)) * if n < 10 { 0.3 } else { 1.0 }, se))
+            .collect()
+    }
+
+    #[test]
+    fn the_tail_fit_ignores_the_onset_and_its_interval_covers_the_law() {
+        let row = s4_row(1.0);
+        let pts = law(1e-3, 0.9, -2.0 / 3.0, 2e-6);
+        let t = TailFit::of(&pts, &row, 3.0, 400, 1).unwrap();
+        assert_eq!((t.n_min, t.points), (10, 5 + 1));
+        assert!((t.exponent + 2.0 / 3.0).abs() < 0.01, "p = {}", t.exponent);
+        assert!(t.consistent_with_two_thirds, "ci {:?}", t.ci);
+        // The all-n fit is pulled away by the onset, as in the issue.
+        let all = Saturation::of(&pts.iter().map(|p| (p.0, p.1)).collect::<Vec<_>>());
+        assert!((all.exponent + 2.0 / 3.0).abs() > 0.1, "all-n p = {}", all.exponent);
+    }
+
+    #[test]
+    fn a_law_far_from_two_thirds_is_reported_inconsistent() {
+        let t = TailFit::of(&law(1e-3, 0.9, -0.25, 1e-6), &s4_row(1.0), 3.0, 200, 1).unwrap();
+        assert!(!t.consistent_with_two_thirds && t.ci.1 < -0.2 && t.ci.0 > -0.3, "ci {:?}", t.ci);
+    }
+
+    #[test]
+    fn the_fit_range_follows_k_c_r_s() {
+        let t = table_si();
+        // B5: L/R_s = 40 needs n ≥ 20; A8: L = 40, R_s = 2 is L/R_s = 20, n ≥ 10.
+        assert_eq!(TailFit::of(&law(1.0, 0.5, -0.6, 1e-4), &t[12], 3.0, 10, 1).unwrap().n_min, 20);
+        assert_eq!(TailFit::of(&law(1.0, 0.5, -0.6, 1e-4), &t[7], 3.0, 10, 1).unwrap().n_min, 10);
+    }
+
+    proptest! {
+        #[test]
+        fn exact_tail_data_give_back_their_exponent(p in -1.5f64..-0.2, c in 0.1f64..0.95, x_c in 1e-6f64..1.0) {
+            let t = TailFit::of(&law(x_c, c, p, 0.0), &s4_row(1.0), 3.0, 5, 3).unwrap();
+            prop_assert!((t.exponent - p).abs() <= 0.0051, "fitted {} for {}", t.exponent, p);
+            prop_assert!((t.x_c / x_c - 1.0).abs() < 0.02);
+        }
+    }
 }

@@ -27,17 +27,53 @@ pub struct Series {
     pub style: Style,
 }
 
-/// An x–y chart. Axes are linear; pass log-transformed data and say so in the labels.
-#[derive(Clone, Debug)]
+/// An x–y chart. With `log_x` / `log_y` the data are given in linear units, drawn on a log10
+/// axis (non-positive values dropped) and the ticks are labelled with the linear values.
+/// Labels should carry units or "(dimensionless)".
+#[derive(Clone, Debug, Default)]
 pub struct Chart {
     pub title: String,
     pub x_label: String,
     pub y_label: String,
     pub series: Vec<Series>,
+    pub log_x: bool,
+    pub log_y: bool,
 }
 
+impl Chart {
+    /// The series as drawn: log10 of the flagged coordinates, non-finite points dropped.
+    fn drawn(&self) -> Vec<Series> {
+        let t = |v: f64, log: bool| if log { v.log10() } else { v };
+        self.series
+            .iter()
+            .map(|s| Series {
+                points: s
+                    .points
+                    .iter()
+                    .map(|&(x, y)| (t(x, self.log_x), t(y, self.log_y)))
+                    .filter(|p| p.0.is_finite() && p.1.is_finite())
+                    .collect(),
+                ..s.clone()
+            })
+            .collect()
+    }
+}
+
+/// Tick label of a coordinate: the value itself, or 10^v on a log axis.
+fn tick(v: f64, log: bool) -> String {
+    let x = if log { 10f64.powf(v) } else { v };
+    let a = x.abs();
+    if a != 0.0 && !(1e-3..1e4).contains(&a) {
+        format!("{x:.1e}")
+    } else {
+        format!("{}", (x * 1e4).round() / 1e4)
+    }
+}
+
+/// Distinct series colours (tab10 then the darker/lighter tab20 partners), so up to 16
+/// series never share one.
 fn colour(i: usize) -> RGBColor {
-    const C: [RGBColor; 8] = [
+    const C: [RGBColor; 16] = [
         RGBColor(31, 119, 180),
         RGBColor(214, 39, 40),
         RGBColor(44, 160, 44),
@@ -45,7 +81,15 @@ fn colour(i: usize) -> RGBColor {
         RGBColor(255, 127, 14),
         RGBColor(140, 86, 75),
         RGBColor(23, 190, 207),
+        RGBColor(0, 0, 0),
+        RGBColor(188, 189, 34),
+        RGBColor(227, 119, 194),
         RGBColor(127, 127, 127),
+        RGBColor(174, 199, 232),
+        RGBColor(255, 152, 150),
+        RGBColor(152, 223, 138),
+        RGBColor(197, 176, 213),
+        RGBColor(255, 187, 120),
     ];
     C[i % C.len()]
 }
@@ -68,8 +112,9 @@ where
     DB::ErrorType: 'static,
 {
     root.fill(&WHITE)?;
-    let (x0, x1) = range(c.series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
-    let (y0, y1) = range(c.series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
+    let series = c.drawn();
+    let (x0, x1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
+    let (y0, y1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
     let mut b = ChartBuilder::on(&root);
     b.margin(15);
     if text {
@@ -77,11 +122,18 @@ where
     }
     let mut chart = b.build_cartesian_2d(x0..x1, y0..y1)?;
     if text {
-        chart.configure_mesh().x_desc(&c.x_label).y_desc(&c.y_label).draw()?;
+        let (lx, ly) = (c.log_x, c.log_y);
+        chart
+            .configure_mesh()
+            .x_desc(&c.x_label)
+            .y_desc(&c.y_label)
+            .x_label_formatter(&|v| tick(*v, lx))
+            .y_label_formatter(&|v| tick(*v, ly))
+            .draw()?;
     } else {
         chart.configure_mesh().disable_x_mesh().disable_y_mesh().draw()?;
     }
-    for (i, s) in c.series.iter().enumerate() {
+    for (i, s) in series.iter().enumerate() {
         let col = colour(i);
         if matches!(s.style, Style::Line | Style::LineAndPoints) {
             let a = chart.draw_series(LineSeries::new(s.points.iter().copied(), col.stroke_width(2)))?;
@@ -96,7 +148,7 @@ where
             }
         }
     }
-    if text && c.series.len() > 1 {
+    if text && !series.is_empty() {
         chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
     }
     root.present()?;
