@@ -1,5 +1,12 @@
 //! Fig. S6: the power of the non-affine forces, Fᵢ·vᵢ, averaged over realisations at each time
 //! and histogrammed over bots and the steady half of the run; the swarm's kinetic energy (inset).
+//!
+//! The seed says only "each power term at any given time is averaged over 200 ensembles and then
+//! the histogram is obtained of this time series". Three readings of "power term" are reported
+//! ([`Norm`]): per bot (Fᵢ·vᵢ, histogrammed over bots and time, the figure), the swarm total
+//! Σᵢ Fᵢ·vᵢ and the swarm mean (1/N) Σᵢ Fᵢ·vᵢ (histogrammed over time). The std of an ensemble
+//! mean falls as 1/√(realisations), so each is also given at several realisation counts
+//! (the first `count` realisations), to compare with the seed at its own count.
 
 use std::path::{Path, PathBuf};
 
@@ -9,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use super::plot::{self, Chart, Series, Style};
 use super::{fly, mean_std, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, SwarmSpec};
 use crate::plant::PlantParams;
+use crate::wind::synthetic::PhaseMode;
 use crate::wind::SyntheticParams;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -29,6 +37,9 @@ pub struct Config {
     pub box_size: f64,
     pub bins: usize,
     pub cases: Vec<Case>,
+    /// Realisation counts at which the stds are also reported (capped at `ensembles`).
+    #[serde(default)]
+    pub counts: Vec<usize>,
 }
 
 impl Config {
@@ -50,11 +61,26 @@ impl Config {
                 seed_mean_std: (-0.0013, 0.14),
             },
         ];
-        Self { common: Common::paper(200), n_bots: 32, radius: 1.0, box_size: 20.0, bins: 60, cases }
+        let counts = vec![10, 20, 50, 100, 200];
+        Self { common: Common::paper(200), n_bots: 32, radius: 1.0, box_size: 20.0, bins: 60, cases, counts }
     }
 
     pub fn quick() -> Self {
-        Self { common: Common { ensembles: 8, steps: 4000, ..Common::paper(8) }, ..Self::paper() }
+        // A stationary protocol: the literal field's kinetic energy is still falling at t = 20
+        // (−65 % from the 3rd to the 4th quarter), the accumulated phase's is steady. t = 20
+        // (histogram over t ∈ [10, 20]); 32 realisations show the 1/√count fall.
+        let common = Common { ensembles: 32, steps: 20_000, phase: PhaseMode::Accumulated, ..Common::paper(32) };
+        Self { common, counts: vec![4, 8, 16, 32], ..Self::paper() }
+    }
+
+    /// The counts in increasing order, capped at `ensembles`, always ending at `ensembles`.
+    fn count_steps(&self) -> Vec<usize> {
+        let e = self.common.ensembles;
+        let mut c: Vec<usize> = self.counts.iter().copied().filter(|&c| c > 0 && c < e).collect();
+        c.sort_unstable();
+        c.dedup();
+        c.push(e);
+        c
     }
 
     pub fn runs(&self) -> u64 {
@@ -76,6 +102,34 @@ pub struct CaseResult {
     /// quarters (a steady state has ≈ 0).
     pub ke_steady: f64,
     pub ke_drift: f64,
+    /// (mean, std) of the three normalisations at each realisation count.
+    #[serde(default)]
+    pub by_count: Vec<CountStats>,
+}
+
+/// Which "power term" is averaged over realisations before the histogram (see the module doc).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Norm {
+    /// Per bot Fᵢ·vᵢ, over bots and the second half (the histogram's).
+    pub per_bot: (f64, f64),
+    /// Σᵢ Fᵢ·vᵢ over the second half.
+    pub swarm_total: (f64, f64),
+    /// (1/N) Σᵢ Fᵢ·vᵢ over the second half.
+    pub swarm_mean: (f64, f64),
+}
+
+/// The normalisations' (mean, std) when only the first `count` realisations are averaged.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct CountStats {
+    pub count: usize,
+    pub stats: Norm,
+}
+
+/// (mean, std) of the three normalisations of an ensemble-mean power array (steps × bots).
+pub fn norms(mean_power: &[f64], n_bots: usize) -> Norm {
+    let totals: Vec<f64> = mean_power.chunks(n_bots).map(|r| r.iter().sum()).collect();
+    let means: Vec<f64> = totals.iter().map(|t| t / n_bots as f64).collect();
+    Norm { per_bot: mean_std(mean_power), swarm_total: mean_std(&totals), swarm_mean: mean_std(&means) }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -84,9 +138,53 @@ pub struct Summary {
     pub cases: Vec<CaseResult>,
 }
 
+/// Sums over realisations of Fᵢ·vᵢ (steps × bots) and of the kinetic energy (steps).
 struct Acc {
     power: Vec<f64>,
     ke: Vec<f64>,
+}
+
+impl Acc {
+    fn zero(n: usize, steps: usize) -> Self {
+        Self { power: vec![0.0; n * steps], ke: vec![0.0; steps] }
+    }
+
+    fn add(&mut self, b: &Acc) {
+        self.power.iter_mut().zip(&b.power).for_each(|(x, y)| *x += y);
+        self.ke.iter_mut().zip(&b.ke).for_each(|(x, y)| *x += y);
+    }
+}
+
+/// Flies the realisations `rs` in parallel and sums their power and kinetic energy.
+fn fly_group(
+    flight: Flight<'_>,
+    rs: std::ops::Range<u64>,
+    n: usize,
+    ctx: &Context<'_>,
+) -> Result<Acc, ExperimentError> {
+    let steps = flight.steps;
+    rs.into_par_iter()
+        .try_fold(
+            || Acc::zero(n, steps),
+            |mut acc, r| {
+                fly(flight, r, ctx.meter, |s, p, _| {
+                    let row = &mut acc.power[(s - 1) * n..s * n];
+                    for (a, pw) in row.iter_mut().zip(p.power()) {
+                        *a += pw;
+                    }
+                    acc.ke[s - 1] += p.kinetic_energy();
+                })?;
+                (ctx.progress)(1);
+                Ok::<_, ExperimentError>(acc)
+            },
+        )
+        .try_reduce(
+            || Acc::zero(n, steps),
+            |mut a, b| {
+                a.add(&b);
+                Ok(a)
+            },
+        )
 }
 
 pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
@@ -105,37 +203,19 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
         let factory = synthetic_factory(&wind);
         let swarm = SwarmSpec { n_bots: n, radius: cfg.radius, controller: case.controller };
         let plant = PlantParams { dt: c.dt, gamma: case.gamma, ..Default::default() };
-        let acc = (0..c.ensembles as u64)
-            .into_par_iter()
-            .try_fold(
-                || Acc { power: vec![0.0; n * c.steps], ke: vec![0.0; c.steps] },
-                |mut acc, r| {
-                    fly(
-                        Flight { swarm: &swarm, plant: &plant, wind: &factory, steps: c.steps, modes: c.n_modes },
-                        r,
-                        ctx.meter,
-                        |s, p, _| {
-                            let row = &mut acc.power[(s - 1) * n..s * n];
-                            for (a, pw) in row.iter_mut().zip(p.power()) {
-                                *a += pw;
-                            }
-                            acc.ke[s - 1] += p.kinetic_energy();
-                        },
-                    )?;
-                    (ctx.progress)(1);
-                    Ok::<_, ExperimentError>(acc)
-                },
-            )
-            .try_reduce(
-                || Acc { power: vec![0.0; n * c.steps], ke: vec![0.0; c.steps] },
-                |mut a, b| {
-                    a.power.iter_mut().zip(&b.power).for_each(|(x, y)| *x += y);
-                    a.ke.iter_mut().zip(&b.ke).for_each(|(x, y)| *x += y);
-                    Ok(a)
-                },
-            )?;
-        let e = c.ensembles as f64;
+        let mut acc = Acc { power: vec![0.0; n * c.steps], ke: vec![0.0; c.steps] };
         let half = c.steps / 2;
+        let mut by_count = Vec::new();
+        let mut done = 0;
+        for count in cfg.count_steps() {
+            let flight = Flight { swarm: &swarm, plant: &plant, wind: &factory, steps: c.steps, modes: c.n_modes };
+            let part = fly_group(flight, done as u64..count as u64, n, ctx)?;
+            acc.add(&part);
+            done = count;
+            let mean: Vec<f64> = acc.power[half * n..].iter().map(|v| v / count as f64).collect();
+            by_count.push(CountStats { count, stats: norms(&mean, n) });
+        }
+        let e = c.ensembles as f64;
         let values: Vec<f64> = acc.power[half * n..].iter().map(|v| v / e).collect();
         let (mean, std) = mean_std(&values);
         let ke: Vec<f64> = acc.ke.iter().map(|v| v / e).collect();
@@ -150,6 +230,7 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
             kinetic_energy: ke.iter().enumerate().step_by(every).map(|(i, k)| ((i + 1) as f64 * c.dt, *k)).collect(),
             ke_steady: q(half, c.steps),
             ke_drift: (q4 - q3) / q3.abs().max(1e-300),
+            by_count,
         });
     }
     Ok(Summary { config: cfg.clone(), cases: out })
@@ -172,32 +253,72 @@ pub fn histogram(v: &[f64], bins: usize) -> Vec<(f64, f64)> {
 pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
     let mut files = Vec::new();
     for r in &summary.cases {
-        let stem = out.join(format!("power_{}", r.case.name.to_lowercase()));
+        let tag = r.case.name.to_lowercase();
+        let label = r.case.controller.label();
+        let stem = out.join(format!("power_{tag}"));
+        let title = format!("Fig. S6, {label}: histogram (mean {:.3e}, std {:.3e})", r.mean, r.std);
+        let series = vec![Series {
+            label: "per bot, second half".into(),
+            points: r.histogram.clone(),
+            style: Style::LineAndPoints,
+        }];
+        let x_label =
+            format!("F_i . v_i averaged over {} realisations (dimensionless)", summary.config.common.ensembles);
         plot::chart(
             &stem,
             &Chart {
-                title: format!("{}: F.v histogram (mean {:.3e}, std {:.3e})", r.case.controller.label(), r.mean, r.std),
-                x_label: "ensemble-averaged F_i . v_i".into(),
-                y_label: "density".into(),
-                series: vec![Series {
-                    label: "histogram".into(),
-                    points: r.histogram.clone(),
-                    style: Style::LineAndPoints,
-                }],
+                title,
+                x_label,
+                y_label: "probability density (dimensionless)".into(),
+                series,
+                ..Default::default()
             },
         )?;
         files.push(stem.with_extension("png"));
-        let stem = out.join(format!("power_{}_kinetic", r.case.name.to_lowercase()));
-        plot::chart(
-            &stem,
-            &Chart {
-                title: format!("{}: total kinetic energy", r.case.controller.label()),
-                x_label: "t".into(),
-                y_label: "sum 1/2 m v^2".into(),
-                series: vec![Series { label: "KE".into(), points: r.kinetic_energy.clone(), style: Style::Line }],
-            },
-        )?;
+        let stem = out.join(format!("power_{tag}_kinetic"));
+        let series =
+            vec![Series { label: "ensemble mean".into(), points: r.kinetic_energy.clone(), style: Style::Line }];
+        let title = format!("Fig. S6 inset, {label}: kinetic energy");
+        let (x_label, y_label) = ("t (dimensionless)".into(), "sum_i m v_i^2 / 2 (dimensionless)".into());
+        plot::chart(&stem, &Chart { title, x_label, y_label, series, log_y: true, ..Default::default() })?;
         files.push(stem.with_extension("png"));
+        if r.by_count.len() > 1 {
+            let stem = out.join(format!("power_{tag}_std"));
+            plot::chart(&stem, &std_chart(r))?;
+            files.push(stem.with_extension("png"));
+        }
     }
     Ok(files)
+}
+
+/// The std of each normalisation against the realisation count, with the seed's std at 200.
+fn std_chart(r: &CaseResult) -> Chart {
+    let pick = |f: fn(&Norm) -> (f64, f64)| -> Vec<(f64, f64)> {
+        r.by_count.iter().map(|c| (c.count as f64, f(&c.stats).1)).collect()
+    };
+    let first = r.by_count[0];
+    let sqrt_line = r
+        .by_count
+        .iter()
+        .map(|c| (c.count as f64, first.stats.per_bot.1 * (first.count as f64 / c.count as f64).sqrt()))
+        .collect();
+    let series = vec![
+        Series { label: "per bot".into(), points: pick(|n| n.per_bot), style: Style::LineAndPoints },
+        Series { label: "swarm total".into(), points: pick(|n| n.swarm_total), style: Style::LineAndPoints },
+        Series { label: "swarm mean".into(), points: pick(|n| n.swarm_mean), style: Style::LineAndPoints },
+        Series { label: "1/sqrt(count), through per bot".into(), points: sqrt_line, style: Style::Line },
+        Series {
+            label: "seed (200 realisations)".into(),
+            points: vec![(200.0, r.case.seed_mean_std.1)],
+            style: Style::Points,
+        },
+    ];
+    Chart {
+        title: format!("Fig. S6, {}: std of the ensemble-mean power", r.case.controller.label()),
+        x_label: "realisations averaged".into(),
+        y_label: "std of F.v (dimensionless)".into(),
+        series,
+        log_x: true,
+        log_y: true,
+    }
 }
