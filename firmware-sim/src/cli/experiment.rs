@@ -104,7 +104,8 @@ pub struct Args {
     /// modes: bootstrap resamples of the tail fit's interval.
     #[arg(long, default_value_t = 1000)]
     pub bootstrap: usize,
-    /// modes: refit a stored run's summary.json (no flights) with --fit-kc-rs / --bootstrap.
+    /// modes: refit a stored run's summary.json (no flights) with --fit-kc-rs / --bootstrap;
+    /// structure: recompute its amplitude readout S_F/(γ² S_U) from the stored profiles.
     #[arg(long)]
     pub refit: Option<PathBuf>,
 }
@@ -228,6 +229,9 @@ pub fn main(a: Args) -> anyhow::Result<()> {
             go(&name, &out, c.runs(), threads, |x| experiments::harmonic::run(&c, x), experiments::harmonic::plot)
         }
         Name::Structure => {
+            if let Some(path) = &a.refit {
+                return reanalyse_structure(path, &out);
+            }
             let mut c =
                 if a.quick { experiments::structure::Config::quick() } else { experiments::structure::Config::paper() };
             if a.wind == Wind::Dns {
@@ -303,4 +307,16 @@ fn refit_modes(path: &Path, out: &Path, a: &Args) -> anyhow::Result<()> {
     let stored: Stored = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
     let summary = experiments::modes::refit(&stored.result, a.fit_kc_rs, a.bootstrap);
     go("modes", out, 0, 1, |_| Ok(summary), experiments::modes::plot)
+}
+
+/// `experiment structure --refit FILE`: the amplitude readout of a stored run.
+fn reanalyse_structure(path: &Path, out: &Path) -> anyhow::Result<()> {
+    #[derive(serde::Deserialize)]
+    struct Stored {
+        result: experiments::structure::Summary,
+    }
+    let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
+    let stored: Stored = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+    let summary = experiments::structure::reanalyse(&stored.result);
+    go("structure", out, 0, 1, |_| Ok(summary), experiments::structure::plot)
 }

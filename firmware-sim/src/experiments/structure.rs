@@ -56,8 +56,9 @@ impl Config {
 
     pub fn quick() -> Self {
         Self {
-            common: Common { ensembles: 2, steps: 3000, ..Common::paper(2) },
-            abs_h_x: vec![1.0, 5.0, 20.0, 100.0],
+            // t = 20 (sampled over t ∈ [10, 20]): 3000 steps sat in the start-up transient.
+            common: Common { ensembles: 4, steps: 20_000, ..Common::paper(4) },
+            abs_h_x: vec![1.0, 5.0, 20.0, 100.0, 500.0],
             gammas: vec![1.0],
             ..Self::paper()
         }
@@ -101,6 +102,43 @@ pub struct Cell {
     /// ℰ and slope over the bins holding a reference chord only ([`Config::chord_bins`]).
     pub error_chords: f64,
     pub slope_chords: f64,
+    /// The amplitude readout S_F/(γ² S_U), averaged over the chord bins ([`amplitude_ratio`]).
+    #[serde(default)]
+    pub amplitude: f64,
+}
+
+/// How S_F/(γ² S_U) scales with |h_X| at one γ: log–log slope over the grid and the
+/// coefficient κ of S_F/(γ² S_U) = κ |h_X|/γ (geometric mean over the cells).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Amplitude {
+    pub gamma: f64,
+    pub slope_vs_abs_hx: f64,
+    pub kappa: f64,
+}
+
+/// S_F(r)/(γ² S_U(r)) averaged over the bins both profiles share (the force–flow amplitude
+/// ratio; for a ring that cancelled the flow's non-affine part exactly, F = −γU_na, it is 1).
+pub fn amplitude_ratio(forces: &Profile, eulerian: &Profile, gamma: f64) -> f64 {
+    let r: Vec<f64> = forces
+        .iter()
+        .filter_map(|(rf, sf)| eulerian.iter().find(|(re, _)| (re - rf).abs() < 1e-9 * rf.abs()).map(|e| sf / e.1))
+        .filter(|v| v.is_finite())
+        .collect();
+    r.iter().sum::<f64>() / r.len().max(1) as f64 / (gamma * gamma)
+}
+
+/// The per-γ scaling of the amplitude ratio with |h_X|.
+fn amplitudes(cells: &[Cell], gammas: &[f64]) -> Vec<Amplitude> {
+    gammas
+        .iter()
+        .map(|&gamma| {
+            let c: Vec<&Cell> = cells.iter().filter(|c| c.gamma == gamma && c.amplitude > 0.0).collect();
+            let (x, y): (Vec<f64>, Vec<f64>) = c.iter().map(|c| (c.abs_h_x.ln(), c.amplitude.ln())).unzip();
+            let ln_k = c.iter().map(|c| (c.amplitude * gamma / c.abs_h_x).ln()).sum::<f64>() / c.len().max(1) as f64;
+            let slope = if x.len() >= 2 { fit_line(&x, &y).slope } else { f64::NAN };
+            Amplitude { gamma, slope_vs_abs_hx: slope, kappa: ln_k.exp() }
+        })
+        .collect()
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -127,6 +165,9 @@ pub struct Summary {
     pub chordless_bins: Vec<f64>,
     pub slope_eulerian_chords: f64,
     pub error_eulerian_chords: f64,
+    /// Per γ: how S_F/(γ² S_U) scales with |h_X|.
+    #[serde(default)]
+    pub amplitudes: Vec<Amplitude>,
     pub cells: Vec<Cell>,
     pub best: Vec<Best>,
     /// Slope of S_F at the overall best (γ, |h_X|).
@@ -281,6 +322,7 @@ pub fn run_with(
                 slope: loglog_slope(&forces),
                 error_chords: two_thirds_error(&kept),
                 slope_chords: loglog_slope(&kept),
+                amplitude: amplitude_ratio(&kept, &eulerian_chords, gamma),
                 forces,
             });
         }
@@ -312,12 +354,47 @@ pub fn run_with(
         chordless_bins: (0..b).filter(|&i| !chords[i]).map(|i| (edges[i] * edges[i + 1]).sqrt()).collect(),
         slope_eulerian_chords: loglog_slope(&eulerian_chords),
         error_eulerian_chords: two_thirds_error(&eulerian_chords),
+        amplitudes: amplitudes(&cells, &cfg.gammas),
         eulerian,
         slope_forces: overall.as_ref().map_or(f64::NAN, |b| b.slope_forces),
         best_abs_hx: overall.as_ref().map_or(f64::NAN, |b| b.best_abs_hx),
         cells,
         best,
     })
+}
+
+/// Recomputes the amplitude readout of a stored run from its profiles (no flights).
+pub fn reanalyse(old: &Summary) -> Summary {
+    let chords = old.config.chord_bins();
+    let edges = old.config.edges();
+    let eul = select(&old.eulerian, &edges, &chords);
+    let mut s = old.clone();
+    for c in &mut s.cells {
+        c.amplitude = amplitude_ratio(&select(&c.forces, &edges, &chords), &eul, c.gamma);
+    }
+    s.amplitudes = amplitudes(&s.cells, &s.config.gammas);
+    s
+}
+
+/// The amplitude readout S_F/(γ² S_U) against |h_X|, one series per γ, log–log.
+fn amplitude_chart(summary: &Summary) -> Chart {
+    let series = summary
+        .amplitudes
+        .iter()
+        .map(|a| Series {
+            label: format!("gamma = {}: slope {:.2}, kappa {:.3}", a.gamma, a.slope_vs_abs_hx, a.kappa),
+            points: summary.cells.iter().filter(|c| c.gamma == a.gamma).map(|c| (c.abs_h_x, c.amplitude)).collect(),
+            style: Style::LineAndPoints,
+        })
+        .collect();
+    Chart {
+        title: format!("{} flow: force / flow amplitude S_F/(gamma^2 S_U), chord bins", summary.wind),
+        x_label: "|h_X| (dimensionless)".into(),
+        y_label: "S_F / (gamma^2 S_U) (dimensionless)".into(),
+        series,
+        log_x: true,
+        log_y: true,
+    }
 }
 
 pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
@@ -353,6 +430,8 @@ pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentErr
         });
     }
     series.push(Series { label: "Eulerian S(r), shifted".into(), points: e, style: Style::Line });
+    // Built in log10 space; drawn on log axes labelled in r and S.
+    series.iter_mut().for_each(|s| s.points.iter_mut().for_each(|p| *p = (10f64.powf(p.0), 10f64.powf(p.1))));
     let stem = out.join("structure");
     plot::chart(
         &stem,
@@ -361,9 +440,11 @@ pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentErr
                 "Model B: S_F(r) vs Eulerian (slopes {:.3} / {:.3})",
                 summary.slope_forces, summary.slope_eulerian
             ),
-            x_label: "log10 r".into(),
-            y_label: "log10 S(r)".into(),
+            x_label: "pair distance r (dimensionless: R_s = 2 in Fig. 4a, pi/5 of a 2 pi box in Fig. 4b)".into(),
+            y_label: "S(r) (dimensionless)".into(),
             series,
+            log_x: true,
+            log_y: true,
         },
     )?;
     let err: Vec<Series> = summary
@@ -372,14 +453,59 @@ pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentErr
         .iter()
         .map(|&g| Series {
             label: format!("gamma = {g}"),
-            points: summary.cells.iter().filter(|c| c.gamma == g).map(|c| (c.abs_h_x.log10(), c.error)).collect(),
+            points: summary.cells.iter().filter(|c| c.gamma == g).map(|c| (c.abs_h_x, c.error)).collect(),
             style: Style::LineAndPoints,
         })
         .collect();
     let stem_e = out.join("structure_error");
     plot::chart(
         &stem_e,
-        &Chart { title: "error E vs |h_X|".into(), x_label: "log10 |h_X|".into(), y_label: "E".into(), series: err },
+        &Chart {
+            title: "Fig. 4 inset: shape error E vs |h_X|".into(),
+            x_label: "|h_X| (dimensionless)".into(),
+            y_label: "E (dimensionless)".into(),
+            series: err,
+            log_x: true,
+            log_y: true,
+        },
     )?;
-    Ok(vec![stem.with_extension("png"), stem_e.with_extension("png")])
+    let stem_a = out.join("structure_amplitude");
+    plot::chart(&stem_a, &amplitude_chart(summary))?;
+    Ok(vec![stem.with_extension("png"), stem_e.with_extension("png"), stem_a.with_extension("png")])
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::experiments::Meter;
+
+    #[test]
+    fn the_amplitude_ratio_averages_shared_bins_over_gamma_squared() {
+        let f = vec![(0.1, 8.0), (0.2, 12.0), (0.4, 1.0)];
+        let e = vec![(0.1, 1.0), (0.2, 2.0)];
+        assert!((amplitude_ratio(&f, &e, 2.0) - (8.0 + 6.0) / 2.0 / 4.0).abs() < 1e-12);
+    }
+
+    /// A weakly held ring (relaxation time γ/|h_X| longer than the flow's at the ring) feels
+    /// forces S_F ≈ κ γ |h_X| S_U: the ratio grows ∝ |h_X| and depends on |h_X|/γ only.
+    #[test]
+    fn weak_control_forces_read_the_flow_amplitude_as_abs_hx_over_gamma() {
+        let cfg = Config {
+            common: Common { ensembles: 2, steps: 20_000, n_modes: 200, ..Common::paper(2) },
+            n_bots: 32,
+            radius: 1.0,
+            box_size: 20.0,
+            gammas: vec![1.0, 2.0],
+            abs_h_x: vec![1.0, 2.0, 4.0],
+            bins: 8,
+            ..Config::paper()
+        };
+        let s = run(&cfg, &Context::silent(&Meter::default())).unwrap();
+        let a = |g: f64, h: f64| s.cells.iter().find(|c| c.gamma == g && c.abs_h_x == h).unwrap().amplitude;
+        let r = a(1.0, 4.0) / a(1.0, 1.0);
+        assert!((2.8..5.5).contains(&r), "×4 in |h_X| gives ×{r}");
+        let same = a(2.0, 2.0) / a(1.0, 1.0);
+        assert!((0.75..1.33).contains(&same), "|h_X|/γ = 1 at γ = 1 and 2: ratio {same}");
+        assert!(s.amplitudes.iter().all(|x| (0.7..1.3).contains(&x.slope_vs_abs_hx)), "{:?}", s.amplitudes);
+    }
 }
