@@ -80,9 +80,12 @@ impl Config {
         Self { common: Common::paper(50), n_bots: 32, radius: 1.0, box_size: 20.0, grid: grid(false) }
     }
 
-    /// A few minutes' worth or less: 4 points per model, 4 realisations, 4000 steps.
+    /// About a minute on 2 cores: 4 points per model, 20 realisations of 20 000 steps (t = 20,
+    /// averaged over t ∈ [10, 20]; 4000 steps sat in the literal field's start-up, t ∈ [2, 4],
+    /// where ⟨X⟩ is not yet linear in V₀²γ/|h_X|).
     pub fn quick() -> Self {
-        Self { common: Common { ensembles: 4, steps: 4000, ..Common::paper(4) }, grid: grid(true), ..Self::paper() }
+        let common = Common { ensembles: 20, steps: 20_000, ..Common::paper(20) };
+        Self { common, grid: grid(true), ..Self::paper() }
     }
 
     pub fn runs(&self) -> u64 {
@@ -195,12 +198,13 @@ pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentErr
         let line = vec![(lo, m.fit.slope * lo + m.fit.intercept), (hi, m.fit.slope * hi + m.fit.intercept)];
         let chart = Chart {
             title: format!("{} : <X> vs V0^2 gamma/|h_X| (slope {:.3e}, r2 {:.3})", m.model, m.fit.slope, m.fit.r2),
-            x_label: "V0^2 gamma / |h_X|".into(),
-            y_label: "<X>".into(),
+            x_label: "V0^2 gamma / |h_X| (dimensionless)".into(),
+            y_label: "<X>, second-half mean (dimensionless)".into(),
             series: vec![
                 Series { label: "simulation".into(), points: pts, style: Style::Points },
                 Series { label: "linear fit".into(), points: line, style: Style::Line },
             ],
+            ..Default::default()
         };
         let stem = out.join(name);
         plot::chart(&stem, &chart)?;
