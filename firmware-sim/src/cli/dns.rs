@@ -25,6 +25,17 @@ pub enum Command {
     StepRate(StepRateArgs),
     /// Accuracy of the off-grid interpolation against the exact Fourier sum, on a saved state.
     InterpCheck(InterpCheckArgs),
+    /// How close a saved state is to a steady Euler flow (⟨|U·∇Γ|⟩/⟨|U||∇Γ|⟩) and where its
+    /// energy is dissipated (JSON on stdout).
+    EulerCheck(EulerCheckArgs),
+}
+
+/// Arguments of `stencil-sim dns euler-check`.
+#[derive(Debug, clap::Args)]
+pub struct EulerCheckArgs {
+    /// A saved state (`stencil-sim dns spinup --out FILE`).
+    #[arg(long)]
+    pub state: PathBuf,
 }
 
 /// Arguments of `stencil-sim dns step-rate`.
@@ -96,6 +107,13 @@ pub fn main(args: Args) -> anyhow::Result<()> {
     match args.command {
         Command::Spinup(a) => spinup(a),
         Command::InterpCheck(a) => interp_check(a),
+        Command::EulerCheck(a) => {
+            let dns = state_file::load(&a.state, None).with_context(|| format!("loading {}", a.state.display()))?;
+            let c = crate::wind::dns::diagnostics::euler_check(&dns);
+            let out = serde_json::json!({"state": a.state, "time": dns.time(), "energy": dns.energy(), "check": c});
+            println!("{}", serde_json::to_string_pretty(&out)?);
+            Ok(())
+        }
         Command::StepRate(a) => step_rate(a),
     }
 }

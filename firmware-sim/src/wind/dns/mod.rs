@@ -13,6 +13,7 @@
 //! - [`state_file`]: save/load of a spun-up state with a checked header.
 //! - [`field`]: [`DnsWind`], the solver behind the `WindField` trait with SI scaling.
 
+pub mod diagnostics;
 pub mod fft2;
 pub mod field;
 pub mod forcing;

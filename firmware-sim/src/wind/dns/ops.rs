@@ -72,6 +72,10 @@ impl Ops {
 pub(crate) enum Deriv {
     U,
     V,
+    /// ∂_x Γ.
+    GradX,
+    /// ∂_y Γ.
+    GradY,
 }
 
 /// out = the spectral field `which` of Γ̂ (on the rows kx ≤ kmax).
@@ -92,6 +96,9 @@ pub(crate) fn derive_row(ops: &Ops, omega: &[Complex64], kx: usize, o: &mut [Com
         let ik = match which {
             Deriv::U => ops.ky[q] * ik2[q],
             Deriv::V => -kxf * ik2[q],
+            // Inside the dealiased set only (where 1/k² is set, or k = 0 where Γ̂ = 0).
+            Deriv::GradX => kxf * ik2[q].signum(),
+            Deriv::GradY => ops.ky[q] * ik2[q].signum(),
         };
         // multiply by i·ik
         o[q] = Complex64::new(-g[q].im * ik, g[q].re * ik);
