@@ -15,6 +15,10 @@ pub struct EulerCheck {
     pub alignment: f64,
     /// rms(U·∇Γ) / rms(|U| |∇Γ|).
     pub alignment_rms: f64,
+    /// `alignment` of the forcing shell's part of the flow alone (U and Γ from the shell's Γ̂).
+    pub shell_alignment: f64,
+    /// Fraction of the energy on the forcing shell.
+    pub shell_energy_fraction: f64,
     /// Energy dissipation rates −dE/dt of the hypo- and hyper-viscous terms (Σ_k L(k)|Γ̂_k|²/k²
     /// over the full plane for each part of L), and of both on the forcing shell.
     pub dissipation_hypo: f64,
@@ -26,13 +30,38 @@ pub struct EulerCheck {
 
 /// The advection and dissipation diagnostics of the current state.
 pub fn euler_check(dns: &Dns) -> EulerCheck {
+    let (ops, om) = (dns.ops(), dns.omega());
+    let (whole, whole_rms) = alignment(dns, om);
+    let mut shell = vec![Complex64::default(); om.len()];
+    for &(i, _, _) in &ops.shell {
+        shell[i] = om[i];
+        if i < ops.n {
+            shell[ops.n - i] = om[ops.n - i];
+        }
+    }
+    let e_shell: f64 = ops.shell.iter().map(|&(i, w, k2)| 0.5 * w * om[i].norm_sqr() / k2).sum();
+    let (hypo, hyper, on_shell) = dissipation(dns);
+    EulerCheck {
+        alignment: whole,
+        alignment_rms: whole_rms,
+        shell_alignment: alignment(dns, &shell).0,
+        shell_energy_fraction: e_shell / dns.energy(),
+        dissipation_hypo: hypo,
+        dissipation_hyper: hyper,
+        dissipation_on_shell: on_shell,
+        injection: dns.params().eps_inj(),
+    }
+}
+
+/// (⟨|U·∇Γ|⟩/⟨|U||∇Γ|⟩, rms(U·∇Γ)/rms(|U||∇Γ|)) of the flow with vorticity spectrum `om`.
+fn alignment(dns: &Dns, om: &[Complex64]) -> (f64, f64) {
     let n = dns.params().n;
     let fields: Vec<Vec<f64>> = [Deriv::U, Deriv::V, Deriv::GradX, Deriv::GradY]
         .into_iter()
         .map(|d| {
             let mut spec = vec![Complex64::default(); dns.fft().spec_len()];
             let (mut work, mut out) = (spec.clone(), vec![0.0; n * n]);
-            derive(dns.ops(), dns.omega(), &mut spec, d);
+            derive(dns.ops(), om, &mut spec, d);
             let mut scratch = Default::default();
             dns.fft().inverse(&spec, &mut out, dns.ops().kmax, &mut work, &mut scratch);
             out
@@ -47,15 +76,7 @@ pub fn euler_check(dns: &Dns) -> EulerCheck {
             (adv.abs(), mag, adv * adv, mag * mag)
         })
         .reduce(|| (0.0, 0.0, 0.0, 0.0), |x, y| (x.0 + y.0, x.1 + y.1, x.2 + y.2, x.3 + y.3));
-    let (hypo, hyper, shell) = dissipation(dns);
-    EulerCheck {
-        alignment: a / b,
-        alignment_rms: (a2 / b2).sqrt(),
-        dissipation_hypo: hypo,
-        dissipation_hyper: hyper,
-        dissipation_on_shell: shell,
-        injection: dns.params().eps_inj(),
-    }
+    (a / b, (a2 / b2).sqrt())
 }
 
 /// dE/dt of each damping term, E = ½ Σ|Γ̂|²/k²: (hypo, hyper, both on the forcing shell).
