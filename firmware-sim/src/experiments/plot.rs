@@ -189,14 +189,28 @@ where
     let areas = root.split_evenly((rows, cols));
     for (area, p) in areas.into_iter().zip(panels) {
         let (x0, x1, y0, y1) = p.extent;
+        let scale = p.vorticity.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-12);
         let mut b = ChartBuilder::on(&area);
         b.margin(8);
         if text {
-            b.caption(&p.title, ("sans-serif", 16));
+            // The colour key in the caption: the map is blue (−scale) – white – red (+scale).
+            b.caption(format!("{} | vorticity -{scale:.0} (blue) .. +{scale:.0} (red)", p.title), ("sans-serif", 12));
+            b.x_label_area_size(28).y_label_area_size(36);
         }
         let mut chart = b.build_cartesian_2d(x0..x1, y0..y1)?;
+        if text {
+            chart
+                .configure_mesh()
+                .disable_mesh()
+                .x_labels(4)
+                .y_labels(4)
+                .x_desc("x (R_s)")
+                .y_desc("y (R_s)")
+                .x_label_formatter(&|v| format!("{v:.1}"))
+                .y_label_formatter(&|v| format!("{v:.1}"))
+                .draw()?;
+        }
         let ny = p.vorticity.len() / p.nx.max(1);
-        let scale = p.vorticity.iter().fold(0.0f64, |m, v| m.max(v.abs())).max(1e-12);
         let (dx, dy) = ((x1 - x0) / p.nx as f64, (y1 - y0) / ny.max(1) as f64);
         chart.draw_series((0..ny).flat_map(|j| {
             (0..p.nx).map(move |i| {
@@ -229,7 +243,8 @@ pub fn chart(stem: &Path, c: &Chart) -> Result<(), ExperimentError> {
 pub fn snapshots(stem: &Path, panels: &[Panel]) -> Result<(), ExperimentError> {
     let cols = panels.len().clamp(1, 3) as u32;
     let rows = panels.len().div_ceil(3).max(1) as u32;
-    write(stem, (360 * cols, 380 * rows), |svg, png, text| match (svg, png) {
+    // Square plot areas (equal aspect: the ring's shape matters) after caption and labels.
+    write(stem, (380 * cols, 420 * rows), |svg, png, text| match (svg, png) {
         (Some(a), _) => draw_panels(a, panels, text),
         (_, Some(b)) => draw_panels(b, panels, text),
         _ => Ok(()),

@@ -100,7 +100,7 @@ impl Config {
             plant: PlantParams { dt: common.dt, ..Default::default() },
             steps: common.steps,
             half_width: 3.0,
-            grid: 90,
+            grid: 64,
         };
         let panels =
             vec![make(ControllerSpec::Floppy { h_x: -1000.0 }, 0.5), make(ControllerSpec::Rigid { h_x: -1.0 }, 1.0)];
