@@ -130,6 +130,7 @@ fn diverging(s: f64) -> (u8, u8, u8) {
     }
 }
 
+/// Writes the spectrum figure as SVG at `path` and as PNG beside it.
 #[allow(clippy::too_many_arguments)]
 fn plot_spectrum(
     e: &[f64],
@@ -141,13 +142,28 @@ fn plot_spectrum(
     k_inj: f64,
     path: &Path,
 ) -> anyhow::Result<()> {
+    let args = (e, k_lo, k_hi, slope, fit_at, kc, k_inj);
+    draw_spectrum(SVGBackend::new(path, (720, 540)).into_drawing_area(), args, path)?;
+    let png = path.with_extension("png");
+    draw_spectrum(BitMapBackend::new(&png, (720, 540)).into_drawing_area(), args, &png)
+}
+
+type SpectrumArgs<'a> = (&'a [f64], usize, usize, f64, &'a dyn Fn(f64) -> f64, f64, f64);
+
+fn draw_spectrum<DB: DrawingBackend>(
+    root: DrawingArea<DB, plotters::coord::Shift>,
+    (e, k_lo, k_hi, slope, fit_at, kc, k_inj): SpectrumArgs<'_>,
+    path: &Path,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
     let pts: Vec<(f64, f64)> =
         e.iter().enumerate().skip(1).filter(|(_, v)| **v > 0.0).map(|(k, v)| (k as f64, *v)).collect();
     anyhow::ensure!(!pts.is_empty(), "empty spectrum");
     let emax = pts.iter().map(|p| p.1).fold(f64::MIN, f64::max);
     let emin = (emax * 1e-10).max(pts.iter().map(|p| p.1).fold(f64::MAX, f64::min));
     let kmax = pts.last().map(|p| p.0).unwrap_or(2.0);
-    let root = SVGBackend::new(path, (720, 540)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| anyhow::anyhow!("{e}"))?;
     let mut chart = ChartBuilder::on(&root)
         .caption(format!("E(k), fitted slope {slope:.3} on k ∈ [{k_lo}, {k_hi}]"), ("sans-serif", 20))
@@ -156,7 +172,12 @@ fn plot_spectrum(
         .y_label_area_size(70)
         .build_cartesian_2d((1.0..kmax).log_scale(), (emin..emax * 3.0).log_scale())
         .map_err(|e| anyhow::anyhow!("{e}"))?;
-    chart.configure_mesh().x_desc("k").y_desc("E(k)").draw().map_err(|e| anyhow::anyhow!("{e}"))?;
+    chart
+        .configure_mesh()
+        .x_desc("wavenumber k (2 pi-periodic box, dimensionless)")
+        .y_desc("E(k) (dimensionless)")
+        .draw()
+        .map_err(|e| anyhow::anyhow!("{e}"))?;
     chart
         .draw_series(LineSeries::new(pts.iter().copied(), BLACK.stroke_width(2)))
         .map_err(|e| anyhow::anyhow!("{e}"))?

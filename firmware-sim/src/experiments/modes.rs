@@ -168,11 +168,12 @@ impl Config {
         }
     }
 
-    /// S4 at γ = 1, Table SI rows A1 and B1; 4 realisations of 4000 steps.
+    /// S4 at γ = 1, Table SI rows A1 and B1; 10 realisations of 40 000 steps (t = 40, averaged
+    /// over t ∈ [20, 40]; 4000 steps did not reach the steady state).
     pub fn quick() -> Self {
         let t = table_si();
         Self {
-            common: Common { ensembles: 4, steps: 4000, ..Common::paper(4) },
+            common: Common { ensembles: 10, steps: 40_000, ..Common::paper(10) },
             rows: vec![s4_row(1.0), t[0].clone(), t[8].clone()],
             ..Self::paper()
         }
