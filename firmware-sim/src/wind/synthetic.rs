@@ -354,8 +354,36 @@ mod avx2 {
         p
     }
 
+    /// Two points per pass: their two Horner chains are independent, so the FMA units are
+    /// not left waiting on one chain's latency (each point's operations, hence its bits, are
+    /// those of the one-point loop).
     #[target_feature(enable = "avx,avx2,fma")]
     pub(super) fn velocity(m: &Modes, points: &[Point<2>], out: &mut [Point<2>]) {
+        let pairs = points.len() / 2;
+        for (p, o) in points.chunks_exact(2).zip(out.chunks_exact_mut(2)) {
+            let (xa, ya) = (_mm256_set1_pd(p[0].x), _mm256_set1_pd(p[0].y));
+            let (xb, yb) = (_mm256_set1_pd(p[1].x), _mm256_set1_pd(p[1].y));
+            let (mut uxa, mut uya) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            let (mut uxb, mut uyb) = (_mm256_setzero_pd(), _mm256_setzero_pd());
+            for g in 0..m.kx.len() {
+                let (kx, ky, ph) = (load(m.kx[g]), load(m.ky[g]), load(m.phase[g]));
+                let ca = cos4(_mm256_fmadd_pd(kx, xa, _mm256_fmadd_pd(ky, ya, ph)));
+                let cb = cos4(_mm256_fmadd_pd(kx, xb, _mm256_fmadd_pd(ky, yb, ph)));
+                let (wx, wy) = (load(m.wx[g]), load(m.wy[g]));
+                uxa = _mm256_fmadd_pd(wx, ca, uxa);
+                uya = _mm256_fmadd_pd(wy, ca, uya);
+                uxb = _mm256_fmadd_pd(wx, cb, uxb);
+                uyb = _mm256_fmadd_pd(wy, cb, uyb);
+            }
+            o[0] = Point::<2>::new(reduce_add(uxa), reduce_add(uya));
+            o[1] = Point::<2>::new(reduce_add(uxb), reduce_add(uyb));
+        }
+        velocity_one(m, &points[2 * pairs..], &mut out[2 * pairs..]);
+    }
+
+    /// One point per pass (the odd point left over by [`velocity`]).
+    #[target_feature(enable = "avx,avx2,fma")]
+    fn velocity_one(m: &Modes, points: &[Point<2>], out: &mut [Point<2>]) {
         for (p, o) in points.iter().zip(out.iter_mut()) {
             let (x, y) = (_mm256_set1_pd(p.x), _mm256_set1_pd(p.y));
             let (mut ux, mut uy) = (_mm256_setzero_pd(), _mm256_setzero_pd());
@@ -678,6 +706,22 @@ mod tests {
         let w0: [f64; 4] = f.omega0[0].into();
         let expected = (f.lambda() * w0[0] * f.time()).rem_euclid(TAU);
         assert!((t_phase[0] - expected).abs() < 1e-9);
+    }
+
+    /// The dispatched kernel (two points per pass on AVX2) gives, for an odd batch, the same
+    /// bits as evaluating each point alone (the one-point pass).
+    #[test]
+    fn a_batch_equals_its_points_one_by_one() {
+        let params = SyntheticParams { n_modes: 61, ..Default::default() };
+        let mut f = Synthetic::new(&params, 5).unwrap();
+        f.advance(0.37);
+        let pts: Vec<Point<2>> =
+            (0..33).map(|i| Point::<2>::new(0.31 * i as f64 - 4.0, 1.7 - 0.13 * i as f64)).collect();
+        let mut batch = vec![Point::<2>::zeros(); pts.len()];
+        f.velocity(&pts, &mut batch);
+        for (p, b) in pts.iter().zip(&batch) {
+            assert_eq!(f.velocity_at(p), *b, "{} at {p}", simd_path());
+        }
     }
 
     /// `cos4` by the path this CPU runs (same targets as `velocity_dispatch`).
