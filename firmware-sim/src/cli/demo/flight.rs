@@ -11,6 +11,7 @@ use stencil::config::GeoPoint;
 
 use super::ground::{fly, new_key, swarm_cmd, swarm_cmd_without, wait_phase};
 use super::processes::{binaries, cpu_of, proc_report, reserve_ports, Children, ProcReport};
+use super::relay::{Impairment, Relay, RelayCounters};
 use super::swarm_file::{swarm_file, write, MeshPlan, Signing};
 use super::{judge, Args, Law, MeshKind};
 use crate::sim::config::SimConfig;
@@ -31,6 +32,8 @@ pub struct Flown {
     /// Slots whose daemons were killed (`--kill-daemons`), and when (simulator time).
     pub killed: Vec<usize>,
     pub t_kill: Option<f64>,
+    /// The mesh relay's counters (`--mesh-loss`, `--mesh-delay`).
+    pub relay: Option<RelayCounters>,
 }
 
 impl MeshPlan {
@@ -99,10 +102,12 @@ fn start_simulator(sim: &Path, out: &Path, n: usize, children: &mut Children) ->
     Ok(ports)
 }
 
-/// Starts daemon `i` on its vehicle's port.
+/// Starts daemon `i` on its vehicle's port, with the swarm file `config`.
+#[allow(clippy::too_many_arguments)]
 fn start_daemon(
     stencil: &Path,
     out: &Path,
+    config: &Path,
     i: usize,
     fcu_port: u16,
     mesh: &MeshPlan,
@@ -115,7 +120,7 @@ fn start_daemon(
         .arg("--stats")
         .arg(out.join(format!("stats-{i}.json")))
         .arg("--config")
-        .arg(out.join("swarm.toml"))
+        .arg(config)
         .env("RUST_LOG", "info")
         .stderr(std::fs::File::create(out.join(format!("daemon-{i}.log")))?);
     children.spawn(cmd, "stencil daemon")?;
@@ -164,9 +169,29 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     }
     let origin = GeoPoint { lat: home.lat, lon: home.lon, alt: home.alt };
     write(&swarm_file(a, law, &mesh, signing.as_ref(), origin, grid_centre(n, a.spacing)), &swarm_path)?;
+    // With loss or delay, the daemons send to the relay (their own swarm file) while the
+    // ground tools still reach each daemon's own address (swarm.toml).
+    let impairment = Impairment::from_flags(a.mesh_loss, a.mesh_delay, a.mesh_seed)?;
+    let relay = impairment.map(|imp| Relay::start(mesh.binds.clone(), imp)).transpose()?;
+    let daemon_swarm = match &relay {
+        Some(r) => {
+            let via = MeshPlan { binds: mesh.binds.clone(), send_to: vec![r.addr()], shared: false };
+            let path = out.join("swarm-daemons.toml");
+            write(&swarm_file(a, law, &via, signing.as_ref(), origin, grid_centre(n, a.spacing)), &path)?;
+            println!(
+                "mesh relay on {}: each daemon → daemon copy lost with p = {}, delayed U[0, {}] s (seed {})",
+                r.addr(),
+                a.mesh_loss,
+                a.mesh_delay,
+                a.mesh_seed
+            );
+            path
+        }
+        None => swarm_path.clone(),
+    };
     let budget = 6.0 * a.duration + 300.0;
     for (i, p) in ports.iter().enumerate() {
-        start_daemon(&stencil, out, i, *p, &mesh, budget, &mut children)?;
+        start_daemon(&stencil, out, &daemon_swarm, i, *p, &mesh, budget, &mut children)?;
     }
     println!("started {n} daemons; arming (waits for the autopilots' readiness)");
     swarm_cmd(&stencil, &swarm_path, "arm", Duration::from_secs(30))?;
@@ -208,10 +233,25 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     let landed = wait_phase(&stencil, &swarm_path, "idle", n - killed.len(), Duration::from_secs(60)).is_ok();
     std::thread::sleep(Duration::from_millis(1500));
     drop(children);
+    let relay = relay.map(Relay::finish);
     let samples = judge::samples(&std::fs::read_to_string(&truth)?, n);
     let stats = (0..n)
         .filter_map(|i| std::fs::read_to_string(out.join(format!("stats-{i}.json"))).ok())
         .filter_map(|t| serde_json::from_str(&t).ok())
         .collect();
-    Ok(Flown { t_floppy, t_switch, t_end, samples, stats, mode_line, unix_switch, landed, procs, cfg, killed, t_kill })
+    Ok(Flown {
+        t_floppy,
+        t_switch,
+        t_end,
+        samples,
+        stats,
+        mode_line,
+        unix_switch,
+        landed,
+        procs,
+        cfg,
+        killed,
+        t_kill,
+        relay,
+    })
 }

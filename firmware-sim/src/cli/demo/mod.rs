@@ -9,6 +9,7 @@ mod ground;
 mod judge;
 mod plots;
 mod processes;
+mod relay;
 mod report;
 mod swarm_file;
 mod wind;
@@ -86,6 +87,16 @@ pub struct Args {
     /// vehicles hover where they were; the survivors re-slot and keep clear of them.
     #[arg(long, default_value_t = 0)]
     pub kill_daemons: usize,
+    /// Drop each daemon → daemon mesh datagram with this probability (0 … 1), independently
+    /// per copy, in a relay between the daemons (`--mesh fanout`; ground tools are not relayed).
+    #[arg(long, default_value_t = 0.0)]
+    pub mesh_loss: f64,
+    /// Delay each relayed copy by a uniform random time in [0, S] s (copies may be reordered).
+    #[arg(long, default_value_t = 0.0)]
+    pub mesh_delay: f64,
+    /// Seed of the relay's loss and delay draws (the same seed, the same fates).
+    #[arg(long, default_value_t = 1)]
+    pub mesh_seed: u64,
 }
 
 /// `--mesh`.
@@ -141,6 +152,10 @@ pub fn main(a: Args) -> Result<()> {
     }
     if a.kill_daemons > 0 && a.vehicles - a.kill_daemons.min(a.vehicles) < 5 {
         bail!("--kill-daemons {} leaves fewer than 5 of {} vehicles: a ring needs 5", a.kill_daemons, a.vehicles);
+    }
+    let impairment = relay::Impairment::from_flags(a.mesh_loss, a.mesh_delay, a.mesh_seed)?;
+    if impairment.is_some() && a.mesh != MeshKind::Fanout {
+        bail!("--mesh-loss and --mesh-delay relay a fan-out mesh: use them with --mesh fanout");
     }
     processes::end_children_on_signals()?;
     if !(a.spacing.is_finite() && a.spacing >= 0.0) {
@@ -234,6 +249,14 @@ pub fn main(a: Args) -> Result<()> {
         "sense_to_setpoint": latency_of(&f.stats),
         "processes": f.procs,
         "landed": f.landed,
+        "mesh_faults": {
+            "loss": a.mesh_loss,
+            "delay_s": a.mesh_delay,
+            "seed": a.mesh_seed,
+            "relay": f.relay,
+            "mesh_signature_refused": sum("mesh_signature_refused"),
+            "mesh_rejected_reports": sum("mesh_rejected_reports"),
+        },
     });
     std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary)?)?;
     pictures(&out, &f, (sf, sr))?;
@@ -270,6 +293,21 @@ pub fn main(a: Args) -> Result<()> {
         sum("stale_neighbour_events"),
         f.landed
     );
+    if let Some(r) = &f.relay {
+        let copies = (r.forwarded + r.dropped).max(1);
+        println!(
+            "mesh relay (loss {}, delay U[0, {}] s, seed {}): {} datagrams in, {} copies forwarded, {} dropped ({:.1} %); daemons refused {} frames by signing (reordered), {} reports",
+            a.mesh_loss,
+            a.mesh_delay,
+            a.mesh_seed,
+            r.received,
+            r.forwarded,
+            r.dropped,
+            100.0 * r.dropped as f64 / copies as f64,
+            sum("mesh_signature_refused"),
+            sum("mesh_rejected_reports")
+        );
+    }
     let l = &summary["sense_to_setpoint"];
     println!(
         "sense-to-setpoint: p50 {:.0} µs (median daemon), p99 {:.0} µs (worst daemon); CPU per daemon {:.2} % mean, {:.2} % max; RSS {:.1} MiB max; simulator real-time factor {:.4}",
