@@ -154,13 +154,16 @@ impl Drop for Relay {
     }
 }
 
+/// A delayed copy: (due, sequence, receiver, bytes); the heap pops the earliest, ties in
+/// arrival order.
+type Delayed = Reverse<(Instant, u64, usize, Arc<[u8]>)>;
+
 /// The relay's loop: receive, draw each copy's fate, send what is due.
 fn run(sock: UdpSocket, daemons: Vec<SocketAddr>, imp: Impairment, s: &Shared) {
     let n = daemons.len();
     let slot_of: HashMap<SocketAddr, usize> = daemons.iter().enumerate().map(|(i, a)| (*a, i)).collect();
     let mut dice = Dice::new(n, imp);
-    // (due, sequence, receiver, bytes): earliest first, ties in arrival order.
-    let mut queue: BinaryHeap<Reverse<(Instant, u64, usize, Arc<[u8]>)>> = BinaryHeap::new();
+    let mut queue: BinaryHeap<Delayed> = BinaryHeap::new();
     let mut seq = 0u64;
     let mut buf = vec![0u8; 65_536];
     let add = |a: &AtomicU64, k: u64| a.fetch_add(k, Ordering::Relaxed);

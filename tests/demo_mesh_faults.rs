@@ -1,0 +1,95 @@
+//! The localhost demo through a lossy, delaying mesh relay (`stencil-sim demo --mesh-loss 0.3
+//! --mesh-delay 0.2`: each daemon → daemon copy lost with p = 0.3, the others delayed U[0, 200]
+//! ms) against the same swarm in the same wind without the relay. Judged from each demo's
+//! summary.json (simulator ground truth): no tangle, and the floppy and settled-rigid X at most
+//! twice the loss-free flight's.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+fn demo(sim: &Path, dir: &Path, extra: &[&str]) -> serde_json::Value {
+    let _ = std::fs::remove_dir_all(dir);
+    let log = dir.with_extension("log");
+    let mut child = Command::new(sim)
+        .args(["demo", "--vehicles", "8", "--duration", "10", "--wind-seed", "7", "--out"])
+        .arg(dir)
+        .args(extra)
+        .stdout(std::fs::File::create(&log).unwrap())
+        .stderr(std::process::Stdio::inherit())
+        .spawn()
+        .unwrap();
+    // Bounded: the demo has deadlines on every wait; this is the outer one.
+    let deadline = Instant::now() + Duration::from_secs(240);
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            panic!("the demo {extra:?} did not finish in 240 s (log {})", log.display());
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    let text = std::fs::read_to_string(dir.join("summary.json"))
+        .unwrap_or_else(|e| panic!("the demo {extra:?} wrote no summary.json ({e}); log {}", log.display()));
+    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    assert!(status.success(), "demo {extra:?}: verdict FAIL: {s}");
+    assert_eq!(s["tangles"], 0, "demo {extra:?}");
+    assert_eq!(s["landed"], true, "demo {extra:?}");
+    s
+}
+
+fn x(s: &serde_json::Value, phase: &str) -> f64 {
+    s["phases"][phase]["x_mean"].as_f64().unwrap_or_else(|| panic!("no {phase} X in {s}"))
+}
+
+#[test]
+fn thirty_percent_loss_and_200_ms_delay_keep_the_ring_within_twice_the_loss_free_x() {
+    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
+    let sim = stencil.with_file_name("stencil-sim");
+    assert!(sim.exists(), "{} is missing: run `cargo test --workspace --release`", sim.display());
+    let base = std::env::temp_dir().join(format!("stencil-demo-faults-{}", std::process::id()));
+    let t0 = Instant::now();
+    let free = demo(&sim, &base.with_extension("free"), &[]);
+    assert!(free["mesh_faults"]["relay"].is_null(), "no relay without loss or delay: {}", free["mesh_faults"]);
+    let lossy =
+        demo(&sim, &base.with_extension("lossy"), &["--mesh-loss", "0.3", "--mesh-delay", "0.2", "--mesh-seed", "11"]);
+
+    let m = &lossy["mesh_faults"];
+    assert_eq!(
+        (m["loss"].as_f64(), m["delay_s"].as_f64(), m["seed"].as_u64()),
+        (Some(0.3), Some(0.2), Some(11)),
+        "{m}"
+    );
+    let r = &m["relay"];
+    let (fwd, drop, recv) =
+        (r["forwarded"].as_u64().unwrap(), r["dropped"].as_u64().unwrap(), r["received"].as_u64().unwrap());
+    assert_eq!(r["foreign"], 0, "only the daemons send to the relay: {r}");
+    // 8 daemons at 20 Hz for well over a minute: thousands of datagrams, 7 copies each.
+    assert!(recv > 5_000, "{r}");
+    let copies = fwd + drop + r["pending"].as_u64().unwrap();
+    assert_eq!(copies, 7 * recv, "a copy to every other daemon: {r}");
+    let lost = drop as f64 / (fwd + drop) as f64;
+    assert!((lost - 0.3).abs() < 0.02, "dropped fraction {lost}: {r}");
+
+    let ratios = [
+        ("floppy", x(&lossy, "floppy") / x(&free, "floppy")),
+        ("rigid_settled", x(&lossy, "rigid_settled") / x(&free, "rigid_settled")),
+    ];
+    eprintln!(
+        "X at 30 % loss + U[0, 200] ms over loss-free: {ratios:?} (floppy {} vs {}, settled rigid {} vs {} m²); both flights {:.0} s",
+        x(&lossy, "floppy"),
+        x(&free, "floppy"),
+        x(&lossy, "rigid_settled"),
+        x(&free, "rigid_settled"),
+        t0.elapsed().as_secs_f64()
+    );
+    eprintln!("mesh_faults: {m}");
+    for (phase, q) in ratios {
+        assert!(q <= 2.0, "{phase} X at 30 % loss is {q:.2}× the loss-free flight's");
+    }
+    for d in ["free", "lossy"] {
+        let _ = std::fs::remove_dir_all(base.with_extension(d));
+    }
+}
