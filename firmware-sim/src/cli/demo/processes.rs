@@ -23,7 +23,7 @@ pub fn end_children_on_signals() -> Result<()> {
         if let Some(sig) = signals.forever().next() {
             let groups = GROUPS.lock().map(|g| g.clone()).unwrap_or_default();
             for g in &groups {
-                end_group(*g);
+                end_group(*g, || reap(*g));
             }
             eprintln!("stencil-sim demo: signal {sig}; ended {} process group(s)", groups.len());
             std::process::exit(128 + sig);
@@ -32,14 +32,28 @@ pub fn end_children_on_signals() -> Result<()> {
     Ok(())
 }
 
-/// SIGTERM to the group, then SIGKILL to what is left after 2 s.
-fn end_group(pgid: i32) {
+/// Collects the exit status of every child of this process in group `pgid` that has ended
+/// (only where nothing will touch their `Child` handles again: the signal handler, which exits).
+fn reap(pgid: i32) {
+    use nix::sys::wait::{waitpid, WaitPidFlag, WaitStatus};
+    while let Ok(s) = waitpid(Pid::from_raw(-pgid), Some(WaitPidFlag::WNOHANG)) {
+        if s == WaitStatus::StillAlive {
+            break;
+        }
+    }
+}
+
+/// SIGTERM to the group, then SIGKILL to what is left after 2 s. `collect` reaps the members
+/// that ended: an ended child not yet waited for still counts as a member (a zombie), and
+/// without it every end would wait the full 2 s.
+fn end_group(pgid: i32, mut collect: impl FnMut()) {
     let pg = Pid::from_raw(pgid);
     if killpg(pg, Signal::SIGTERM).is_err() {
         return;
     }
     let t0 = Instant::now();
     while t0.elapsed() < Duration::from_secs(2) {
+        collect();
         // Signal 0 tests whether any member is left.
         if killpg(pg, None).is_err() {
             return;
@@ -86,7 +100,12 @@ impl Children {
 impl Drop for Children {
     fn drop(&mut self) {
         if let Some(g) = self.group {
-            end_group(g);
+            let list = &mut self.list;
+            end_group(g, || {
+                for c in list.iter_mut() {
+                    let _ = c.try_wait();
+                }
+            });
             if let Ok(mut gs) = GROUPS.lock() {
                 gs.retain(|x| *x != g);
             }
