@@ -10,9 +10,9 @@ use std::time::{Duration, Instant};
 
 fn demo(sim: &Path, dir: &Path, extra: &[&str]) -> serde_json::Value {
     let _ = std::fs::remove_dir_all(dir);
-    let log = dir.with_extension("log");
+    let log = PathBuf::from(format!("{}.log", dir.display()));
     let mut child = Command::new(sim)
-        .args(["demo", "--vehicles", "8", "--duration", "10", "--wind-seed", "7", "--out"])
+        .args(["demo", "--vehicles", "8", "--duration", "20", "--wind-seed", "7", "--out"])
         .arg(dir)
         .args(extra)
         .stdout(std::fs::File::create(&log).unwrap())
@@ -20,14 +20,14 @@ fn demo(sim: &Path, dir: &Path, extra: &[&str]) -> serde_json::Value {
         .spawn()
         .unwrap();
     // Bounded: the demo has deadlines on every wait; this is the outer one.
-    let deadline = Instant::now() + Duration::from_secs(240);
+    let deadline = Instant::now() + Duration::from_secs(300);
     let status = loop {
         if let Some(s) = child.try_wait().unwrap() {
             break s;
         }
         if Instant::now() > deadline {
             let _ = child.kill();
-            panic!("the demo {extra:?} did not finish in 240 s (log {})", log.display());
+            panic!("the demo {extra:?} did not finish in 300 s (log {})", log.display());
         }
         std::thread::sleep(Duration::from_millis(200));
     };
@@ -90,6 +90,8 @@ fn thirty_percent_loss_and_200_ms_delay_keep_the_ring_within_twice_the_loss_free
         assert!(q <= 2.0, "{phase} X at 30 % loss is {q:.2}× the loss-free flight's");
     }
     for d in ["free", "lossy"] {
-        let _ = std::fs::remove_dir_all(base.with_extension(d));
+        let dir = base.with_extension(d);
+        let _ = std::fs::remove_file(format!("{}.log", dir.display()));
+        let _ = std::fs::remove_dir_all(dir);
     }
 }
