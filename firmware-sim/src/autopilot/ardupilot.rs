@@ -5,7 +5,7 @@ use super::control::{Axis, Gains, Target};
 use super::params::{Encoding, Param, ParamTable};
 use super::setpoint::{self, Guided};
 use super::telemetry::{self as tm, Snapshot};
-use super::{Autopilot, AutopilotConfig, Command, Core, Dest, EventKind, Outbox};
+use super::{Autopilot, AutopilotConfig, Command, Core, EventKind, Outbox};
 use crate::vehicle::estimate::Estimate;
 use crate::vehicle::{Actuation, G};
 use mavlink::dialects::ardupilotmega::*;
@@ -73,40 +73,89 @@ impl Mode {
     }
 }
 
-fn param(name: &'static str, value: f64) -> Param {
-    Param { name, value, kind: MavParamType::MAV_PARAM_TYPE_REAL32 }
-}
-
-fn int_param(name: &'static str, value: f64, kind: MavParamType) -> Param {
-    Param { name, value, kind }
-}
-
 /// ArduCopter's defaults for the parameters that matter here (their units: cm, cm/s, cdeg).
 pub fn default_params(sysid: u8) -> ParamTable {
     use MavParamType::*;
     ParamTable::new(
         Encoding::CCast,
         vec![
-            param("GUID_TIMEOUT", 3.0),
-            int_param("GUID_OPTIONS", 0.0, MAV_PARAM_TYPE_INT32),
-            int_param("ANGLE_MAX", 3000.0, MAV_PARAM_TYPE_INT16),
-            param("WPNAV_SPEED", 1000.0),
-            param("WPNAV_SPEED_UP", 250.0),
-            param("WPNAV_SPEED_DN", 150.0),
-            param("WPNAV_ACCEL", 250.0),
-            param("PSC_POSXY_P", 1.0),
-            param("PSC_VELXY_P", 2.0),
-            param("PSC_VELXY_I", 1.0),
-            param("PSC_POSZ_P", 1.0),
-            param("PSC_VELZ_P", 5.0),
-            param("PSC_VELZ_I", 2.0),
-            int_param("LAND_SPEED", 50.0, MAV_PARAM_TYPE_INT16),
-            int_param("DISARM_DELAY", 10.0, MAV_PARAM_TYPE_INT8),
-            int_param("SYSID_THISMAV", sysid as f64, MAV_PARAM_TYPE_INT16),
-            int_param("FRAME_CLASS", 1.0, MAV_PARAM_TYPE_INT8),
-            int_param("FRAME_TYPE", 1.0, MAV_PARAM_TYPE_INT8),
+            Param::real("GUID_TIMEOUT", 3.0),
+            Param::int("GUID_OPTIONS", 0.0, MAV_PARAM_TYPE_INT32),
+            Param::int("ANGLE_MAX", 3000.0, MAV_PARAM_TYPE_INT16),
+            Param::real("WPNAV_SPEED", 1000.0),
+            Param::real("WPNAV_SPEED_UP", 250.0),
+            Param::real("WPNAV_SPEED_DN", 150.0),
+            Param::real("WPNAV_ACCEL", 250.0),
+            Param::real("PSC_POSXY_P", 1.0),
+            Param::real("PSC_VELXY_P", 2.0),
+            Param::real("PSC_VELXY_I", 1.0),
+            Param::real("PSC_POSZ_P", 1.0),
+            Param::real("PSC_VELZ_P", 5.0),
+            Param::real("PSC_VELZ_I", 2.0),
+            // LAND: ArduCopter/Parameters.cpp — LAND_SPEED = LAND_SPEED (config.h: 50 cm/s),
+            // LAND_SPEED_HIGH = 0 (0: WPNAV_SPEED_DN), LAND_ALT_LOW = 1000 cm (ParametersG2);
+            // WPNAV_ACCEL_Z = 100 cm/s² (AC_WPNav.cpp), the vertical accel limit of the descent.
+            Param::int("LAND_SPEED", 50.0, MAV_PARAM_TYPE_INT16),
+            Param::int("LAND_SPEED_HIGH", 0.0, MAV_PARAM_TYPE_INT16),
+            Param::int("LAND_ALT_LOW", 1000.0, MAV_PARAM_TYPE_INT16),
+            Param::real("WPNAV_ACCEL_Z", 100.0),
+            Param::int("DISARM_DELAY", 10.0, MAV_PARAM_TYPE_INT8),
+            // ArduPilot 4.7 moved SYSID_THISMAV into the MAV_ namespace (GCS.cpp `MAV_SYSID`;
+            // ArduCopter/Parameters.cpp converts a stored old value once, "Added: Mar-2025 for
+            // ArduPilot-4.7"); the old name itself no longer exists.
+            Param::int("MAV_SYSID", sysid as f64, MAV_PARAM_TYPE_INT16),
+            Param::int("FRAME_CLASS", 1.0, MAV_PARAM_TYPE_INT8),
+            Param::int("FRAME_TYPE", 1.0, MAV_PARAM_TYPE_INT8),
         ],
     )
+}
+
+/// Parameter names ArduPilot 4.7 renamed (Parameters.cpp's `gcs_conversion_info`): only a value
+/// stored by an older firmware is converted; the old name in a defaults file or a PARAM_SET is
+/// unknown, and ArduPilot skips it (GCS_Param.cpp `handle_param_set`: no answer).
+pub const RENAMED: &[&str] = &["SYSID_THISMAV", "SYSID_MYGCS", "TELEM_DELAY"];
+
+/// The message ids this emulation streams that ArduPilot has an `ap_message` for
+/// (GCS_Common.cpp `mavlink_id_to_ap_message_id`). ALTITUDE (141) is not one of them.
+pub const STREAMABLE: &[u32] = &[
+    tm::HEARTBEAT,
+    tm::SYS_STATUS,
+    tm::GPS_RAW_INT,
+    tm::ATTITUDE,
+    tm::LOCAL_POSITION_NED,
+    tm::GLOBAL_POSITION_INT,
+    tm::VFR_HUD,
+    tm::AUTOPILOT_VERSION,
+    tm::EKF_STATUS_REPORT,
+    tm::HOME_POSITION,
+    tm::EXTENDED_SYS_STATE,
+];
+
+/// What SITL prints when SET_MESSAGE_INTERVAL names an id without an `ap_message` (and denies it).
+fn no_ap_message(id: u32) -> String {
+    format!("No ap_message for mavlink id ({id})")
+}
+
+/// ArduCopter's `sqrt_controller` (AP_Math/control.cpp): a rate demand that reaches `error` with
+/// gain `p` near it and acceleration `lim` further away, no faster than `error / dt`.
+fn sqrt_controller(error: f64, p: f64, lim: f64, dt: f64) -> f64 {
+    let v = if lim <= 0.0 {
+        error * p
+    } else if p <= 0.0 {
+        error.signum() * (2.0 * lim * error.abs()).sqrt()
+    } else {
+        let linear = lim / (p * p);
+        if error.abs() > linear {
+            error.signum() * (2.0 * lim * (error.abs() - linear / 2.0)).sqrt()
+        } else {
+            error * p
+        }
+    };
+    if dt > 0.0 {
+        v.clamp(-error.abs() / dt, error.abs() / dt)
+    } else {
+        v
+    }
 }
 
 /// Default stream rates (SRx_ groups), Hz: EXT_STAT 2, POSITION 3, EXTRA1 4, EXTRA2 4, EXTRA3 3.
@@ -134,22 +183,6 @@ fn stream_group(id: u8) -> &'static [u32] {
     }
 }
 
-const SENSORS: u32 = 0x1
-    | 0x2
-    | 0x4
-    | 0x8
-    | 0x20
-    | 0x400
-    | 0x800
-    | 0x1000
-    | 0x2000
-    | 0x4000
-    | 0x8000
-    | 0x20_0000
-    | 0x200_0000
-    | 0x1000_0000;
-const NOT_READY: u32 = 0x20 | 0x4000 | 0x20_0000 | 0x1000_0000;
-
 /// GUIDED's current sub-mode.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum Sub {
@@ -174,13 +207,12 @@ pub struct ArduPilot {
     sub: Sub,
     sub_updated: f64,
     takeoff_z: Option<f64>,
-    flown: bool,
-    last_reject: Option<(&'static str, f64)>,
 }
 
 impl ArduPilot {
     pub fn new(cfg: &AutopilotConfig, index: usize, links: usize, origin: Vector3<f64>) -> Result<Self, String> {
-        let core = Core::new(cfg, index, default_params((index + 1) as u8), RATES, RATES, links, origin)?;
+        let mut core = Core::new(cfg, index, default_params((index + 1) as u8), RATES, RATES, links, origin)?;
+        core.streamable = Some((STREAMABLE, no_ap_message));
         Ok(Self {
             core,
             mode: Mode::Stabilize,
@@ -188,8 +220,6 @@ impl ArduPilot {
             sub: Sub::Pos(origin),
             sub_updated: 0.0,
             takeoff_z: None,
-            flown: false,
-            last_reject: None,
         })
     }
 
@@ -237,15 +267,27 @@ impl ArduPilot {
         self.stop_here();
     }
 
+    /// Texts as ArduCopter's `Copter::set_mode` prints them (mode.cpp: `notify_no_such_mode`,
+    /// `mode_change_failed` → "Mode change to %s failed: %s").
     fn request_mode(&mut self, now: f64, number: u32) -> MavResult {
         let Some(mode) = Mode::from_number(number) else {
-            return if number <= 27 { MavResult::MAV_RESULT_UNSUPPORTED } else { MavResult::MAV_RESULT_FAILED };
+            if number <= 27 {
+                // A real mode this emulation lacks (AUTO, RTL…): ours, not ArduPilot's refusal.
+                self.core.text(MavSeverity::MAV_SEVERITY_WARNING, format!("Mode {number} not emulated"));
+                return MavResult::MAV_RESULT_UNSUPPORTED;
+            }
+            self.core.text(MavSeverity::MAV_SEVERITY_WARNING, format!("No such mode {number}"));
+            return MavResult::MAV_RESULT_FAILED;
         };
         if mode.needs_position() && !self.core.ready {
+            let text = format!("Mode change to {} failed: requires position", mode.name());
+            self.core.text(MavSeverity::MAV_SEVERITY_WARNING, text);
             return MavResult::MAV_RESULT_FAILED;
         }
         if mode == Mode::Stabilize && !self.core.est.landed {
-            // Without an RC throttle STABILIZE would drop the vehicle.
+            // Without an RC throttle STABILIZE would drop the vehicle. (Emulation's own refusal:
+            // real ArduCopter would switch and fall.)
+            self.core.text(MavSeverity::MAV_SEVERITY_WARNING, "Mode change to STABILIZE failed: no RC throttle");
             return MavResult::MAV_RESULT_FAILED;
         }
         if mode != self.mode {
@@ -254,52 +296,14 @@ impl ArduPilot {
         MavResult::MAV_RESULT_ACCEPTED
     }
 
-    fn command(&mut self, now: f64, c: &Command) -> MavResult {
-        match c.command {
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
-                let force = c.params[1] == 2989.0 || c.params[1] == 21196.0;
-                if c.params[0] >= 0.5 {
-                    if self.core.armed {
-                        MavResult::MAV_RESULT_ACCEPTED
-                    } else if (!self.core.ready || !self.mode.allows_arming()) && !force {
-                        MavResult::MAV_RESULT_FAILED
-                    } else {
-                        self.flown = false;
-                        self.core.set_armed(now, true, "command");
-                        self.stop_here();
-                        MavResult::MAV_RESULT_ACCEPTED
-                    }
-                } else if !self.core.est.landed && !force {
-                    MavResult::MAV_RESULT_FAILED
-                } else {
-                    self.core.set_armed(now, false, "command");
-                    MavResult::MAV_RESULT_ACCEPTED
-                }
-            }
-            MavCmd::MAV_CMD_DO_SET_MODE => {
-                if (c.params[0] as u32) & MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits() as u32 == 0 {
-                    return MavResult::MAV_RESULT_UNSUPPORTED;
-                }
-                self.request_mode(now, c.params[1] as u32)
-            }
-            MavCmd::MAV_CMD_NAV_TAKEOFF => {
-                let alt = c.params[6] as f64;
-                if self.mode != Mode::Guided || !self.core.armed || !self.core.est.landed || !alt.is_finite() {
-                    return MavResult::MAV_RESULT_FAILED;
-                }
-                let z = self.core.origin.z - alt.max(0.0);
-                self.takeoff_z = Some(z);
-                let p = self.core.est.pos;
-                self.sub = Sub::Pos(Vector3::new(p.x, p.y, z));
-                self.sub_updated = now;
-                MavResult::MAV_RESULT_ACCEPTED
-            }
-            MavCmd::MAV_CMD_NAV_LAND => {
-                self.set_mode(now, Mode::Land, "command");
-                MavResult::MAV_RESULT_ACCEPTED
-            }
-            _ => MavResult::MAV_RESULT_UNSUPPORTED,
+    /// Arms or disarms with ArduCopter's texts (AP_Arming_Copter.cpp: "Arming motors",
+    /// "Disarming motors").
+    fn set_armed(&mut self, now: f64, armed: bool, reason: &'static str) {
+        if armed != self.core.armed {
+            let text = if armed { "Arming motors" } else { "Disarming motors" };
+            self.core.text(MavSeverity::MAV_SEVERITY_INFO, text);
         }
+        self.core.set_armed(now, armed, reason);
     }
 
     fn guided_setpoint(&mut self, now: f64, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) {
@@ -309,10 +313,7 @@ impl ArduPilot {
         let (g, yaw, yaw_rate) = match setpoint::ardupilot(m, &self.core.est, self.core.origin) {
             Ok(v) => v,
             Err(reason) => {
-                if self.last_reject.is_none_or(|(r, t)| r != reason || now - t >= 1.0) {
-                    self.last_reject = Some((reason, now));
-                    self.core.event(now, EventKind::SetpointRejected { reason });
-                }
+                self.core.reject_setpoint(now, reason);
                 return;
             }
         };
@@ -352,44 +353,18 @@ impl ArduPilot {
         self.sub_updated = now;
     }
 
-    fn snapshot(&self, now: f64) -> Snapshot {
-        let c = &self.core;
-        let mut base = MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
-            | MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-            | MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
-        if c.armed && self.mode != Mode::Stabilize {
-            base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
-        }
-        if c.armed {
-            base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
-        }
-        let health = if c.ready { SENSORS } else { SENSORS & !NOT_READY };
-        let landed_state = match (c.est.landed, self.mode) {
-            (true, _) => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
-            (false, Mode::Land) => MavLandedState::MAV_LANDED_STATE_LANDING,
-            (false, _) if self.takeoff_z.is_some() => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
-            _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
-        };
-        Snapshot {
-            now,
-            est: c.est,
-            home: c.home,
-            heartbeat: HEARTBEAT_DATA {
-                custom_mode: self.mode.number(),
-                mavtype: MavType::MAV_TYPE_QUADROTOR,
-                autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
-                base_mode: base,
-                system_status: if c.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
-                mavlink_version: 3,
-            },
-            sensors: (SENSORS, SENSORS, health),
-            landed_state,
-            position_ok: c.ready,
-            throttle: if c.armed { 50 } else { 0 },
-            origin: c.origin,
-            flight_sw_version: (4 << 24) | (5 << 16) | (7 << 8) | 0xff,
-            sysid: c.sysid,
-        }
+    /// LAND's descent rate (down, m/s) as `Mode::land_run_vertical_control` (mode.cpp) demands it:
+    /// a sqrt controller towards LAND_ALT_LOW above ground, limited between LAND_SPEED_HIGH (0:
+    /// WPNAV_SPEED_DN) and LAND_SPEED — fast to ~10 m, then 0.5 m/s to touchdown: ≈ 21 s from 10 m
+    /// in this plant (the real SITL took ≈ 23 s), ≈ 28 s from 20 m.
+    fn land_descent_rate(&self, dt: f64) -> f64 {
+        let height = self.core.origin.z - self.core.est.pos.z;
+        let alt_low = self.p("LAND_ALT_LOW").max(100.0) / 100.0;
+        let slow = self.p("LAND_SPEED").abs() / 100.0;
+        let high = self.p("LAND_SPEED_HIGH");
+        let fast = if high > 0.0 { high / 100.0 } else { self.p("WPNAV_SPEED_DN") / 100.0 }.max(slow);
+        let climb = sqrt_controller(alt_low - height, self.p("PSC_POSZ_P"), self.p("WPNAV_ACCEL_Z") / 100.0, dt);
+        -climb.clamp(-fast, -slow)
     }
 
     fn guided_target(&mut self, now: f64, dt: f64) -> Target {
@@ -468,6 +443,7 @@ impl Autopilot for ArduPilot {
             }
             MavMessage::SET_MODE(m) if m.target_system == self.core.sysid => {
                 let r = self.request_mode(now, m.custom_mode);
+                self.core.flush_texts(out);
                 self.core.ack(now, link, from, MavCmd::MAV_CMD_DO_SET_MODE, r, out);
             }
             MavMessage::REQUEST_DATA_STREAM(m) if self.core.addressed(m.target_system, m.target_component) => {
@@ -480,36 +456,23 @@ impl Autopilot for ArduPilot {
                     }
                 }
             }
-            _ => {
-                if let Some(c) = Command::from_message(msg) {
-                    if self.core.addressed(c.target_system, c.target_component) {
-                        let r = self.command(now, &c);
-                        self.core.ack(now, link, from, c.command, r, out);
-                        if r == MavResult::MAV_RESULT_ACCEPTED && c.command == MavCmd::MAV_CMD_DO_SET_MODE {
-                            out.push(Dest::All, MavMessage::HEARTBEAT(self.snapshot(now).heartbeat));
-                        }
-                    }
-                }
-            }
+            _ => self.handle_command(now, link, from, msg, out),
         }
     }
 
     fn update(&mut self, now: f64, dt: f64, est: &Estimate) -> Actuation {
         self.core.tick(now, est);
-        if self.core.armed && !est.landed {
-            self.flown = true;
-        }
         if let Some(z) = self.takeoff_z {
             if !est.landed && (est.pos.z - z).abs() < 0.15 {
                 self.takeoff_z = None;
             }
         }
-        if let (true, Some(t_landed)) = (self.core.armed, self.core.landed_at) {
-            let since = now - t_landed.max(self.core.armed_at);
-            let limit = if self.mode == Mode::Land && self.flown { 1.0 } else { self.p("DISARM_DELAY") };
-            if limit > 0.0 && since > limit {
-                self.core.set_armed(now, false, if self.flown { "landed" } else { "auto_disarm" });
-            }
+        // LAND disarms once the land detector has seen the ground for LAND_DETECTOR_TRIGGER_SEC
+        // (config.h: 1 s); otherwise Copter::auto_disarm_check after DISARM_DELAY s (default 10).
+        let limit = if self.mode == Mode::Land && self.core.flown { 1.0 } else { self.p("DISARM_DELAY") };
+        let reason = if self.core.flown { "landed" } else { "auto_disarm" };
+        if self.core.auto_disarm(now, limit, reason) {
+            self.core.text(MavSeverity::MAV_SEVERITY_INFO, "Disarming motors");
         }
         if !self.core.armed {
             return Actuation::OFF;
@@ -520,36 +483,111 @@ impl Autopilot for ArduPilot {
             Mode::Loiter | Mode::Brake if !est.landed => Some(self.hold),
             Mode::Land if !est.landed => {
                 let mut t = self.hold;
-                t.axes[2] = Axis { pos: None, vel: Some(self.p("LAND_SPEED") / 100.0), acc: None };
+                t.axes[2] = Axis { pos: None, vel: Some(self.land_descent_rate(dt)), acc: None };
                 Some(t)
             }
             _ => None,
         };
         let Some(target) = target else {
-            self.core.ctl.reset();
-            return Actuation { motors_on: true, acc: Vector3::new(0.0, 0.0, 1.0), yaw: None, yaw_rate: 0.0 };
+            return self.core.idle();
         };
         if self.mode == Mode::Brake {
             g.xy_vel_p *= 2.0;
         }
-        let acc = self.core.ctl.update(dt, &g, est, &target);
-        Actuation { motors_on: true, acc, yaw: target.yaw, yaw_rate: target.yaw_rate.unwrap_or(0.0) }
+        self.core.fly(dt, &g, est, &target)
     }
 
-    fn emit(&mut self, now: f64, out: &mut Outbox) {
-        let snap = self.snapshot(now);
-        self.core.emit(now, &snap, out);
+    fn core(&self) -> &Core {
+        &self.core
     }
 
-    fn drain_events(&mut self, out: &mut Vec<super::Event>) {
-        out.append(&mut self.core.events);
+    fn core_mut(&mut self) -> &mut Core {
+        &mut self.core
+    }
+
+    fn snapshot(&self, now: f64) -> Snapshot {
+        let c = &self.core;
+        let mut base = MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+        if c.armed && self.mode != Mode::Stabilize {
+            base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
+        }
+        if c.armed {
+            base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+        }
+        let landed_state = match (c.est.landed, self.mode) {
+            (true, _) => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+            (false, Mode::Land) => MavLandedState::MAV_LANDED_STATE_LANDING,
+            (false, _) if self.takeoff_z.is_some() => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+            _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
+        };
+        let heartbeat = HEARTBEAT_DATA {
+            custom_mode: self.mode.number(),
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+            base_mode: base,
+            system_status: if c.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+            mavlink_version: 3,
+        };
+        c.snapshot(now, heartbeat, landed_state, (4 << 24) | (5 << 16) | (7 << 8) | 0xff)
+    }
+
+    fn command(&mut self, now: f64, c: &Command) -> MavResult {
+        match c.command {
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
+                let force = c.params[1] == 2989.0 || c.params[1] == 21196.0;
+                if c.params[0] >= 0.5 {
+                    if self.core.armed {
+                        MavResult::MAV_RESULT_ACCEPTED
+                    } else if !self.mode.allows_arming() && !force {
+                        // AP_Arming_Copter::mandatory_checks, run while arming: "Arm: " prefix.
+                        let text = format!("Arm: {} mode not armable", self.mode.name());
+                        self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, text);
+                        MavResult::MAV_RESULT_FAILED
+                    } else if !self.core.ready && !force {
+                        // AP_Arming_Copter: `check_failed(…, "Need Position Estimate")`, pre-arm.
+                        self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, "PreArm: Need Position Estimate");
+                        MavResult::MAV_RESULT_FAILED
+                    } else {
+                        self.set_armed(now, true, "command");
+                        self.stop_here();
+                        MavResult::MAV_RESULT_ACCEPTED
+                    }
+                } else if !self.core.est.landed && !force {
+                    MavResult::MAV_RESULT_FAILED
+                } else {
+                    self.set_armed(now, false, "command");
+                    MavResult::MAV_RESULT_ACCEPTED
+                }
+            }
+            MavCmd::MAV_CMD_DO_SET_MODE => {
+                if (c.params[0] as u32) & MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits() as u32 == 0 {
+                    return MavResult::MAV_RESULT_UNSUPPORTED;
+                }
+                self.request_mode(now, c.params[1] as u32)
+            }
+            MavCmd::MAV_CMD_NAV_TAKEOFF => {
+                let alt = c.params[6] as f64;
+                if self.mode != Mode::Guided || !self.core.armed || !self.core.est.landed || !alt.is_finite() {
+                    return MavResult::MAV_RESULT_FAILED;
+                }
+                let z = self.core.origin.z - alt.max(0.0);
+                self.takeoff_z = Some(z);
+                let p = self.core.est.pos;
+                self.sub = Sub::Pos(Vector3::new(p.x, p.y, z));
+                self.sub_updated = now;
+                MavResult::MAV_RESULT_ACCEPTED
+            }
+            MavCmd::MAV_CMD_NAV_LAND => {
+                self.set_mode(now, Mode::Land, "command");
+                MavResult::MAV_RESULT_ACCEPTED
+            }
+            _ => MavResult::MAV_RESULT_UNSUPPORTED,
+        }
     }
 
     fn mode_name(&self) -> &'static str {
         self.mode.name()
-    }
-
-    fn is_armed(&self) -> bool {
-        self.core.armed
     }
 }

@@ -121,13 +121,38 @@ pub trait Autopilot: Send {
     fn handle(&mut self, now: f64, link: usize, header: &MavHeader, msg: &MavMessage, out: &mut Outbox);
     /// Mode logic, failsafes and the controller for one tick of `dt`, given the latest estimate.
     fn update(&mut self, now: f64, dt: f64, est: &Estimate) -> Actuation;
-    /// Appends the streamed messages due at `now`.
-    fn emit(&mut self, now: f64, out: &mut Outbox);
-    /// Moves recorded events to `out`.
-    fn drain_events(&mut self, out: &mut Vec<Event>);
+    /// What both flavours share.
+    fn core(&self) -> &Core;
+    fn core_mut(&mut self) -> &mut Core;
+    /// Everything telemetry is built from, now.
+    fn snapshot(&self, now: f64) -> Snapshot;
     /// The current mode's name.
     fn mode_name(&self) -> &'static str;
-    fn is_armed(&self) -> bool;
+    /// Executes a command addressed to this autopilot (not the shared ones of `handle_common`).
+    fn command(&mut self, now: f64, c: &Command) -> MavResult;
+    /// The tail of `handle` both flavours share: a COMMAND_LONG / COMMAND_INT for this autopilot
+    /// executed and acknowledged (its STATUSTEXTs first, a HEARTBEAT on an accepted mode change).
+    fn handle_command(&mut self, now: f64, link: usize, from: &MavHeader, msg: &MavMessage, out: &mut Outbox) {
+        let Some(c) = Command::from_message(msg) else { return };
+        if !self.core().addressed(c.target_system, c.target_component) {
+            return;
+        }
+        let r = self.command(now, &c);
+        let hb = self.snapshot(now).heartbeat;
+        self.core_mut().finish_command(now, link, from, &c, r, || hb, out);
+    }
+    /// Appends the streamed messages (and queued STATUSTEXTs) due at `now`.
+    fn emit(&mut self, now: f64, out: &mut Outbox) {
+        let snap = self.snapshot(now);
+        self.core_mut().emit(now, &snap, out);
+    }
+    /// Moves recorded events to `out`.
+    fn drain_events(&mut self, out: &mut Vec<Event>) {
+        out.append(&mut self.core_mut().events);
+    }
+    fn is_armed(&self) -> bool {
+        self.core().armed
+    }
 }
 
 /// A new autopilot for vehicle `index` (system id index + 1) with `links` links; `origin` is the
@@ -158,10 +183,36 @@ pub struct Core {
     pub armed: bool,
     pub armed_at: f64,
     pub landed_at: Option<f64>,
+    /// Airborne since the last arming (auto-disarm after a landing differs from one before).
+    pub flown: bool,
     pub est: Estimate,
     pub ctl: control::Controller,
     pub events: Vec<Event>,
+    /// Message ids MAV_CMD_SET_MESSAGE_INTERVAL may set, with the STATUSTEXT a refusal prints
+    /// (None: any id). ArduPilot denies ids it has no `ap_message` for; PX4 streams by name.
+    pub streamable: Option<(&'static [u32], fn(u32) -> String)>,
+    /// When the last SetpointRejected event was recorded, per reason: one per second, not one
+    /// per message.
+    last_reject: Option<(&'static str, f64)>,
+    /// STATUSTEXTs not sent yet (queued where no outbox is at hand, e.g. by `update`).
+    pending: Vec<(MavSeverity, String)>,
+    text_id: u16,
     due: Vec<u32>,
+}
+
+/// MAVLink FTP opcodes and NAK errors (mavlink.io/en/services/ftp.html) that matter here.
+pub mod ftp {
+    pub const TERMINATE_SESSION: u8 = 1;
+    pub const RESET_SESSIONS: u8 = 2;
+    pub const READ_FILE: u8 = 5;
+    pub const WRITE_FILE: u8 = 7;
+    pub const BURST_READ_FILE: u8 = 15;
+    pub const ACK: u8 = 128;
+    pub const NAK: u8 = 129;
+    pub const ERR_FAIL_ERRNO: u8 = 2;
+    pub const ERR_INVALID_SESSION: u8 = 4;
+    pub const ERR_UNKNOWN_COMMAND: u8 = 7;
+    pub const ENOENT: u8 = 2;
 }
 
 impl Core {
@@ -178,6 +229,11 @@ impl Core {
             return Err(format!("vehicle index {index}: MAVLink system ids end at 255"));
         }
         for (name, &v) in &cfg.params {
+            if cfg.flavour == Flavour::Ardupilot && ardupilot::RENAMED.contains(&name.as_str()) {
+                // As ArduPilot 4.7+ loading a defaults file: a name it no longer has is skipped.
+                tracing::warn!(param = %name, "renamed in ArduPilot 4.7 (SYSID_THISMAV → MAV_SYSID): ignored");
+                continue;
+            }
             if !params.set(name, v) {
                 return Err(format!("unknown parameter {name} for {:?}", cfg.flavour));
             }
@@ -202,11 +258,138 @@ impl Core {
             armed: false,
             armed_at: 0.0,
             landed_at: Some(0.0),
+            flown: false,
             est: Estimate { pos: origin, landed: true, ..Default::default() },
             ctl: control::Controller::default(),
             events: Vec::new(),
+            streamable: None,
+            last_reject: None,
+            pending: Vec::new(),
+            text_id: 0,
             due: Vec::new(),
         })
+    }
+
+    /// Queues a STATUSTEXT for every link (both autopilots send their texts to all GCS channels);
+    /// sent before the next COMMAND_ACK or with the next streams, whichever is first.
+    pub fn text(&mut self, severity: MavSeverity, text: impl Into<String>) {
+        self.pending.push((severity, text.into()));
+    }
+
+    /// Sends the queued STATUSTEXTs; one longer than 50 bytes in chunks of one nonzero `id`
+    /// (MAVLink 2's STATUSTEXT extension, as both autopilots send long texts).
+    pub fn flush_texts(&mut self, out: &mut Outbox) {
+        for (severity, text) in std::mem::take(&mut self.pending) {
+            let bytes = text.as_bytes();
+            if bytes.len() <= 50 {
+                out.push(
+                    Dest::All,
+                    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                        severity,
+                        text: text.as_str().into(),
+                        ..Default::default()
+                    }),
+                );
+                continue;
+            }
+            self.text_id = self.text_id.wrapping_add(1).max(1);
+            // A final chunk shorter than 50 bytes (empty if need be) ends the text.
+            let n = bytes.len() / 50 + 1;
+            for k in 0..n {
+                let chunk = &bytes[(k * 50).min(bytes.len())..((k + 1) * 50).min(bytes.len())];
+                let mut t = [0u8; 50];
+                t[..chunk.len()].copy_from_slice(chunk);
+                out.push(
+                    Dest::All,
+                    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+                        severity,
+                        text: mavlink::types::CharArray::new(t),
+                        id: self.text_id,
+                        chunk_seq: k as u8,
+                    }),
+                );
+            }
+        }
+    }
+
+    /// Records a rejected setpoint: one event per reason per second, not one per message.
+    pub fn reject_setpoint(&mut self, now: f64, reason: &'static str) {
+        if self.last_reject.is_none_or(|(r, t)| r != reason || now - t >= 1.0) {
+            self.last_reject = Some((reason, now));
+            self.event(now, EventKind::SetpointRejected { reason });
+        }
+    }
+
+    /// Auto-disarm on the ground: disarms `limit` s (≤ 0: never) after the later of touchdown and
+    /// arming. Returns true when it disarmed.
+    pub fn auto_disarm(&mut self, now: f64, limit: f64, reason: &'static str) -> bool {
+        let (true, Some(t_landed)) = (self.armed, self.landed_at) else { return false };
+        if limit > 0.0 && now - t_landed.max(self.armed_at) > limit {
+            self.set_armed(now, false, reason);
+            return true;
+        }
+        false
+    }
+
+    /// A MAVLink FTP request answered as by an autopilot without a file system behind FTP (PX4
+    /// without an SD card): session resets are acknowledged, reads and writes have no session,
+    /// everything naming a path fails with ENOENT — at once, so a GCS falls back without waiting
+    /// for its FTP time-outs.
+    pub fn ftp_nak(&self, from: &MavHeader, m: &FILE_TRANSFER_PROTOCOL_DATA, out: &mut Outbox, link: usize) {
+        let req = &m.payload;
+        let opcode = req[3];
+        let mut payload = [0u8; 251];
+        let seq = u16::from_le_bytes([req[0], req[1]]).wrapping_add(1);
+        payload[..2].copy_from_slice(&seq.to_le_bytes());
+        payload[2] = req[2];
+        payload[5] = opcode;
+        match opcode {
+            ftp::TERMINATE_SESSION | ftp::RESET_SESSIONS => payload[3] = ftp::ACK,
+            ftp::READ_FILE | ftp::WRITE_FILE | ftp::BURST_READ_FILE => {
+                payload[3] = ftp::NAK;
+                payload[4] = 1;
+                payload[12] = ftp::ERR_INVALID_SESSION;
+            }
+            3..=14 => {
+                payload[3] = ftp::NAK;
+                payload[4] = 2;
+                payload[12] = ftp::ERR_FAIL_ERRNO;
+                payload[13] = ftp::ENOENT;
+            }
+            _ => {
+                payload[3] = ftp::NAK;
+                payload[4] = 1;
+                payload[12] = ftp::ERR_UNKNOWN_COMMAND;
+            }
+        }
+        out.push(
+            Dest::Link(link),
+            MavMessage::FILE_TRANSFER_PROTOCOL(FILE_TRANSFER_PROTOCOL_DATA {
+                target_network: 0,
+                target_system: from.system_id as u8,
+                target_component: from.component_id,
+                payload,
+            }),
+        );
+    }
+
+    /// The tail both flavours share after their own commands: COMMAND_ACK, and on an accepted
+    /// mode change a HEARTBEAT at once (both send one on a mode change).
+    pub fn finish_command(
+        &mut self,
+        now: f64,
+        link: usize,
+        from: &MavHeader,
+        c: &Command,
+        r: MavResult,
+        heartbeat: impl FnOnce() -> HEARTBEAT_DATA,
+        out: &mut Outbox,
+    ) {
+        self.flush_texts(out);
+        self.ack(now, link, from, c.command, r, out);
+        if r == MavResult::MAV_RESULT_ACCEPTED && c.command == MavCmd::MAV_CMD_DO_SET_MODE {
+            out.push(Dest::All, MavMessage::HEARTBEAT(heartbeat()));
+        }
     }
 
     pub fn event(&mut self, t: f64, kind: EventKind) {
@@ -248,6 +431,7 @@ impl Core {
         self.armed = armed;
         if armed {
             self.armed_at = now;
+            self.flown = false;
             self.ctl.reset();
             self.event(now, EventKind::Armed);
         } else {
@@ -255,9 +439,43 @@ impl Core {
         }
     }
 
+    /// The snapshot of what both flavours report alike, with the flavour's heartbeat, landed
+    /// state and firmware version.
+    pub fn snapshot(&self, now: f64, heartbeat: HEARTBEAT_DATA, landed_state: MavLandedState, sw: u32) -> Snapshot {
+        let health = if self.ready { telemetry::SENSORS } else { telemetry::SENSORS & !telemetry::NOT_READY };
+        Snapshot {
+            now,
+            est: self.est,
+            home: self.home,
+            heartbeat,
+            sensors: (telemetry::SENSORS, telemetry::SENSORS, health),
+            landed_state,
+            position_ok: self.ready,
+            throttle: if self.armed { 50 } else { 0 },
+            origin: self.origin,
+            flight_sw_version: sw,
+            sysid: self.sysid,
+        }
+    }
+
+    /// Armed on the ground, idling: motors on, no thrust to speak of, the controller reset.
+    pub fn idle(&mut self) -> Actuation {
+        self.ctl.reset();
+        Actuation { motors_on: true, acc: nalgebra::Vector3::new(0.0, 0.0, 1.0), yaw: None, yaw_rate: 0.0 }
+    }
+
+    /// The position controller towards `target`.
+    pub fn fly(&mut self, dt: f64, g: &control::Gains, est: &Estimate, target: &control::Target) -> Actuation {
+        let acc = self.ctl.update(dt, g, est, target);
+        Actuation { motors_on: true, acc, yaw: target.yaw, yaw_rate: target.yaw_rate.unwrap_or(0.0) }
+    }
+
     /// Readiness and landed bookkeeping at the start of a tick.
     pub fn tick(&mut self, now: f64, est: &Estimate) {
         self.est = *est;
+        if self.armed && !est.landed {
+            self.flown = true;
+        }
         if !self.ready && now >= self.ready_at {
             self.ready = true;
             self.event(now, EventKind::Ready);
@@ -309,8 +527,14 @@ impl Core {
                 }
                 match c.command {
                     MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL => {
-                        let ok = c.params[0] >= 0.0
-                            && self.streams[link].set_interval_us(c.params[0] as u32, c.params[1], now);
+                        let id = c.params[0] as u32;
+                        if let Some((_, text)) = self.streamable.filter(|(ids, _)| !ids.contains(&id)) {
+                            self.text(MavSeverity::MAV_SEVERITY_INFO, text(id));
+                            self.flush_texts(out);
+                            self.ack(now, link, from, c.command, MavResult::MAV_RESULT_DENIED, out);
+                            return true;
+                        }
+                        let ok = c.params[0] >= 0.0 && self.streams[link].set_interval_us(id, c.params[1], now);
                         let r = if ok { MavResult::MAV_RESULT_ACCEPTED } else { MavResult::MAV_RESULT_DENIED };
                         self.ack(now, link, from, c.command, r, out);
                     }
@@ -348,6 +572,7 @@ impl Core {
 
     /// Streams due at `now` on every link.
     pub fn emit(&mut self, now: f64, snap: &Snapshot, out: &mut Outbox) {
+        self.flush_texts(out);
         for link in 0..self.streams.len() {
             self.due.clear();
             self.streams[link].due(now, &mut self.due);

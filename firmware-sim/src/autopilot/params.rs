@@ -20,6 +20,18 @@ pub struct Param {
     pub kind: MavParamType,
 }
 
+impl Param {
+    /// A REAL32 parameter.
+    pub fn real(name: &'static str, value: f64) -> Self {
+        Self { name, value, kind: MavParamType::MAV_PARAM_TYPE_REAL32 }
+    }
+
+    /// An integer parameter of `kind`.
+    pub fn int(name: &'static str, value: f64, kind: MavParamType) -> Self {
+        Self { name, value, kind }
+    }
+}
+
 /// A parameter table.
 #[derive(Clone, Debug, PartialEq)]
 pub struct ParamTable {

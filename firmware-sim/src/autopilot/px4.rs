@@ -4,7 +4,7 @@
 use super::control::{Axis, Gains, Target};
 use super::params::{Encoding, Param, ParamTable};
 use super::telemetry::{self as tm, Snapshot};
-use super::{setpoint, Autopilot, AutopilotConfig, Command, Core, Dest, EventKind, Outbox};
+use super::{setpoint, Autopilot, AutopilotConfig, Command, Core, EventKind, Outbox};
 use crate::vehicle::estimate::Estimate;
 use crate::vehicle::{Actuation, G};
 use mavlink::dialects::ardupilotmega::*;
@@ -51,6 +51,17 @@ impl Mode {
         }
     }
 
+    /// The name commander uses in its texts.
+    pub fn px4_name(self) -> &'static str {
+        match self {
+            Mode::Posctl => "Position",
+            Mode::Offboard => "Offboard",
+            Mode::Hold => "Hold",
+            Mode::Takeoff => "Takeoff",
+            Mode::Land => "Land",
+        }
+    }
+
     /// (main_mode, sub_mode).
     pub fn custom(self) -> (u8, u8) {
         match self {
@@ -68,44 +79,36 @@ pub fn custom_mode(main: u8, sub: u8) -> u32 {
     ((main as u32) << 16) | ((sub as u32) << 24)
 }
 
-fn param(name: &'static str, value: f64) -> Param {
-    Param { name, value, kind: MavParamType::MAV_PARAM_TYPE_REAL32 }
-}
-
-fn int_param(name: &'static str, value: f64) -> Param {
-    Param { name, value, kind: MavParamType::MAV_PARAM_TYPE_INT32 }
-}
-
 /// PX4's defaults for the parameters that matter here.
 pub fn default_params(sysid: u8) -> ParamTable {
     ParamTable::new(
         Encoding::Bytewise,
         vec![
-            param("COM_OF_LOSS_T", 1.0),
-            int_param("COM_OBL_RC_ACT", 0.0),
-            param("COM_DISARM_LAND", 2.0),
-            param("COM_DISARM_PRFLT", 10.0),
-            param("MIS_TAKEOFF_ALT", 2.5),
-            param("MPC_ACC_HOR_MAX", 5.0),
-            param("MPC_ACC_HOR", 3.0),
-            param("MPC_ACC_UP_MAX", 4.0),
-            param("MPC_ACC_DOWN_MAX", 3.0),
-            param("MPC_XY_VEL_MAX", 12.0),
-            param("MPC_Z_VEL_MAX_UP", 3.0),
-            param("MPC_Z_VEL_MAX_DN", 1.5),
-            param("MPC_TKO_SPEED", 1.5),
-            param("MPC_LAND_SPEED", 0.7),
-            param("MPC_TILTMAX_AIR", 45.0),
-            param("MPC_XY_P", 0.95),
-            param("MPC_XY_VEL_P_ACC", 1.8),
-            param("MPC_XY_VEL_I_ACC", 0.4),
-            param("MPC_Z_P", 1.0),
-            param("MPC_Z_VEL_P_ACC", 4.0),
-            param("MPC_Z_VEL_I_ACC", 2.0),
-            int_param("NAV_DLL_ACT", 0.0),
-            int_param("MAV_SYS_ID", sysid as f64),
-            int_param("MAV_COMP_ID", 1.0),
-            int_param("SYS_AUTOSTART", 10015.0),
+            Param::real("COM_OF_LOSS_T", 1.0),
+            Param::int("COM_OBL_RC_ACT", 0.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            Param::real("COM_DISARM_LAND", 2.0),
+            Param::real("COM_DISARM_PRFLT", 10.0),
+            Param::real("MIS_TAKEOFF_ALT", 2.5),
+            Param::real("MPC_ACC_HOR_MAX", 5.0),
+            Param::real("MPC_ACC_HOR", 3.0),
+            Param::real("MPC_ACC_UP_MAX", 4.0),
+            Param::real("MPC_ACC_DOWN_MAX", 3.0),
+            Param::real("MPC_XY_VEL_MAX", 12.0),
+            Param::real("MPC_Z_VEL_MAX_UP", 3.0),
+            Param::real("MPC_Z_VEL_MAX_DN", 1.5),
+            Param::real("MPC_TKO_SPEED", 1.5),
+            Param::real("MPC_LAND_SPEED", 0.7),
+            Param::real("MPC_TILTMAX_AIR", 45.0),
+            Param::real("MPC_XY_P", 0.95),
+            Param::real("MPC_XY_VEL_P_ACC", 1.8),
+            Param::real("MPC_XY_VEL_I_ACC", 0.4),
+            Param::real("MPC_Z_P", 1.0),
+            Param::real("MPC_Z_VEL_P_ACC", 4.0),
+            Param::real("MPC_Z_VEL_I_ACC", 2.0),
+            Param::int("NAV_DLL_ACT", 0.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            Param::int("MAV_SYS_ID", sysid as f64, MavParamType::MAV_PARAM_TYPE_INT32),
+            Param::int("MAV_COMP_ID", 1.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            Param::int("SYS_AUTOSTART", 10015.0, MavParamType::MAV_PARAM_TYPE_INT32),
         ],
     )
 }
@@ -139,24 +142,6 @@ pub const GCS_RATES: &[(u32, f64)] = &[
     (tm::VFR_HUD, 4.0),
 ];
 
-/// SYS_STATUS sensor bits PX4 reports for a healthy SITL quad, and those that stay unhealthy until
-/// the estimate is ready.
-const SENSORS: u32 = 0x1
-    | 0x2
-    | 0x4
-    | 0x8
-    | 0x20
-    | 0x400
-    | 0x800
-    | 0x1000
-    | 0x2000
-    | 0x4000
-    | 0x8000
-    | 0x20_0000
-    | 0x200_0000
-    | 0x1000_0000;
-const NOT_READY: u32 = 0x20 | 0x4000 | 0x20_0000 | 0x1000_0000;
-
 /// One emulated PX4.
 #[derive(Debug)]
 pub struct Px4 {
@@ -167,9 +152,7 @@ pub struct Px4 {
     last_sp: f64,
     prev_sp: f64,
     takeoff_z: f64,
-    flown: bool,
     gains: Gains,
-    last_reject: Option<(&'static str, f64)>,
 }
 
 impl Px4 {
@@ -184,9 +167,7 @@ impl Px4 {
             last_sp: f64::NEG_INFINITY,
             prev_sp: f64::NEG_INFINITY,
             takeoff_z: origin.z,
-            flown: false,
             gains,
-            last_reject: None,
         })
     }
 
@@ -216,6 +197,26 @@ impl Px4 {
         now - self.last_sp <= gap && self.last_sp - self.prev_sp <= gap
     }
 
+    /// Arms or disarms with commander's texts ("Armed by external command", "Disarmed by …").
+    fn set_armed(&mut self, now: f64, armed: bool, reason: &'static str) {
+        if armed != self.core.armed {
+            let text = match (armed, reason) {
+                (true, _) => "Armed by external command",
+                (false, "landed") => "Disarmed by landing",
+                (false, "preflight_timeout") => "Disarmed by auto preflight disarming",
+                (false, _) => "Disarmed by external command",
+            };
+            self.core.text(MavSeverity::MAV_SEVERITY_INFO, text);
+        }
+        self.core.set_armed(now, armed, reason);
+    }
+
+    /// A refused mode switch, as commander reports it.
+    fn refuse_mode(&mut self, name: &str, r: MavResult) -> MavResult {
+        self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, format!("Switching to {name} is currently not available"));
+        r
+    }
+
     /// DO_SET_MODE / SET_MODE with PX4 main and sub mode.
     fn request_mode(&mut self, now: f64, main: u8, sub: u8) -> MavResult {
         let mode = match (main, sub) {
@@ -225,119 +226,26 @@ impl Px4 {
             (MAIN_AUTO, SUB_TAKEOFF) => Mode::Takeoff,
             (MAIN_AUTO, SUB_LAND) => Mode::Land,
             // Manual modes need an RC link, which SITL without a joystick does not have.
-            (MAIN_MANUAL | MAIN_ALTCTL | MAIN_ACRO | MAIN_STABILIZED, _) => return MavResult::MAV_RESULT_DENIED,
+            (MAIN_MANUAL | MAIN_ALTCTL | MAIN_ACRO | MAIN_STABILIZED, _) => {
+                return self.refuse_mode("manual mode (no RC)", MavResult::MAV_RESULT_DENIED)
+            }
             _ => return MavResult::MAV_RESULT_UNSUPPORTED,
         };
         if mode == self.mode {
             return MavResult::MAV_RESULT_ACCEPTED;
         }
         match mode {
-            Mode::Offboard if !self.offboard_signal(now) => return MavResult::MAV_RESULT_TEMPORARILY_REJECTED,
+            Mode::Offboard if !self.offboard_signal(now) => {
+                return self.refuse_mode("Offboard", MavResult::MAV_RESULT_TEMPORARILY_REJECTED)
+            }
             Mode::Posctl | Mode::Hold | Mode::Takeoff | Mode::Land if !self.core.ready => {
-                return MavResult::MAV_RESULT_TEMPORARILY_REJECTED
+                return self.refuse_mode(mode.px4_name(), MavResult::MAV_RESULT_TEMPORARILY_REJECTED)
             }
             Mode::Takeoff => self.takeoff_z = self.core.origin.z - self.p("MIS_TAKEOFF_ALT"),
             _ => {}
         }
         self.set_mode(now, mode, "command");
         MavResult::MAV_RESULT_ACCEPTED
-    }
-
-    fn command(&mut self, now: f64, c: &Command) -> MavResult {
-        match c.command {
-            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
-                let force = c.params[1] == FORCE_MAGIC;
-                if c.params[0] >= 0.5 {
-                    if self.core.armed {
-                        MavResult::MAV_RESULT_ACCEPTED
-                    } else if !self.core.ready && !force {
-                        // Preflight checks fail until the estimator has converged.
-                        MavResult::MAV_RESULT_TEMPORARILY_REJECTED
-                    } else if self.mode == Mode::Offboard && !self.offboard_signal(now) {
-                        MavResult::MAV_RESULT_TEMPORARILY_REJECTED
-                    } else {
-                        self.flown = false;
-                        self.core.set_armed(now, true, "command");
-                        MavResult::MAV_RESULT_ACCEPTED
-                    }
-                } else if !self.core.armed {
-                    MavResult::MAV_RESULT_ACCEPTED
-                } else if !self.core.est.landed && !force {
-                    MavResult::MAV_RESULT_TEMPORARILY_REJECTED
-                } else {
-                    self.core.set_armed(now, false, "command");
-                    MavResult::MAV_RESULT_ACCEPTED
-                }
-            }
-            MavCmd::MAV_CMD_DO_SET_MODE => {
-                if (c.params[0] as u32) & MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits() as u32 == 0 {
-                    return MavResult::MAV_RESULT_UNSUPPORTED;
-                }
-                self.request_mode(now, c.params[1] as u8, c.params[2] as u8)
-            }
-            MavCmd::MAV_CMD_NAV_TAKEOFF => {
-                if !self.core.ready {
-                    return MavResult::MAV_RESULT_TEMPORARILY_REJECTED;
-                }
-                // param7: AMSL altitude; NaN → MIS_TAKEOFF_ALT above home.
-                let alt = c.params[6] as f64;
-                let rel = if alt.is_finite() { alt - self.core.home.alt } else { self.p("MIS_TAKEOFF_ALT") };
-                self.takeoff_z = self.core.origin.z - rel.max(1.0);
-                self.set_mode(now, Mode::Takeoff, "command");
-                MavResult::MAV_RESULT_ACCEPTED
-            }
-            MavCmd::MAV_CMD_NAV_LAND => {
-                if !self.core.ready {
-                    return MavResult::MAV_RESULT_TEMPORARILY_REJECTED;
-                }
-                self.set_mode(now, Mode::Land, "command");
-                MavResult::MAV_RESULT_ACCEPTED
-            }
-            _ => MavResult::MAV_RESULT_UNSUPPORTED,
-        }
-    }
-
-    fn snapshot(&self, now: f64) -> Snapshot {
-        let c = &self.core;
-        let (main, sub) = self.mode.custom();
-        let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
-            | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
-            | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
-        base |= if self.mode == Mode::Posctl {
-            MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
-        } else {
-            MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED
-        };
-        if c.armed {
-            base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
-        }
-        let health = if c.ready { SENSORS } else { SENSORS & !NOT_READY };
-        let landed_state = match (c.est.landed, self.mode) {
-            (true, _) => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
-            (false, Mode::Takeoff) => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
-            (false, Mode::Land) => MavLandedState::MAV_LANDED_STATE_LANDING,
-            _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
-        };
-        Snapshot {
-            now,
-            est: c.est,
-            home: c.home,
-            heartbeat: HEARTBEAT_DATA {
-                custom_mode: custom_mode(main, sub),
-                mavtype: MavType::MAV_TYPE_QUADROTOR,
-                autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
-                base_mode: base,
-                system_status: if c.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
-                mavlink_version: 3,
-            },
-            sensors: (SENSORS, SENSORS, health),
-            landed_state,
-            position_ok: c.ready,
-            throttle: if c.armed { 50 } else { 0 },
-            origin: c.origin,
-            flight_sw_version: (1 << 24) | (15 << 16) | 0xff,
-            sysid: c.sysid,
-        }
     }
 
     fn target(&self) -> Option<Target> {
@@ -396,13 +304,7 @@ impl Autopilot for Px4 {
                         self.last_sp = now;
                         self.offboard = Some(t);
                     }
-                    Err(reason) => {
-                        // One event per reason per second, not one per message.
-                        if self.last_reject.is_none_or(|(r, t)| r != reason || now - t >= 1.0) {
-                            self.last_reject = Some((reason, now));
-                            self.core.event(now, EventKind::SetpointRejected { reason });
-                        }
-                    }
+                    Err(reason) => self.core.reject_setpoint(now, reason),
                 }
             }
             MavMessage::SET_MODE(m) if m.target_system == self.core.sysid => {
@@ -411,30 +313,19 @@ impl Autopilot for Px4 {
                 } else {
                     self.request_mode(now, (m.custom_mode >> 16) as u8, (m.custom_mode >> 24) as u8)
                 };
+                self.core.flush_texts(out);
                 self.core.ack(now, link, from, MavCmd::MAV_CMD_DO_SET_MODE, r, out);
             }
-            _ => {
-                if let Some(c) = Command::from_message(msg) {
-                    if self.core.addressed(c.target_system, c.target_component) {
-                        let r = self.command(now, &c);
-                        self.core.ack(now, link, from, c.command, r, out);
-                        if r == MavResult::MAV_RESULT_ACCEPTED && c.command == MavCmd::MAV_CMD_DO_SET_MODE {
-                            // A mode change is visible at once, as PX4 sends a heartbeat on change.
-                            let snap = self.snapshot(now);
-                            out.push(Dest::All, MavMessage::HEARTBEAT(snap.heartbeat));
-                        }
-                    }
-                }
+            // MAVLink FTP: answered at once as PX4 without an SD card does.
+            MavMessage::FILE_TRANSFER_PROTOCOL(m) if self.core.addressed(m.target_system, m.target_component) => {
+                self.core.ftp_nak(from, m, out, link);
             }
+            _ => self.handle_command(now, link, from, msg, out),
         }
     }
 
     fn update(&mut self, now: f64, dt: f64, est: &Estimate) -> Actuation {
         self.core.tick(now, est);
-        let c = &self.core;
-        if c.armed && !est.landed {
-            self.flown = true;
-        }
         // Offboard signal loss → Hold (COM_OBL_RC_ACT without RC degrades to Hold).
         if self.mode == Mode::Offboard && now - self.last_sp > self.p("COM_OF_LOSS_T") {
             self.set_mode(now, Mode::Hold, "offboard_loss");
@@ -444,44 +335,121 @@ impl Autopilot for Px4 {
             self.hold.axes[2] = Axis::hold(self.takeoff_z);
         }
         // Auto-disarm on the ground.
-        if let (true, Some(t_landed)) = (self.core.armed, self.core.landed_at) {
-            let since = now - t_landed.max(self.core.armed_at);
-            let limit = if self.flown { self.p("COM_DISARM_LAND") } else { self.p("COM_DISARM_PRFLT") };
-            if limit > 0.0 && since > limit {
-                let reason = if self.flown { "landed" } else { "preflight_timeout" };
-                self.core.set_armed(now, false, reason);
-            }
+        let limit = if self.core.flown { self.p("COM_DISARM_LAND") } else { self.p("COM_DISARM_PRFLT") };
+        let reason = if self.core.flown { "landed" } else { "preflight_timeout" };
+        if self.core.auto_disarm(now, limit, reason) {
+            let text = if self.core.flown { "Disarmed by landing" } else { "Disarmed by auto preflight disarming" };
+            self.core.text(MavSeverity::MAV_SEVERITY_INFO, text);
         }
         if !self.core.armed {
             return Actuation::OFF;
         }
         let Some(target) = self.target() else {
-            // Armed on the ground, idling.
-            self.core.ctl.reset();
-            return Actuation { motors_on: true, acc: Vector3::new(0.0, 0.0, 1.0), yaw: None, yaw_rate: 0.0 };
+            return self.core.idle();
         };
         let mut g = self.gains;
         if self.mode == Mode::Takeoff {
             g.vel_max_up = self.p("MPC_TKO_SPEED");
         }
-        let acc = self.core.ctl.update(dt, &g, est, &target);
-        Actuation { motors_on: true, acc, yaw: target.yaw, yaw_rate: target.yaw_rate.unwrap_or(0.0) }
+        self.core.fly(dt, &g, est, &target)
     }
 
-    fn emit(&mut self, now: f64, out: &mut Outbox) {
-        let snap = self.snapshot(now);
-        self.core.emit(now, &snap, out);
+    fn core(&self) -> &Core {
+        &self.core
     }
 
-    fn drain_events(&mut self, out: &mut Vec<super::Event>) {
-        out.append(&mut self.core.events);
+    fn core_mut(&mut self) -> &mut Core {
+        &mut self.core
+    }
+
+    fn snapshot(&self, now: f64) -> Snapshot {
+        let c = &self.core;
+        let (main, sub) = self.mode.custom();
+        let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_STABILIZE_ENABLED
+            | MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
+        base |= if self.mode == Mode::Posctl {
+            MavModeFlag::MAV_MODE_FLAG_MANUAL_INPUT_ENABLED
+        } else {
+            MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED
+        };
+        if c.armed {
+            base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+        }
+        let landed_state = match (c.est.landed, self.mode) {
+            (true, _) => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
+            (false, Mode::Takeoff) => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
+            (false, Mode::Land) => MavLandedState::MAV_LANDED_STATE_LANDING,
+            _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
+        };
+        let heartbeat = HEARTBEAT_DATA {
+            custom_mode: custom_mode(main, sub),
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
+            base_mode: base,
+            system_status: if c.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+            mavlink_version: 3,
+        };
+        c.snapshot(now, heartbeat, landed_state, (1 << 24) | (15 << 16) | 0xff)
+    }
+
+    fn command(&mut self, now: f64, c: &Command) -> MavResult {
+        match c.command {
+            MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {
+                let force = c.params[1] == FORCE_MAGIC;
+                if c.params[0] >= 0.5 {
+                    if self.core.armed {
+                        MavResult::MAV_RESULT_ACCEPTED
+                    } else if (!self.core.ready || (self.mode == Mode::Offboard && !self.offboard_signal(now)))
+                        && !force
+                    {
+                        // Preflight checks fail until the estimator has converged (commander).
+                        let text = "Arming denied: Resolve system health failures first";
+                        self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, text);
+                        MavResult::MAV_RESULT_TEMPORARILY_REJECTED
+                    } else {
+                        self.set_armed(now, true, "command");
+                        MavResult::MAV_RESULT_ACCEPTED
+                    }
+                } else if !self.core.armed {
+                    MavResult::MAV_RESULT_ACCEPTED
+                } else if !self.core.est.landed && !force {
+                    self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, "Disarming denied: not landed");
+                    MavResult::MAV_RESULT_TEMPORARILY_REJECTED
+                } else {
+                    self.set_armed(now, false, "command");
+                    MavResult::MAV_RESULT_ACCEPTED
+                }
+            }
+            MavCmd::MAV_CMD_DO_SET_MODE => {
+                if (c.params[0] as u32) & MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED.bits() as u32 == 0 {
+                    return MavResult::MAV_RESULT_UNSUPPORTED;
+                }
+                self.request_mode(now, c.params[1] as u8, c.params[2] as u8)
+            }
+            MavCmd::MAV_CMD_NAV_TAKEOFF => {
+                if !self.core.ready {
+                    return self.refuse_mode("Takeoff", MavResult::MAV_RESULT_TEMPORARILY_REJECTED);
+                }
+                // param7: AMSL altitude; NaN → MIS_TAKEOFF_ALT above home.
+                let alt = c.params[6] as f64;
+                let rel = if alt.is_finite() { alt - self.core.home.alt } else { self.p("MIS_TAKEOFF_ALT") };
+                self.takeoff_z = self.core.origin.z - rel.max(1.0);
+                self.set_mode(now, Mode::Takeoff, "command");
+                MavResult::MAV_RESULT_ACCEPTED
+            }
+            MavCmd::MAV_CMD_NAV_LAND => {
+                if !self.core.ready {
+                    return self.refuse_mode("Land", MavResult::MAV_RESULT_TEMPORARILY_REJECTED);
+                }
+                self.set_mode(now, Mode::Land, "command");
+                MavResult::MAV_RESULT_ACCEPTED
+            }
+            _ => MavResult::MAV_RESULT_UNSUPPORTED,
+        }
     }
 
     fn mode_name(&self) -> &'static str {
         self.mode.name()
-    }
-
-    fn is_armed(&self) -> bool {
-        self.core.armed
     }
 }

@@ -18,6 +18,24 @@ pub const EKF_STATUS_REPORT: u32 = 193;
 pub const HOME_POSITION: u32 = 242;
 pub const EXTENDED_SYS_STATE: u32 = 245;
 
+/// SYS_STATUS sensor bits both SITLs report for a healthy quad, and those that stay unhealthy until
+/// the estimate is ready (GPS, absolute pressure… : 0x20 | 0x4000 | 0x20_0000 | 0x1000_0000).
+pub const SENSORS: u32 = 0x1
+    | 0x2
+    | 0x4
+    | 0x8
+    | 0x20
+    | 0x400
+    | 0x800
+    | 0x1000
+    | 0x2000
+    | 0x4000
+    | 0x8000
+    | 0x20_0000
+    | 0x200_0000
+    | 0x1000_0000;
+pub const NOT_READY: u32 = 0x20 | 0x4000 | 0x20_0000 | 0x1000_0000;
+
 /// Message names accepted in configuration (`[autopilot.rates]`).
 pub const NAMES: &[(&str, u32)] = &[
     ("HEARTBEAT", HEARTBEAT),

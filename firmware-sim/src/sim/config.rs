@@ -50,12 +50,26 @@ impl Default for WindConfig {
     }
 }
 
+/// How the onboard link is carried.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum Transport {
+    /// UDP, as PX4 SITL (`onboard_port + i`).
+    #[default]
+    Udp,
+    /// A TCP server, as ArduPilot SITL's SERIAL0 (`onboard_port + 10·i`, default 5760 + 10·i for
+    /// `sim_vehicle.py -I i`): one client at a time, a new connection replaces the old one.
+    Tcp,
+}
+
 /// UDP endpoints. Vehicle i binds `onboard_bind:onboard_port + i` and sends to
 /// `onboard_remote:onboard_remote_port + i`; a port of 0 binds an ephemeral port (base 0 → every
 /// vehicle ephemeral) or, for a remote, sends only to whoever spoke last.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct EndpointConfig {
+    /// UDP (default) or TCP for the onboard link (`onboard_remote*` apply to UDP only).
+    pub onboard_transport: Transport,
     pub onboard_bind: String,
     pub onboard_port: u16,
     pub onboard_remote: String,
@@ -72,6 +86,7 @@ impl Default for EndpointConfig {
     fn default() -> Self {
         // PX4 SITL: `mavlink start -u 14580 -o 14540 -m onboard` and `-u 18570 -o 14550` (GCS).
         Self {
+            onboard_transport: Transport::Udp,
             onboard_bind: "0.0.0.0".into(),
             onboard_port: 14580,
             onboard_remote: "127.0.0.1".into(),
@@ -171,7 +186,8 @@ impl SimConfig {
             ("onboard_remote_port", ep.onboard_remote_port),
             ("gcs_port", ep.gcs_port),
         ] {
-            if base != 0 && base as u32 + n - 1 > 65535 {
+            let stride = if name == "onboard_port" && ep.onboard_transport == Transport::Tcp { 10 } else { 1 };
+            if base != 0 && base as u32 + stride * (n - 1) > 65535 {
                 return bad(format!("endpoints.{name} = {base} leaves no room for {n} vehicles"));
             }
         }

@@ -1,8 +1,9 @@
-//! The async shell: binds one UDP socket per vehicle and link, moves MAVLink frames between the
+//! The async shell: binds one UDP socket (or, for an onboard link over TCP, a listener) per
+//! vehicle and link, moves MAVLink frames between the
 //! sockets and the pure `World`, steps physics on a fixed tick (real time, scaled, or as fast as
 //! possible — a virtual clock), and writes the ground truth. No protocol or physics logic here.
 
-use super::config::SimConfig;
+use super::config::{SimConfig, Transport};
 use super::truth::{Line, VehicleTruth};
 use super::world::World;
 use crate::autopilot::{Dest, Outbox};
@@ -12,7 +13,7 @@ use std::io::Write;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket as StdUdpSocket};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
-use tokio::net::UdpSocket;
+use tokio::net::{TcpListener, UdpSocket};
 use tokio::sync::mpsc;
 
 /// Errors of the shell.
@@ -65,8 +66,16 @@ pub struct RunStats {
     pub late_ticks: u64,
 }
 
+/// The client of a TCP link, when one is connected: its writer.
+type TcpClient = Arc<std::sync::Mutex<Option<mpsc::UnboundedSender<Vec<u8>>>>>;
+
+enum Socket {
+    Udp(Arc<UdpSocket>),
+    Tcp(Arc<TcpListener>, TcpClient),
+}
+
 struct Link {
-    socket: Arc<UdpSocket>,
+    socket: Socket,
     /// Configured remote, if any.
     remote: Option<SocketAddr>,
     /// Last sender: PX4 and ArduPilot reply to it.
@@ -89,6 +98,89 @@ fn resolve(host: &str, port: u16) -> Result<SocketAddr, RunError> {
         .ok_or_else(|| RunError::Address(format!("{host}:{port}"), "no address".into()))
 }
 
+fn bind_tcp(host: &str, base: u16, i: usize) -> Result<Arc<TcpListener>, RunError> {
+    let port = if base == 0 { 0 } else { base + 10 * i as u16 };
+    let addr = resolve(host, port)?;
+    let s = std::net::TcpListener::bind(addr).map_err(|e| RunError::Bind(addr.to_string(), e))?;
+    s.set_nonblocking(true).map_err(|e| RunError::Bind(addr.to_string(), e))?;
+    Ok(Arc::new(TcpListener::from_std(s).map_err(|e| RunError::Bind(addr.to_string(), e))?))
+}
+
+/// The length of the MAVLink frame at the start of `b` (v1 or v2, with a v2 signature), or
+/// None while incomplete; `Some(1)` for a byte that starts no frame (skipped).
+fn frame_len(b: &[u8]) -> Option<usize> {
+    match *b.first()? {
+        0xFE => Some(8 + *b.get(1)? as usize),
+        0xFD => {
+            let signed = *b.get(2)? & 1 != 0;
+            Some(12 + *b.get(1)? as usize + if signed { 13 } else { 0 })
+        }
+        _ => Some(1),
+    }
+}
+
+/// Serves one TCP client of vehicle `i`'s link `l`: frames in as datagrams, `out` to the socket.
+async fn serve_tcp(
+    stream: tokio::net::TcpStream,
+    from: SocketAddr,
+    i: usize,
+    l: usize,
+    client: TcpClient,
+    tx: mpsc::UnboundedSender<Datagram>,
+) {
+    let _ = stream.set_nodelay(true);
+    let (rd, wr) = stream.into_split();
+    let (otx, mut orx) = mpsc::unbounded_channel::<Vec<u8>>();
+    if let Ok(mut c) = client.lock() {
+        *c = Some(otx);
+    }
+    let writer = tokio::spawn(async move {
+        while let Some(b) = orx.recv().await {
+            let mut off = 0;
+            while off < b.len() {
+                if wr.writable().await.is_err() {
+                    return;
+                }
+                match wr.try_write(&b[off..]) {
+                    Ok(n) => off += n,
+                    Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {}
+                    Err(_) => return,
+                }
+            }
+        }
+    });
+    let mut buf = vec![0u8; 8192];
+    let mut pending: Vec<u8> = Vec::new();
+    loop {
+        if rd.readable().await.is_err() {
+            break;
+        }
+        match rd.try_read(&mut buf) {
+            Ok(0) => break,
+            Ok(n) => pending.extend_from_slice(&buf[..n]),
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => continue,
+            Err(_) => break,
+        }
+        let mut start = 0;
+        while let Some(len) = frame_len(&pending[start..]) {
+            if start + len > pending.len() {
+                break;
+            }
+            if len > 1 {
+                let bytes = pending[start..start + len].to_vec();
+                if tx.send(Datagram { vehicle: i, link: l, from, bytes }).is_err() {
+                    writer.abort();
+                    return;
+                }
+            }
+            start += len;
+        }
+        pending.drain(..start);
+    }
+    tracing::info!(vehicle = i, %from, "TCP client gone");
+    writer.abort();
+}
+
 fn bind(host: &str, base: u16, i: usize) -> Result<Arc<UdpSocket>, RunError> {
     let port = if base == 0 { 0 } else { base + i as u16 };
     let addr = resolve(host, port)?;
@@ -108,13 +200,23 @@ pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpo
     let mut endpoints = Vec::with_capacity(n);
     for i in 0..n {
         let mut v = Vec::new();
-        let onboard = bind(&ep.onboard_bind, ep.onboard_port, i)?;
-        let remote = match ep.onboard_remote_port {
-            0 => None,
-            p => Some(resolve(&ep.onboard_remote, p + i as u16)?),
+        let (socket, remote, onboard_addr) = match ep.onboard_transport {
+            Transport::Udp => {
+                let onboard = bind(&ep.onboard_bind, ep.onboard_port, i)?;
+                let remote = match ep.onboard_remote_port {
+                    0 => None,
+                    p => Some(resolve(&ep.onboard_remote, p + i as u16)?),
+                };
+                let addr = onboard.local_addr().map_err(|e| RunError::Bind("onboard".into(), e))?;
+                (Socket::Udp(onboard), remote, addr)
+            }
+            Transport::Tcp => {
+                let l = bind_tcp(&ep.onboard_bind, ep.onboard_port, i)?;
+                let addr = l.local_addr().map_err(|e| RunError::Bind("onboard".into(), e))?;
+                (Socket::Tcp(l, Arc::default()), None, addr)
+            }
         };
-        let onboard_addr = onboard.local_addr().map_err(|e| RunError::Bind("onboard".into(), e))?;
-        v.push(Link { socket: onboard, remote, peer: None, seq: 0 });
+        v.push(Link { socket, remote, peer: None, seq: 0 });
         let mut gcs_addr = None;
         if ep.gcs {
             let s = bind(&ep.gcs_bind, ep.gcs_port, i)?;
@@ -123,14 +225,16 @@ pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpo
                 0 => None,
                 p => Some(resolve(&ep.gcs_remote, p)?),
             };
-            v.push(Link { socket: s, remote, peer: None, seq: 0 });
+            v.push(Link { socket: Socket::Udp(s), remote, peer: None, seq: 0 });
         }
         endpoints.push(Endpoint { id: (i + 1) as u8, onboard: onboard_addr, gcs: gcs_addr });
         links.push(v);
     }
     // Learn writability once, so the non-blocking sends of the first tick are not dropped.
     for l in links.iter().flatten() {
-        l.socket.writable().await.map_err(|e| RunError::Bind("writable".into(), e))?;
+        if let Socket::Udp(s) = &l.socket {
+            s.writable().await.map_err(|e| RunError::Bind("writable".into(), e))?;
+        }
     }
     on_bound(&endpoints);
 
@@ -152,7 +256,29 @@ pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpo
     let mut tasks = Vec::new();
     for (i, v) in links.iter().enumerate() {
         for (l, link) in v.iter().enumerate() {
-            let (sock, tx) = (link.socket.clone(), tx.clone());
+            let tx = tx.clone();
+            let sock = match &link.socket {
+                Socket::Udp(s) => s.clone(),
+                Socket::Tcp(listener, client) => {
+                    let (listener, client) = (listener.clone(), client.clone());
+                    tasks.push(tokio::spawn(async move {
+                        loop {
+                            match listener.accept().await {
+                                Ok((stream, from)) => {
+                                    tracing::info!(vehicle = i, %from, "TCP client connected");
+                                    let (client, tx) = (client.clone(), tx.clone());
+                                    tokio::spawn(serve_tcp(stream, from, i, l, client, tx));
+                                }
+                                Err(e) => {
+                                    tracing::debug!(vehicle = i, error = %e, "accept");
+                                    tokio::time::sleep(Duration::from_millis(50)).await;
+                                }
+                            }
+                        }
+                    }));
+                    continue;
+                }
+            };
             tasks.push(tokio::spawn(async move {
                 let mut buf = vec![0u8; 65_536];
                 loop {
@@ -271,9 +397,22 @@ fn send_all(links: &mut [Link], i: usize, out: &mut Outbox, frame: &mut Vec<u8>,
             if msg.message_id() == crate::autopilot::telemetry::LOCAL_POSITION_NED {
                 stats.local_position_ned_out += 1;
             }
+            let sock = match &link.socket {
+                Socket::Udp(s) => s,
+                Socket::Tcp(_, client) => {
+                    // Over TCP to the connected client, if any (ArduPilot SITL's SERIAL0).
+                    let sent = client.lock().ok().and_then(|c| c.as_ref().map(|c| c.send(frame.clone()).is_ok()));
+                    match sent {
+                        Some(true) => stats.frames_out += 1,
+                        Some(false) => stats.send_errors += 1,
+                        None => {}
+                    }
+                    continue;
+                }
+            };
             // Reply to the last sender, else the configured remote (PX4's behaviour on UDP).
             let Some(to) = link.peer.or(link.remote) else { continue };
-            match link.socket.try_send_to(frame, to) {
+            match sock.try_send_to(frame, to) {
                 Ok(_) => stats.frames_out += 1,
                 Err(e) => {
                     tracing::debug!(vehicle = i, %to, error = %e, "send");
