@@ -35,8 +35,15 @@ const MSG_GPS_RAW_INT: u32 = 24;
 const MSG_LOCAL_POSITION_NED: u32 = 32;
 const MSG_EKF_STATUS_REPORT: u32 = 193;
 const MSG_HOME_POSITION: u32 = 242;
+/// The autopilot's landed state, which the flight sequence decides take-off by: never turned
+/// off (even if `fcu.unused_streams` names it), asked for with the readiness streams.
+const MSG_EXTENDED_SYS_STATE: u32 = 245;
 /// Seconds between repeats of unanswered stream requests.
 const REQUEST_EVERY: f64 = 2.0;
+/// Seconds between log lines about a vehicle on the link that is not the roster's.
+const FOREIGN_LOG_EVERY: f64 = 30.0;
+/// A STATUSTEXT this recent explains a refusal, s.
+const TEXT_EXPLAINS_S: f64 = 1.0;
 
 /// The own vehicle's state in the swarm frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -115,7 +122,15 @@ pub struct Autopilot {
     streams_set: bool,
     stream_batch: usize,
     streams_accepted: usize,
+    streams_denied: usize,
     last_request: f64,
+    landed: Option<bool>,
+    home_local_z: Option<f64>,
+    /// The last STATUSTEXT and when (the first 50 bytes of a long one: this build's MAVLink
+    /// has no message extensions, so no chunk ids).
+    last_text: Option<(f64, String)>,
+    arm_refused_at: Option<f64>,
+    last_foreign_log: f64,
     pub counters: Counters,
 }
 
@@ -127,7 +142,7 @@ impl Autopilot {
             timeout: s.fcu_timeout,
             control_rate: s.control_rate,
             readiness_rate: s.readiness_rate,
-            unused_streams: s.unused_streams.clone(),
+            unused_streams: s.unused_streams.iter().copied().filter(|&id| id != MSG_EXTENDED_SYS_STATE).collect(),
             swarm_origin: s.swarm_origin,
             altitude: s.limits.altitude,
             plausible: s.plausibility(),
@@ -149,7 +164,13 @@ impl Autopilot {
             streams_set: false,
             stream_batch: 0,
             streams_accepted: 0,
+            streams_denied: 0,
             last_request: f64::NEG_INFINITY,
+            landed: None,
+            home_local_z: None,
+            last_text: None,
+            arm_refused_at: None,
+            last_foreign_log: f64::NEG_INFINITY,
             counters: Counters::default(),
         }
     }
@@ -192,6 +213,7 @@ impl Autopilot {
     pub fn on_frame(&mut self, now: f64, from: Source, h: &MavHeader, msg: &apm::MavMessage) -> Heard {
         let mut heard = Heard::default();
         if !self.admit(now, from, h) {
+            self.log_foreign(now, from, h, msg);
             return heard;
         }
         heard.trusted = true;
@@ -203,19 +225,75 @@ impl Autopilot {
             apm::MavMessage::SYS_STATUS(st) => self.px4_ready = flavour::px4_ready(st),
             apm::MavMessage::EKF_STATUS_REPORT(e) => self.ekf = Some(e.clone()),
             apm::MavMessage::GPS_RAW_INT(g) => self.gps_fix = Some(g.fix_type),
-            apm::MavMessage::COMMAND_ACK(a) => {
-                if a.command == apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
-                    && a.result == apm::MavResult::MAV_RESULT_ACCEPTED
-                {
-                    // The ack does not say which message: the batch is done when all are in.
-                    self.streams_accepted += 1;
-                    self.streams_set |= self.streams_accepted >= self.stream_batch;
+            apm::MavMessage::EXTENDED_SYS_STATE(e) => {
+                self.landed = match e.landed_state {
+                    apm::MavLandedState::MAV_LANDED_STATE_ON_GROUND => Some(true),
+                    apm::MavLandedState::MAV_LANDED_STATE_UNDEFINED => None,
+                    _ => Some(false),
                 }
-                tracing::debug!(command = ?a.command, result = ?a.result, "autopilot ack");
             }
+            apm::MavMessage::STATUSTEXT(t) => {
+                let text = t.text.to_str().unwrap_or("").trim_end_matches('\0').to_string();
+                tracing::info!(sysid = self.sysid, severity = ?t.severity, text = %text, "autopilot says");
+                self.last_text = Some((now, text));
+            }
+            apm::MavMessage::COMMAND_ACK(a) => self.ack(now, a),
             _ => {}
         }
         heard
+    }
+
+    fn ack(&mut self, now: f64, a: &apm::COMMAND_ACK_DATA) {
+        use apm::MavResult::*;
+        let refused = !matches!(a.result, MAV_RESULT_ACCEPTED | MAV_RESULT_IN_PROGRESS);
+        if a.command == apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL {
+            // The ack does not say which message: the batch is done when all are answered. A
+            // denied stream (ArduPilot has no ALTITUDE stream) is an answer too: tolerated.
+            self.streams_accepted += 1;
+            if refused {
+                self.streams_denied += 1;
+            }
+            if !self.streams_set && self.streams_accepted >= self.stream_batch {
+                self.streams_set = true;
+                if self.streams_denied > 0 {
+                    tracing::info!(
+                        sysid = self.sysid,
+                        denied = self.streams_denied,
+                        of = self.stream_batch,
+                        "the autopilot refused some stream requests (streams it does not have): not asked again"
+                    );
+                }
+            }
+        }
+        let text = self.last_text.as_ref().filter(|(at, _)| now - at <= TEXT_EXPLAINS_S).map(|(_, t)| t.as_str());
+        if refused && a.command == apm::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM {
+            self.arm_refused_at = Some(now);
+            tracing::warn!(sysid = self.sysid, result = ?a.result, text = text.unwrap_or(""), "the autopilot refused to arm");
+        } else if refused && a.command != apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL {
+            tracing::warn!(sysid = self.sysid, command = ?a.command, result = ?a.result, text = text.unwrap_or(""), "the autopilot refused a command");
+        }
+        tracing::debug!(command = ?a.command, result = ?a.result, "autopilot ack");
+    }
+
+    /// A vehicle on the link that is not the roster's (e.g. every ArduPilot left at system id 1
+    /// because a defaults file still says SYSID_THISMAV): said, at most every
+    /// [`FOREIGN_LOG_EVERY`] s, instead of being ignored without a word.
+    fn log_foreign(&mut self, now: f64, from: Source, h: &MavHeader, msg: &apm::MavMessage) {
+        let apm::MavMessage::HEARTBEAT(hb) = msg else { return };
+        let ours = h.system_id == self.sysid as u32 && h.component_id == self.component;
+        if ours || Flavour::detect(hb).is_none() || now - self.last_foreign_log < FOREIGN_LOG_EVERY {
+            return;
+        }
+        self.last_foreign_log = now;
+        let from = from.map_or_else(|| "serial".to_string(), |a| a.to_string());
+        tracing::warn!(
+            heard_sysid = h.system_id,
+            heard_component = h.component_id,
+            expected_sysid = self.sysid,
+            expected_component = self.component,
+            %from,
+            "an autopilot that is not this drone's (system id not the roster's): ignored"
+        );
     }
 
     fn heartbeat(&mut self, now: f64, hb: &apm::HEARTBEAT_DATA, out: &mut Vec<apm::MavMessage>) -> bool {
@@ -293,6 +371,9 @@ impl Autopilot {
 
     fn home(&mut self, hp: &apm::HOME_POSITION_DATA) {
         self.home_alt_m = Some(hp.altitude as f64 * 1e-3);
+        if hp.z.is_finite() {
+            self.home_local_z = Some(hp.z as f64);
+        }
         let offset = match &self.swarm_origin {
             Some(o) => FrameOffset::from_home(o, hp.latitude, hp.longitude, hp.altitude, [hp.x, hp.y, hp.z]),
             None => FrameOffset::IDENTITY,
@@ -330,6 +411,7 @@ impl Autopilot {
         if self.up && now - self.last_heartbeat > self.timeout {
             self.up = false;
             self.local = None;
+            self.landed = None;
             self.counters.link_losses += 1;
             tracing::warn!(sysid = self.sysid, "autopilot link lost: its own failsafe acts; reconnecting");
             return true;
@@ -349,14 +431,18 @@ impl Autopilot {
         self.last_request = now;
         if !self.streams_set {
             let set = |id: u32, us: f64| [id as f32, us as f32, 0.0, 0.0, 0.0, 0.0, 0.0];
-            let readiness: &[u32] =
-                if self.readiness_rate > 0.0 { &[MSG_SYS_STATUS, MSG_GPS_RAW_INT, MSG_EKF_STATUS_REPORT] } else { &[] };
+            let readiness: &[u32] = if self.readiness_rate > 0.0 {
+                &[MSG_SYS_STATUS, MSG_GPS_RAW_INT, MSG_EKF_STATUS_REPORT, MSG_EXTENDED_SYS_STATE]
+            } else {
+                &[]
+            };
             let batch: Vec<[f32; 7]> = std::iter::once(set(MSG_LOCAL_POSITION_NED, 1e6 / self.control_rate))
                 .chain(readiness.iter().map(|&id| set(id, 1e6 / self.readiness_rate)))
                 .chain(self.unused_streams.iter().map(|&id| set(id, -1.0)))
                 .collect();
             self.stream_batch = batch.len();
             self.streams_accepted = 0;
+            self.streams_denied = 0;
             for p in batch {
                 out.push(self.command(apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, p));
             }
@@ -404,6 +490,12 @@ impl Autopilot {
             armed: self.armed,
             mode: self.mode.unwrap_or(FlightMode::Other(u32::MAX)),
             height: self.own(now).ok().map(|o| -o.pos[2]),
+            landed: self.landed,
+            above_home: match (self.local, self.home_local_z) {
+                (Some(s), Some(hz)) if self.up => Some(hz - s.pos[2]),
+                _ => None,
+            },
+            arm_refused_at: self.arm_refused_at,
         })
     }
 
@@ -607,5 +699,94 @@ mod tests {
         b.on_frame(0.1, from(1), &hdr(3, 1), &home(2.0));
         b.on_frame(0.1, from(1), &hdr(3, 1), &lpn(100, 1.0));
         assert_eq!(b.own(0.1).unwrap().pos[0], -1.0, "on the ground a new home is applied");
+    }
+
+    fn ack(command: apm::MavCmd, result: apm::MavResult) -> apm::MavMessage {
+        apm::MavMessage::COMMAND_ACK(apm::COMMAND_ACK_DATA { command, result, ..Default::default() })
+    }
+
+    #[test]
+    fn denied_stream_requests_complete_the_batch_and_are_not_sent_again() {
+        let mut a = session();
+        let me = hdr(3, 1);
+        let heard = a.on_frame(0.0, from(1), &me, &hb(false));
+        let requests = heard
+            .out
+            .iter()
+            .filter(|m| matches!(m, apm::MavMessage::COMMAND_LONG(c) if c.command == apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL))
+            .count();
+        assert!(requests >= 2);
+        a.on_frame(0.0, from(1), &me, &home(0.0));
+        // ArduPilot denies ALTITUDE (no such stream), accepts the rest.
+        for i in 0..requests {
+            let r = if i == 3 { apm::MavResult::MAV_RESULT_DENIED } else { apm::MavResult::MAV_RESULT_ACCEPTED };
+            a.on_frame(0.1, from(1), &me, &ack(apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL, r));
+        }
+        assert!(a.streams_set());
+        let mut out = Vec::new();
+        a.tick(5.0, &mut out);
+        assert!(out.is_empty(), "nothing re-sent: {out:?}");
+    }
+
+    #[test]
+    fn an_arm_refusal_is_seen_with_the_autopilots_text_and_takeoff_reads_its_own_state() {
+        let mut a = session();
+        let me = hdr(3, 1);
+        a.on_frame(0.0, from(1), &me, &hb(false));
+        // Home 0.5 m above the swarm origin (local z of home −0.5 m with the vehicle on it).
+        a.on_frame(
+            0.0,
+            from(1),
+            &me,
+            &apm::MavMessage::HOME_POSITION(apm::HOME_POSITION_DATA { z: -0.5, ..Default::default() }),
+        );
+        a.on_frame(
+            0.1,
+            from(1),
+            &me,
+            &apm::MavMessage::LOCAL_POSITION_NED(apm::LOCAL_POSITION_NED_DATA {
+                time_boot_ms: 100,
+                z: -0.5,
+                ..Default::default()
+            }),
+        );
+        let v = a.view(0.1).unwrap();
+        assert_eq!((v.above_home, v.on_ground()), (Some(0.0), Some(true)));
+        a.on_frame(
+            0.2,
+            from(1),
+            &me,
+            &apm::MavMessage::EXTENDED_SYS_STATE(apm::EXTENDED_SYS_STATE_DATA {
+                landed_state: apm::MavLandedState::MAV_LANDED_STATE_IN_AIR,
+                ..Default::default()
+            }),
+        );
+        assert_eq!(a.view(0.2).unwrap().on_ground(), Some(false), "the landed state wins");
+        let text = apm::MavMessage::STATUSTEXT(apm::STATUSTEXT_DATA {
+            severity: apm::MavSeverity::MAV_SEVERITY_CRITICAL,
+            text: "PreArm: Need Position Estimate".into(),
+            ..Default::default()
+        });
+        a.on_frame(0.3, from(1), &me, &text);
+        assert_eq!(a.last_text.as_ref().map(|(_, t)| t.as_str()), Some("PreArm: Need Position Estimate"));
+        a.on_frame(
+            0.3,
+            from(1),
+            &me,
+            &ack(apm::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, apm::MavResult::MAV_RESULT_FAILED),
+        );
+        assert_eq!(a.view(0.3).unwrap().arm_refused_at, Some(0.3));
+    }
+
+    #[test]
+    fn an_autopilot_with_another_system_id_is_logged_at_most_every_30_s() {
+        let mut a = session();
+        let apm1 = hdr(1, 1);
+        a.on_frame(0.0, from(1), &apm1, &hb(false));
+        assert_eq!(a.last_foreign_log, 0.0, "logged at once");
+        a.on_frame(10.0, from(1), &apm1, &hb(false));
+        assert_eq!(a.last_foreign_log, 0.0, "not again within 30 s");
+        a.on_frame(31.0, from(1), &apm1, &hb(false));
+        assert_eq!(a.last_foreign_log, 31.0);
     }
 }

@@ -18,6 +18,21 @@ pub struct FcuView {
     pub mode: FlightMode,
     /// Height above the swarm origin, m (None: no position yet).
     pub height: Option<f64>,
+    /// The autopilot's own landed state (EXTENDED_SYS_STATE): Some(true) on the ground.
+    pub landed: Option<bool>,
+    /// Height above the autopilot's home, m (its local position against HOME_POSITION).
+    pub above_home: Option<f64>,
+    /// When the autopilot last refused to arm (COMMAND_ACK not accepted), s.
+    pub arm_refused_at: Option<f64>,
+}
+
+impl FcuView {
+    /// On the ground, as the autopilot itself sees it: its landed state if it reports one, else
+    /// its height above its own home — never the height above the swarm origin, which differs
+    /// by however far home is above or below that origin.
+    pub fn on_ground(&self) -> Option<bool> {
+        self.landed.or(self.above_home.map(|h| h < 0.2))
+    }
 }
 
 /// What to ask of the autopilot now.
@@ -43,6 +58,10 @@ pub struct Flight {
 /// Seconds between repeats of an unanswered request, and before giving up.
 const RETRY: f64 = 1.0;
 const GIVE_UP: f64 = 15.0;
+/// A landing the autopilot has taken on (it is in its land mode) is followed to the ground
+/// however long it takes (ArduCopter: ≈ 23 s from 10 m); only one that shows no progress at all
+/// for this long is given up, s.
+const LAND_GIVE_UP: f64 = 120.0;
 /// How long hold setpoints are streamed before OFFBOARD is requested (PX4 wants > 2 Hz first).
 const PRESTREAM: f64 = 0.5;
 
@@ -110,7 +129,8 @@ impl Flight {
     /// Advances the sequence from what the autopilot reports; the action to send, if any.
     pub fn update(&mut self, now: f64, f: &FcuView) -> Option<Action> {
         use Phase::*;
-        let in_air = f.height.is_some_and(|h| h > 0.5);
+        // The autopilot's own word first; the height above the swarm origin only without one.
+        let in_air = f.on_ground().map_or(f.height.is_some_and(|h| h > 0.5), |g| !g);
         match self.phase {
             Idle if f.armed && in_air => self.enter(Hovering, now),
             Arming if f.armed => self.enter(Armed, now),
@@ -139,7 +159,16 @@ impl Flight {
             _ => {}
         }
         let waited = now - self.since;
-        if matches!(self.phase, Arming | Starting | Landing) && waited > GIVE_UP {
+        if self.phase == Arming && f.arm_refused_at.is_some_and(|t| t >= self.since) {
+            tracing::warn!("the autopilot refused to arm (its text is logged above): idle");
+            self.enter(Idle, now);
+            return None;
+        }
+        // Landing: followed until the autopilot reports landed and disarmed (the Idle above);
+        // given up early only if it never took the land mode on.
+        let landing_taken = self.phase == Landing && f.mode == FlightMode::Land;
+        let limit = if landing_taken { LAND_GIVE_UP } else { GIVE_UP };
+        if matches!(self.phase, Arming | Starting | Landing) && waited > limit {
             tracing::warn!(phase = self.phase.name(), "no answer from the autopilot, giving up");
             let back = match self.phase {
                 Arming => Idle,
@@ -158,7 +187,7 @@ impl Flight {
             TakingOff if f.flavour == Flavour::ArduPilot && f.mode != FlightMode::External => {
                 Some(Action::SetMode(FlightMode::External))
             }
-            TakingOff if f.height.is_some_and(|h| h < 0.2) => Some(Action::Takeoff),
+            TakingOff if f.on_ground().unwrap_or(f.height.is_some_and(|h| h < 0.2)) => Some(Action::Takeoff),
             Starting if waited >= PRESTREAM => Some(Action::SetMode(FlightMode::External)),
             Landing if f.mode != FlightMode::Land => Some(Action::SetMode(FlightMode::Land)),
             _ => None,
@@ -173,7 +202,16 @@ mod tests {
     use super::*;
 
     fn view(armed: bool, mode: FlightMode, h: f64) -> FcuView {
-        FcuView { flavour: Flavour::Px4, ready: true, armed, mode, height: Some(h) }
+        FcuView {
+            flavour: Flavour::Px4,
+            ready: true,
+            armed,
+            mode,
+            height: Some(h),
+            landed: None,
+            above_home: None,
+            arm_refused_at: None,
+        }
     }
 
     #[test]
@@ -270,5 +308,64 @@ mod tests {
         f.request(Request::Arm, 0.0, Some(&v(false, FlightMode::Other(0)))).unwrap();
         assert_eq!(f.update(0.0, &v(false, FlightMode::Other(0))), Some(Action::SetMode(FlightMode::External)));
         assert_eq!(f.update(1.5, &v(false, FlightMode::External)), Some(Action::Arm));
+    }
+
+    #[test]
+    fn takeoff_is_decided_from_the_autopilots_own_state_not_the_swarm_origin() {
+        // Home 0.5 m above the swarm origin: on the ground the height above the origin is 0.5 m.
+        let on_ground = |landed| FcuView { landed, above_home: Some(0.0), ..view(true, FlightMode::Hold, 0.5) };
+        for landed in [Some(true), None] {
+            let mut f = Flight::new(5.0);
+            f.update(0.0, &on_ground(landed));
+            f.request(Request::Arm, 0.0, Some(&on_ground(landed))).unwrap();
+            f.update(0.1, &on_ground(landed));
+            f.request(Request::Takeoff, 1.0, Some(&on_ground(landed))).unwrap();
+            assert_eq!(f.update(1.0, &on_ground(landed)), Some(Action::Takeoff), "landed state {landed:?}");
+        }
+        // In the air (landed state false) no take-off is sent even if low.
+        let mut f = Flight::new(5.0);
+        let low = FcuView { landed: Some(false), above_home: Some(0.1), ..view(true, FlightMode::Hold, 0.1) };
+        f.update(0.0, &FcuView { landed: Some(true), ..low });
+        f.request(Request::Arm, 0.0, Some(&low)).unwrap();
+        f.update(0.1, &low);
+        f.request(Request::Takeoff, 1.0, Some(&low)).unwrap();
+        assert_eq!(f.update(1.0, &low), None);
+    }
+
+    #[test]
+    fn a_landing_is_followed_to_landed_and_disarmed_and_start_is_refused_meanwhile() {
+        let mut f = Flight::new(10.0);
+        let hold = view(true, FlightMode::Hold, 10.0);
+        f.update(0.0, &hold);
+        f.request(Request::Land, 1.0, Some(&hold)).unwrap();
+        assert_eq!(f.update(1.0, &hold), Some(Action::SetMode(FlightMode::Land)));
+        // ArduCopter: ≈ 23 s from 10 m. Still descending at 20 s and 30 s.
+        for t in [5.0, 16.0, 20.0, 30.0] {
+            let v = view(true, FlightMode::Land, (10.0 - 0.45 * (t - 1.0f64)).max(0.0));
+            assert_eq!(f.update(t, &v), None);
+            assert_eq!(f.phase(), Phase::Landing, "still landing at {t} s");
+            assert!(f.request(Request::Start, t, Some(&v)).is_err(), "no start mid-descent");
+        }
+        f.update(31.0, &view(false, FlightMode::Land, 0.0));
+        assert_eq!(f.phase(), Phase::Idle);
+        // An autopilot that never switched to its land mode is still given up on.
+        let mut g = Flight::new(10.0);
+        g.update(0.0, &hold);
+        g.request(Request::Land, 1.0, Some(&hold)).unwrap();
+        g.update(17.0, &hold);
+        assert_eq!(g.phase(), Phase::Hovering);
+    }
+
+    #[test]
+    fn an_arm_refusal_ends_arming() {
+        let mut f = Flight::new(5.0);
+        let ground = view(false, FlightMode::Hold, 0.0);
+        f.request(Request::Arm, 1.0, Some(&ground)).unwrap();
+        assert_eq!(f.update(1.0, &ground), Some(Action::Arm));
+        let old = FcuView { arm_refused_at: Some(0.5), ..ground };
+        f.update(1.1, &old);
+        assert_eq!(f.phase(), Phase::Arming, "a refusal before this arming is not this one's");
+        f.update(1.2, &FcuView { arm_refused_at: Some(1.15), ..ground });
+        assert_eq!(f.phase(), Phase::Idle);
     }
 }
