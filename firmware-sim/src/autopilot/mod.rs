@@ -139,7 +139,12 @@ pub trait Autopilot: Send {
         }
         let r = self.command(now, &c);
         let hb = self.snapshot(now).heartbeat;
-        self.core_mut().finish_command(now, link, from, &c, r, || hb, out);
+        let core = self.core_mut();
+        core.flush_texts(out);
+        core.ack(now, link, from, c.command, r, out);
+        if r == MavResult::MAV_RESULT_ACCEPTED && c.command == MavCmd::MAV_CMD_DO_SET_MODE {
+            out.push(Dest::All, MavMessage::HEARTBEAT(hb));
+        }
     }
     /// Appends the streamed messages (and queued STATUSTEXTs) due at `now`.
     fn emit(&mut self, now: f64, out: &mut Outbox) {
@@ -190,7 +195,7 @@ pub struct Core {
     pub events: Vec<Event>,
     /// Message ids MAV_CMD_SET_MESSAGE_INTERVAL may set, with the STATUSTEXT a refusal prints
     /// (None: any id). ArduPilot denies ids it has no `ap_message` for; PX4 streams by name.
-    pub streamable: Option<(&'static [u32], fn(u32) -> String)>,
+    pub streamable: Option<Streamable>,
     /// When the last SetpointRejected event was recorded, per reason: one per second, not one
     /// per message.
     last_reject: Option<(&'static str, f64)>,
@@ -199,6 +204,9 @@ pub struct Core {
     text_id: u16,
     due: Vec<u32>,
 }
+
+/// Message ids a flavour can stream, and the STATUSTEXT it prints when asked for another.
+pub type Streamable = (&'static [u32], fn(u32) -> String);
 
 /// MAVLink FTP opcodes and NAK errors (mavlink.io/en/services/ftp.html) that matter here.
 pub mod ftp {
@@ -371,25 +379,6 @@ impl Core {
                 payload,
             }),
         );
-    }
-
-    /// The tail both flavours share after their own commands: COMMAND_ACK, and on an accepted
-    /// mode change a HEARTBEAT at once (both send one on a mode change).
-    pub fn finish_command(
-        &mut self,
-        now: f64,
-        link: usize,
-        from: &MavHeader,
-        c: &Command,
-        r: MavResult,
-        heartbeat: impl FnOnce() -> HEARTBEAT_DATA,
-        out: &mut Outbox,
-    ) {
-        self.flush_texts(out);
-        self.ack(now, link, from, c.command, r, out);
-        if r == MavResult::MAV_RESULT_ACCEPTED && c.command == MavCmd::MAV_CMD_DO_SET_MODE {
-            out.push(Dest::All, MavMessage::HEARTBEAT(heartbeat()));
-        }
     }
 
     pub fn event(&mut self, t: f64, kind: EventKind) {
