@@ -186,21 +186,23 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
         truth.lines().any(|l| l.contains("\"offboard_loss\"") && l.contains(&format!("\"id\":{}", victim + 1))),
         "the lost drone's autopilot did not fall back to Hold"
     );
-    // Judge the survivors (the lost drone holds its place while the others drift with the wind).
-    let survivors = |p: &Vec<Point<2>>| -> Vec<Option<Point<2>>> {
-        p.iter().enumerate().map(|(i, q)| (i != victim).then_some(*q)).collect()
-    };
-    let mut cache = stencil::formation::ReducedCache::new();
-    let rigid = swarm.formation(Model::Rigid);
+    // The survivors re-slot into the ring of N − 1 after `control.reslot_after_s` (5 s): judge
+    // them as that ring (the lost drone holds its place while the others drift with the wind).
+    for &i in &rest {
+        let s = rig.stats(i);
+        assert!(s["reslots"].as_u64().unwrap() >= 1 && s["flying_slots"] == N - 1, "slot {i} did not re-slot: {s}");
+    }
+    let (file, _) = SwarmFile::open(&rig.swarm).unwrap();
+    let ring = stencil::formation::Pattern::ring(N - 1, rig::RADIUS).unwrap();
+    let seven = stencil::formation::Swarm::new(&ring, &file.floppy, &file.rigid, Model::Rigid).unwrap();
+    let rigid = seven.formation(Model::Rigid);
     let window: Vec<(f64, Vec<Point<2>>)> = rig.truth().into_iter().filter(|(t, _)| *t >= t4 && *t <= t5).collect();
     assert!(window.len() >= 5);
     let mut xk = 0.0;
     for (_, p) in &window {
         let kept: Vec<Point<2>> = p.iter().enumerate().filter(|(i, _)| *i != victim).map(|(_, q)| *q).collect();
-        let refs: Vec<Point<2>> =
-            rigid.reference().iter().enumerate().filter(|(i, _)| *i != victim).map(|(_, q)| *q).collect();
-        let g = Ghosts::fit(&refs, rigid.ghost_reference(), &kept).positions;
-        xk += rigid.evaluate_partial(&survivors(p), &g, &mut cache).x.unwrap() / window.len() as f64;
+        let g = Ghosts::fit(rigid.reference(), rigid.ghost_reference(), &kept).positions;
+        xk += rigid.total_non_affinity(&kept, &g) / kept.len() as f64 / window.len() as f64;
     }
     let tk = false;
     eprintln!("after losing slot {victim}: X mean {xk:.5} m²");
