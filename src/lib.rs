@@ -19,4 +19,7 @@ pub mod fuzzing;
 pub mod ground;
 pub mod inspect;
 pub mod mesh;
+pub mod probe;
 pub mod setpoint;
+#[cfg(feature = "view")]
+pub mod view;

@@ -84,6 +84,58 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
+    /// The swarm live in a browser: positions, slots, the affine fit, |F| and χ, X(t), the
+    /// running S_F(r); buttons for floppy/rigid/land when the swarm file names a key
+    /// (docs/view.md).
+    #[cfg(feature = "view")]
+    View {
+        #[arg(long)]
+        config: PathBuf,
+        /// Where the page is served (loopback by default: anyone who can open it can command
+        /// a signed swarm through it).
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        listen: std::net::SocketAddr,
+        /// A wind file written by `stencil-sim run --view FILE` (simulation: the true vorticity).
+        #[arg(long)]
+        wind: Option<PathBuf>,
+        /// Also record the flight log (JSON lines, docs/view.md) to this file.
+        #[arg(long)]
+        record: Option<PathBuf>,
+        /// Stop after this many seconds.
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// Record the flight log (JSON lines, docs/view.md) from the mesh, without the view.
+    Record {
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Stop after this many seconds (default: Ctrl-C).
+        #[arg(long)]
+        duration: Option<f64>,
+    },
+    /// The turbulence probe from a recorded flight: X(t), thrust effort, S_F(r) and its slope,
+    /// the implied S_U(r); writes summary.json and pictures to --out.
+    Analyze {
+        /// The flight log (`stencil view --record` or `stencil record`).
+        log: PathBuf,
+        #[arg(long, default_value = "analysis")]
+        out: PathBuf,
+        /// The vehicles' linear drag rate γ (per unit mass, s⁻¹): S_U ≈ S_F / γ².
+        #[arg(long)]
+        gamma: Option<f64>,
+        /// The simulator's ground truth of the same flight (`stencil-sim run --truth`): its
+        /// Eulerian S_U at the vehicles, for comparison.
+        #[arg(long)]
+        truth: Option<PathBuf>,
+        /// The truth's time window T0,T1 (simulator seconds; default: all of it).
+        #[arg(long, value_delimiter = ',', num_args = 2)]
+        truth_window: Option<Vec<f64>>,
+        /// Seconds after each model switch left out of S_F (the switch's transient).
+        #[arg(long, default_value_t = 10.0)]
+        settle: f64,
+    },
     /// The flight sequence over the mesh: arm, takeoff, start (formation), land.
     Swarm {
         command: stencil::mesh::protocol::Request,
@@ -124,6 +176,16 @@ fn run(command: Command) -> Result<()> {
         Command::Mode { model, config, to, timeout } => mode(&config, model, to, timeout),
         Command::Status { config, once, json } => status(&config, once, json),
         Command::Swarm { command, config, timeout } => swarm(&config, command, timeout),
+        #[cfg(feature = "view")]
+        Command::View { config, listen, wind, record, duration } => {
+            let file = stencil::config::SwarmFile::load(&config)?;
+            let opts = stencil::view::Options { listen, wind, record, duration };
+            Ok(stencil::view::run(file, opts, shutdown_signal())?)
+        }
+        Command::Record { config, out, duration } => record(&config, &out, duration),
+        Command::Analyze { log, out, gamma, truth, truth_window, settle } => {
+            analyze(&log, &out, gamma, settle, truth.as_deref(), truth_window.map(|w| (w[0], w[1])))
+        }
     }
 }
 
@@ -278,5 +340,93 @@ fn swarm(config: &std::path::Path, req: stencil::mesh::protocol::Request, timeou
             r.silent
         );
     }
+    Ok(())
+}
+
+fn record(config: &std::path::Path, out: &std::path::Path, duration: Option<f64>) -> Result<()> {
+    let (mut g, roster) = ground(config)?;
+    let file = stencil::config::SwarmFile::load(config)?;
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let s = stop.clone();
+    std::thread::spawn(move || {
+        if let Ok(rt) = tokio::runtime::Builder::new_current_thread().enable_all().build() {
+            rt.block_on(shutdown_signal());
+        }
+        s.store(true, std::sync::atomic::Ordering::Relaxed);
+    });
+    let d = duration.map(std::time::Duration::from_secs_f64);
+    let n = stencil::probe::record::record(&mut g, &file, &roster, out, d, || {
+        stop.load(std::sync::atomic::Ordering::Relaxed)
+    })?;
+    eprintln!("recorded {n} status samples to {}", out.display());
+    Ok(())
+}
+
+fn analyze(
+    log: &std::path::Path,
+    out: &std::path::Path,
+    gamma: Option<f64>,
+    settle: f64,
+    truth: Option<&std::path::Path>,
+    window: Option<(f64, f64)>,
+) -> Result<()> {
+    use stencil::probe::analyze;
+    let l = stencil::probe::log::read(log)?;
+    let a = analyze::analyze(&l, gamma, settle).with_context(|| format!("{}", log.display()))?;
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    let truth_est = match truth {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+            let models = stencil::probe::snapshot::Models::new(&l.swarm)?;
+            let w = window.unwrap_or((f64::MIN, f64::MAX));
+            Some((analyze::truth_structure(&text, w, analyze::pair_range(&models)), w))
+        }
+        None => None,
+    };
+    let summary = analyze::summary(&a, truth_est.as_ref().map(|(e, w)| (e, *w)));
+    let path = out.join("summary.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
+        .with_context(|| format!("cannot write {}", path.display()))?;
+    #[cfg(feature = "view")]
+    {
+        if let Err(e) = stencil::probe::plots::x_of_t(&out.join("x_t.svg"), &a) {
+            eprintln!("stencil: picture x_t.svg: {e}");
+        }
+        if let Err(e) =
+            stencil::probe::plots::structure(&out.join("structure.svg"), &a, truth_est.as_ref().map(|t| &t.0))
+        {
+            eprintln!("stencil: picture structure.svg: {e}");
+        }
+    }
+    let slope = |s: Option<f64>| s.map_or("–".to_string(), |s| format!("{s:.3}"));
+    println!(
+        "{}: {} status samples over {:.1} s, {} bots; switches {:?}",
+        log.display(),
+        a.status_lines,
+        a.duration_s,
+        a.bots,
+        a.switches
+    );
+    for p in [&a.floppy, &a.rigid] {
+        println!(
+            "  {:<6} {:>4} samples  X_A {} X_B {} m²  thrust |F|/m mean {} m s⁻²  S_F slope {} ({} bins)",
+            p.model,
+            p.samples,
+            slope(p.x_floppy_mean),
+            slope(p.x_rigid_mean),
+            slope(p.thrust_mean),
+            slope(p.s_f.slope),
+            p.s_f.bins.len()
+        );
+    }
+    if let Some((t, _)) = &truth_est {
+        println!(
+            "  truth  Eulerian S_U slope {} ({} bins, {} samples); the paper's law: 2/3",
+            slope(t.slope),
+            t.bins.len(),
+            t.samples
+        );
+    }
+    println!("wrote {}", out.display());
     Ok(())
 }

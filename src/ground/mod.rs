@@ -38,6 +38,9 @@ pub struct Row {
     pub holding: bool,
     pub fcu_link: bool,
     pub position: Option<[f32; 3]>,
+    /// The reported velocity NED, m s⁻¹ (LOCAL_POSITION_NED vx, vy, vz).
+    #[serde(default)]
+    pub velocity: Option<[f32; 3]>,
     #[serde(skip)]
     pub position_at: Option<Instant>,
     pub position_age_s: Option<f64>,
@@ -175,6 +178,7 @@ impl Ground {
             }
             MavMessage::LOCAL_POSITION_NED(p) => {
                 row.position = Some([p.x, p.y, p.z]);
+                row.velocity = Some([p.vx, p.vy, p.vz]);
                 row.position_at = Some(Instant::now());
             }
             MavMessage::DEBUG_VECT(d) if d.name.to_str().is_ok_and(|n| n == FORCES_NAME) => {

@@ -63,6 +63,10 @@ pub struct RunArgs {
     /// Print a performance report (JSON) at the end; needs --duration.
     #[arg(long)]
     pub bench: bool,
+    /// Keep this file rewritten with the wind's true vorticity around the vehicles, for
+    /// `stencil view --wind FILE` (docs/view.md).
+    #[arg(long, value_name = "FILE")]
+    pub view: Option<PathBuf>,
 }
 
 /// Endpoint options of `stencil-sim run`.
@@ -176,7 +180,7 @@ pub fn main(args: Args) -> anyhow::Result<()> {
         anyhow::bail!("--bench needs --duration");
     }
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
-    let opts = RunOptions { duration: args.duration, speed: args.speed };
+    let opts = RunOptions { duration: args.duration, speed: args.speed, wind_file: args.view.clone() };
     let (vehicles, hz) = (cfg.vehicles, cfg.physics_hz);
     tracing::info!(vehicles, physics_hz = hz, flavour = ?cfg.autopilot.flavour, "stencil-sim run");
     let (cpu0, _) = cpu_and_rss();

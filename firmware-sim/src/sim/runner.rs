@@ -35,7 +35,15 @@ pub struct RunOptions {
     pub duration: Option<f64>,
     /// Simulated seconds per wall second; 0 = as fast as possible (virtual clock).
     pub speed: f64,
+    /// Rewrite this file with the wind's vorticity around the vehicles (`super::truth::WindGrid` JSON,
+    /// for `stencil view --wind`) every [`WIND_FILE_EVERY_S`] of simulated time.
+    pub wind_file: Option<std::path::PathBuf>,
 }
+
+/// Simulated seconds between rewrites of `RunOptions::wind_file`.
+pub const WIND_FILE_EVERY_S: f64 = 0.5;
+/// Cells per side of the wind file's grid.
+pub const WIND_FILE_CELLS: usize = 40;
 
 /// Bound local addresses, per vehicle: onboard link, GCS link.
 #[derive(Clone, Debug, serde::Serialize)]
@@ -232,6 +240,12 @@ pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpo
                 tracing::info!(vehicle = id, t = e.t, event = ?e.kind, "event");
             }
         }
+        if let Some(p) = &opts.wind_file {
+            let every = (WIND_FILE_EVERY_S / dt).round().max(1.0) as u64;
+            if stats.ticks % every == 1 || every == 1 {
+                write_wind_file(p, &world.wind_grid(WIND_FILE_CELLS));
+            }
+        }
         tick_times.push(t0.elapsed().as_secs_f64());
         if opts.duration.is_some_and(|d| world.time() >= d - 1e-9) {
             break;
@@ -250,6 +264,18 @@ pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpo
         stats.tick_max = q(1.0);
     }
     Ok(stats)
+}
+
+/// Writes the wind file whole (a temporary file renamed over it, so a reader never sees half).
+fn write_wind_file(path: &std::path::Path, grid: &super::truth::WindGrid) {
+    let tmp = path.with_extension("tmp");
+    let r = serde_json::to_string(grid)
+        .map_err(std::io::Error::other)
+        .and_then(|s| std::fs::write(&tmp, s))
+        .and_then(|_| std::fs::rename(&tmp, path));
+    if let Err(e) = r {
+        tracing::warn!(path = %path.display(), error = %e, "wind file");
+    }
 }
 
 /// Serialises and sends everything in `out` for vehicle `i` (MAVLink 2, system id i+1, comp 1).

@@ -23,6 +23,27 @@ pub struct VehicleTruth {
     pub landed: bool,
 }
 
+/// The wind's vorticity on a square grid around the vehicles, for `stencil view --wind FILE`
+/// (written by `stencil-sim run --view FILE`; docs/view.md). Cell (row k, column c) spans
+/// north0 + k·step … + step, east0 + c·step … + step, in the same frame as `pos`.
+#[derive(Clone, Debug, Serialize)]
+pub struct WindGrid {
+    /// Simulator time, s.
+    pub t: f64,
+    pub north0: f64,
+    pub east0: f64,
+    /// Cell size, m.
+    pub step: f64,
+    pub rows: usize,
+    pub cols: usize,
+    /// Γ = ẑ·∇×U (NED, ẑ down: positive is clockwise seen from above), s⁻¹, row-major.
+    pub vorticity: Vec<f64>,
+    /// max |Γ| on the grid, s⁻¹.
+    pub max_abs: f64,
+    /// R.m.s. wind speed over the grid's cell centres, m/s.
+    pub speed_rms: f64,
+}
+
 /// A line of the ground-truth file.
 #[derive(Clone, Debug, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]

@@ -155,6 +155,47 @@ impl World {
         std::mem::take(&mut self.events)
     }
 
+    /// The wind's vorticity on a `cells` × `cells` grid over the square around the vehicles
+    /// (their horizontal extent and 40 % on each side, at least 10 m across).
+    pub fn wind_grid(&self, cells: usize) -> super::truth::WindGrid {
+        let (mut n0, mut n1, mut e0, mut e1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
+        for p in &self.plants {
+            n0 = n0.min(p.state.pos.x);
+            n1 = n1.max(p.state.pos.x);
+            e0 = e0.min(p.state.pos.y);
+            e1 = e1.max(p.state.pos.y);
+        }
+        if n0 > n1 {
+            (n0, n1, e0, e1) = (0.0, 0.0, 0.0, 0.0);
+        }
+        let span = (n1 - n0).max(e1 - e0).max(10.0) * 1.8;
+        let cells = cells.max(1);
+        let step = span / cells as f64;
+        let (north0, east0) = ((n0 + n1 - span) / 2.0, (e0 + e1 - span) / 2.0);
+        let pts: Vec<Point<2>> = (0..cells * cells)
+            .map(|k| {
+                Point::<2>::new(north0 + ((k / cells) as f64 + 0.5) * step, east0 + ((k % cells) as f64 + 0.5) * step)
+            })
+            .collect();
+        let mut vorticity = vec![0.0; pts.len()];
+        self.wind.vorticity(&pts, &mut vorticity);
+        let mut u = vec![Point::<2>::zeros(); pts.len()];
+        self.wind.velocity(&pts, &mut u);
+        let speed_rms = (u.iter().map(|v| v.norm_squared()).sum::<f64>() / u.len() as f64).sqrt();
+        let max_abs = vorticity.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        super::truth::WindGrid {
+            t: self.time,
+            north0,
+            east0,
+            step,
+            rows: cells,
+            cols: cells,
+            vorticity,
+            max_abs,
+            speed_rms,
+        }
+    }
+
     /// The true state of every vehicle.
     pub fn truth(&self, out: &mut Vec<VehicleTruth>) {
         out.clear();

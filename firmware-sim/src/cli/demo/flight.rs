@@ -73,12 +73,13 @@ fn sim_config(a: &Args, truth: &Path) -> Result<SimConfig> {
 }
 
 /// Starts `stencil-sim run` and reads the onboard UDP port of every vehicle from its first line.
-fn start_simulator(sim: &Path, out: &Path, n: usize, children: &mut Children) -> Result<Vec<u16>> {
+fn start_simulator(sim: &Path, out: &Path, n: usize, view: bool, children: &mut Children) -> Result<Vec<u16>> {
     let mut cmd = Command::new(sim);
-    cmd.args(["run", "--config"])
-        .arg(out.join("sim.toml"))
-        .stdout(Stdio::piped())
-        .stderr(std::fs::File::create(out.join("sim.log"))?);
+    cmd.args(["run", "--config"]).arg(out.join("sim.toml"));
+    if view {
+        cmd.arg("--view").arg(out.join("wind.json"));
+    }
+    cmd.stdout(Stdio::piped()).stderr(std::fs::File::create(out.join("sim.log"))?);
     let simc = children.spawn(cmd, "stencil-sim run")?;
     let stdout = simc.stdout.take().context("sim stdout")?;
     let mut line = String::new();
@@ -150,7 +151,7 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
 
     println!("flying {n} vehicles with {law:?} ({:?}), output in {}", a.autopilot, out.display());
     let mut children = Children::default();
-    let ports = start_simulator(&sim, out, n, &mut children)?;
+    let ports = start_simulator(&sim, out, n, a.view.is_some(), &mut children)?;
     // Mesh ports only now, while the simulator holds its own: a port reserved (and released)
     // earlier could be handed to one of the simulator's sockets.
     let mesh = MeshPlan::new(a.mesh, n)?;
@@ -165,6 +166,7 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     for (i, p) in ports.iter().enumerate() {
         start_daemon(&stencil, out, i, *p, &mesh, budget, &mut children)?;
     }
+    let _ground = super::probe::start_ground(&stencil, a.view, out, &mut children)?;
     println!("started {n} daemons; arming (waits for the autopilots' readiness)");
     swarm_cmd(&stencil, &swarm_path, "arm", Duration::from_secs(30))?;
     swarm_cmd(&stencil, &swarm_path, "takeoff", Duration::from_secs(10))?;

@@ -8,6 +8,7 @@ mod flight;
 mod ground;
 mod judge;
 mod plots;
+mod probe;
 mod processes;
 mod report;
 mod swarm_file;
@@ -82,6 +83,10 @@ pub struct Args {
     /// daemon and ground command signs with it).
     #[arg(long)]
     pub unsigned: bool,
+    /// Serve the live view (`stencil view`, with the simulator's true vorticity under the
+    /// swarm) on 127.0.0.1:PORT (default 8080) and print its URL (docs/view.md).
+    #[arg(long, value_name = "PORT", num_args = 0..=1, default_missing_value = "8080")]
+    pub view: Option<u16>,
 }
 
 /// `--mesh`.
@@ -228,7 +233,11 @@ pub fn main(a: Args) -> Result<()> {
         f.procs.daemon_rss_mib_max,
         f.procs.sim_realtime_factor
     );
-    println!("files: summary.json trajectories.svg ring.svg x_t.svg truth.jsonl daemon-*.log in {}", out.display());
+    println!(
+        "files: summary.json trajectories.svg/.png ring.svg/.png x_t.svg/.png flight.jsonl probe/ truth.jsonl daemon-*.log in {}",
+        out.display()
+    );
+    probe::analyze_flight(&out, &f, settle_from(&f));
     let mut ok_all = ok;
     if a.compare {
         ok_all &= compare(&a, &out, &swarm, &slot_pts, &f, [&floppy, &rigid, &settled])?;

@@ -1,8 +1,10 @@
-//! The demo's pictures (SVG, plotters): trajectories over the wind's vorticity, ring snapshots,
-//! X(t) with the mode switch marked.
+//! The demo's pictures (plotters), each written as SVG and as PNG beside it: trajectories over
+//! the wind's vorticity (with its colour bar in s⁻¹ and a key for the drones), ring snapshots on
+//! equal axes in metres, X(t) on a log axis with the mode switch marked.
 
 use std::path::Path;
 
+use plotters::coord::Shift;
 use plotters::prelude::*;
 use stencil::formation::Point;
 
@@ -11,30 +13,107 @@ use crate::wind::WindField;
 
 type Res = Result<(), Box<dyn std::error::Error>>;
 
+/// The colour of slot `i` (the drones' key).
+fn slot_colour(i: usize) -> RGBColor {
+    let c = Palette99::pick(i).to_rgba();
+    RGBColor(c.0, c.1, c.2)
+}
+
+/// X(t) line colours and the switch marker's (distinct from both lines).
+const PHASE_COLOURS: [RGBColor; 2] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14)];
+const SWITCH_COLOUR: RGBColor = RGBColor(0, 0, 0);
+
+/// Runs `draw(&root)` on an SVG of `path` and on a PNG of the same name beside it.
+macro_rules! svg_and_png {
+    ($path:expr, $size:expr, |$root:ident| $body:expr) => {{
+        let run = || -> Res {
+            {
+                let $root = SVGBackend::new($path, $size).into_drawing_area();
+                $root.fill(&WHITE)?;
+                $body?;
+                $root.present()?;
+            }
+            let png = $path.with_extension("png");
+            let $root = BitMapBackend::new(&png, $size).into_drawing_area();
+            $root.fill(&WHITE)?;
+            $body?;
+            $root.present()?;
+            Ok(())
+        };
+        run()
+    }};
+}
+
+/// (east min, east max, north min, north max) of every position, with a 10 % margin.
 fn bounds(samples: &[Sample]) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (f64::MAX, f64::MIN, f64::MAX, f64::MIN);
-    for p in samples.iter().flat_map(|s| &s.pos) {
+    for p in samples.iter().flat_map(|s| &s.pos).filter(|p| p.x.is_finite() && p.y.is_finite()) {
         x0 = x0.min(p.x);
         x1 = x1.max(p.x);
         y0 = y0.min(p.y);
         y1 = y1.max(p.y);
     }
+    if x0 > x1 {
+        return (-1.0, 1.0, -1.0, 1.0);
+    }
     let m = 0.1 * (x1 - x0).max(y1 - y0).max(1.0);
     (y0 - m, y1 + m, x0 - m, x1 + m)
 }
 
-/// Trajectories (east right, north up) over the vorticity of `wind` at its current time.
+/// Equal-aspect ranges: the square (east, north) box around `b` stretched to the plotting
+/// area's pixel shape `(w, h)`, so one metre is as long on both axes.
+fn equal_aspect((e0, e1, n0, n1): (f64, f64, f64, f64), (w, h): (u32, u32)) -> (f64, f64, f64, f64) {
+    let (ce, cn) = ((e0 + e1) / 2.0, (n0 + n1) / 2.0);
+    let per_px = ((e1 - e0) / w.max(1) as f64).max((n1 - n0) / h.max(1) as f64);
+    let (he, hn) = (per_px * w as f64 / 2.0, per_px * h as f64 / 2.0);
+    (ce - he, ce + he, cn - hn, cn + hn)
+}
+
+/// Blue (negative) – white – red (positive) for `s` in [−1, 1].
+fn diverging(s: f64) -> RGBColor {
+    let s = s.clamp(-1.0, 1.0);
+    if s > 0.0 {
+        RGBColor(255, (255.0 * (1.0 - s)) as u8, (255.0 * (1.0 - s)) as u8)
+    } else {
+        RGBColor((255.0 * (1.0 + s)) as u8, (255.0 * (1.0 + s)) as u8, 255)
+    }
+}
+
+/// The vorticity's colour bar: `wmax` s⁻¹ red at the top, −`wmax` blue at the bottom.
+fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, wmax: f64) -> Res
+where
+    DB::ErrorType: 'static,
+{
+    let wmax = if wmax > 0.0 { wmax } else { 1.0 };
+    let mut bar = ChartBuilder::on(area)
+        .margin_top(40)
+        .margin_bottom(45)
+        .margin_right(8)
+        .y_label_area_size(0)
+        .right_y_label_area_size(50)
+        .caption("red > 0: clockwise", ("sans-serif", 12))
+        .build_cartesian_2d(0.0..1.0, -wmax..wmax)?;
+    bar.configure_mesh()
+        .disable_x_mesh()
+        .disable_y_mesh()
+        .disable_x_axis()
+        .y_desc("vorticity Γ = ∂U_E/∂n − ∂U_N/∂e, s⁻¹")
+        .y_labels(7)
+        .draw()?;
+    let steps = 100;
+    bar.draw_series((0..steps).map(|k| {
+        let (a, b) = (-wmax + 2.0 * wmax * k as f64 / steps as f64, -wmax + 2.0 * wmax * (k + 1) as f64 / steps as f64);
+        Rectangle::new([(0.0, a), (1.0, b)], diverging((a + b) / (2.0 * wmax)).filled())
+    }))?;
+    Ok(())
+}
+
+/// Trajectories (east right, north up) over the vorticity of `wind` at its current time, with
+/// a colour bar (s⁻¹) and a key of the drones' colours (start ○, end ×).
 pub fn trajectories(path: &Path, samples: &[Sample], wind: &dyn WindField) -> Res {
-    let root = SVGBackend::new(path, (900, 900)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let (e0, e1, n0, n1) = bounds(samples);
-    let mut chart = ChartBuilder::on(&root)
-        .caption("trajectories over the wind's vorticity (east →, north ↑)", ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(45)
-        .build_cartesian_2d(e0..e1, n0..n1)?;
-    chart.configure_mesh().x_desc("east, m").y_desc("north, m").draw()?;
+    let b = bounds(samples);
+    // The vorticity on a 60 × 60 grid over the square plotted (computed once for both files).
+    let (e0, e1, n0, n1) = equal_aspect(b, (1, 1));
     let cells = 60;
     let (de, dn) = ((e1 - e0) / cells as f64, (n1 - n0) / cells as f64);
     let pts: Vec<Point<2>> = (0..cells * cells)
@@ -43,81 +122,210 @@ pub fn trajectories(path: &Path, samples: &[Sample], wind: &dyn WindField) -> Re
     let mut w = vec![0.0; pts.len()];
     wind.vorticity(&pts, &mut w);
     let wmax = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-    if wmax > 0.0 {
-        chart.draw_series(pts.iter().zip(&w).map(|(p, v)| {
-            let s = (v / wmax).clamp(-1.0, 1.0);
-            let c = if s > 0.0 {
-                RGBColor(255, (255.0 * (1.0 - s)) as u8, (255.0 * (1.0 - s)) as u8)
-            } else {
-                RGBColor((255.0 * (1.0 + s)) as u8, (255.0 * (1.0 + s)) as u8, 255)
-            };
-            Rectangle::new([(p.y - de / 2.0, p.x - dn / 2.0), (p.y + de / 2.0, p.x + dn / 2.0)], c.filled())
-        }))?;
-    }
     let n = samples.first().map_or(0, |s| s.pos.len());
-    for i in 0..n {
-        let c = Palette99::pick(i).to_rgba();
-        chart.draw_series(LineSeries::new(samples.iter().map(|s| (s.pos[i].y, s.pos[i].x)), c.stroke_width(1)))?;
+    let t_at = wind.time();
+    fn draw<DB: DrawingBackend>(
+        root: &DrawingArea<DB, Shift>,
+        (e0, e1, n0, n1): (f64, f64, f64, f64),
+        (de, dn): (f64, f64),
+        pts: &[Point<2>],
+        w: &[f64],
+        wmax: f64,
+        samples: &[Sample],
+        n: usize,
+        t_at: f64,
+    ) -> Res
+    where
+        DB::ErrorType: 'static,
+    {
+        let (main, side) = root.split_horizontally(900);
+        let (bar, key) = side.split_horizontally(110);
+        let mut chart = ChartBuilder::on(&main)
+            .caption(
+                format!("trajectories over the wind's vorticity at t = {t_at:.0} s (simulator ground truth)"),
+                ("sans-serif", 18),
+            )
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(55)
+            .build_cartesian_2d(e0..e1, n0..n1)?;
+        chart.configure_mesh().x_desc("east, m").y_desc("north, m").draw()?;
+        if wmax > 0.0 {
+            chart.draw_series(pts.iter().zip(w).map(|(p, v)| {
+                Rectangle::new(
+                    [(p.y - de / 2.0, p.x - dn / 2.0), (p.y + de / 2.0, p.x + dn / 2.0)],
+                    diverging(v / wmax).filled(),
+                )
+            }))?;
+        }
+        for i in 0..n {
+            let c = slot_colour(i);
+            let track: Vec<(f64, f64)> = samples
+                .iter()
+                .map(|s| (s.pos[i].y, s.pos[i].x))
+                .filter(|(e, n)| e.is_finite() && n.is_finite())
+                .collect();
+            if let (Some(first), Some(last)) = (track.first().copied(), track.last().copied()) {
+                chart.draw_series(std::iter::once(Circle::new(first, 4, c.stroke_width(2))))?;
+                chart.draw_series(std::iter::once(Cross::new(last, 5, c.stroke_width(2))))?;
+            }
+            chart.draw_series(LineSeries::new(track, c.stroke_width(1)))?;
+        }
+        colour_bar(&bar, wmax)?;
+        // The drones' key: slot i's colour (○ start, × end of the plotted flight).
+        let style = ("sans-serif", 13).into_font();
+        key.draw(&Text::new("drones (slot)", (4, 40), style.clone()))?;
+        key.draw(&Text::new("○ start  × end", (4, 58), style.clone()))?;
+        let rows = n.min(40);
+        for i in 0..rows {
+            let y = 80 + 18 * i as i32;
+            key.draw(&PathElement::new(vec![(6, y), (30, y)], slot_colour(i).stroke_width(3)))?;
+            key.draw(&Text::new(format!("{i}"), (36, y - 7), style.clone()))?;
+        }
+        if n > rows {
+            key.draw(&Text::new(format!("… {} more", n - rows), (4, 80 + 18 * rows as i32), style))?;
+        }
+        Ok(())
     }
-    root.present()?;
-    Ok(())
+    let size = (1130, 900);
+    // Equal aspect in the 900-px-wide main panel's plotting area (835 × 810 px).
+    let r = equal_aspect(b, (900 - 20 - 55, 900 - 20 - 40 - 30));
+    svg_and_png!(path, size, |root| draw(&root, r, (de, dn), &pts, &w, wmax, samples, n, t_at))
 }
 
-/// The ring at a few instants.
+/// The ring at a few instants, each panel on equal axes (m) with the same scale.
 pub fn snapshots(path: &Path, snaps: &[(String, &Sample)]) -> Res {
-    let root = SVGBackend::new(path, (300 * snaps.len().max(1) as u32, 330)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let panels = root.split_evenly((1, snaps.len().max(1)));
-    for (panel, (label, s)) in panels.iter().zip(snaps) {
-        let one = [(*s).clone()];
-        let (e0, e1, n0, n1) = bounds(&one);
-        let half = (e1 - e0).max(n1 - n0) / 2.0;
-        let (ce, cn) = ((e0 + e1) / 2.0, (n0 + n1) / 2.0);
-        let mut chart = ChartBuilder::on(panel)
-            .caption(label, ("sans-serif", 16))
-            .margin(8)
-            .x_label_area_size(25)
-            .y_label_area_size(35)
-            .build_cartesian_2d(ce - half..ce + half, cn - half..cn + half)?;
-        chart.configure_mesh().draw()?;
-        let ring: Vec<(f64, f64)> = s.pos.iter().chain(s.pos.first()).map(|p| (p.y, p.x)).collect();
-        chart.draw_series(LineSeries::new(ring, BLACK.stroke_width(1)))?;
-        chart.draw_series(
-            s.pos.iter().enumerate().map(|(i, p)| Circle::new((p.y, p.x), 4, Palette99::pick(i).filled())),
-        )?;
+    let half = snaps
+        .iter()
+        .map(|(_, s)| {
+            let (e0, e1, n0, n1) = bounds(std::slice::from_ref(*s));
+            (e1 - e0).max(n1 - n0) / 2.0
+        })
+        .fold(1.0f64, f64::max);
+    fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, snaps: &[(String, &Sample)], half: f64) -> Res
+    where
+        DB::ErrorType: 'static,
+    {
+        let panels = root.split_evenly((1, snaps.len().max(1)));
+        for (panel, (label, s)) in panels.iter().zip(snaps) {
+            let titled = panel.titled(label, ("sans-serif", 15))?;
+            let (w, h) = titled.dim_in_pixel();
+            let (margin, xl, yl) = (8u32, 40u32, 50u32);
+            let plot = (w.saturating_sub(2 * margin + yl), h.saturating_sub(2 * margin + xl));
+            let (e0, e1, n0, n1) = bounds(std::slice::from_ref(*s));
+            let (ce, cn) = ((e0 + e1) / 2.0, (n0 + n1) / 2.0);
+            let (a0, a1, b0, b1) = equal_aspect((ce - half, ce + half, cn - half, cn + half), plot);
+            let mut chart = ChartBuilder::on(&titled)
+                .margin(margin)
+                .x_label_area_size(xl)
+                .y_label_area_size(yl)
+                .build_cartesian_2d(a0..a1, b0..b1)?;
+            chart.configure_mesh().x_desc("east, m").y_desc("north, m").x_labels(5).y_labels(5).draw()?;
+            let ring: Vec<(f64, f64)> = s.pos.iter().chain(s.pos.first()).map(|p| (p.y, p.x)).collect();
+            chart.draw_series(LineSeries::new(ring, BLACK.stroke_width(1)))?;
+            chart.draw_series(
+                s.pos.iter().enumerate().map(|(i, p)| Circle::new((p.y, p.x), 4, slot_colour(i).filled())),
+            )?;
+        }
+        Ok(())
     }
-    root.present()?;
-    Ok(())
+    let size = (340 * snaps.len().max(1) as u32, 360);
+    svg_and_png!(path, size, |root| draw(&root, snaps, half))
 }
 
-/// X(t) of each phase, with the switch marked.
+/// X(t) of each phase on a log axis (the floppy phase's X is decades below the rigid
+/// measure's), with the mode switch marked in its own colour.
 pub fn x_of_t(path: &Path, phases: &[(String, Vec<(f64, f64)>)], switch_t: Option<f64>) -> Res {
-    let root = SVGBackend::new(path, (900, 450)).into_drawing_area();
-    root.fill(&WHITE)?;
-    let all = phases.iter().flat_map(|(_, s)| s.iter());
-    let (t0, t1, xmax) = all.fold((f64::MAX, f64::MIN, 0.0f64), |(a, b, m), (t, x)| (a.min(*t), b.max(*t), m.max(*x)));
-    let ymax = if xmax > 0.0 { xmax * 1.1 } else { 1e-3 };
-    let mut chart = ChartBuilder::on(&root)
-        .caption("X(t) from the ground truth (m²)", ("sans-serif", 20))
-        .margin(10)
-        .x_label_area_size(35)
-        .y_label_area_size(60)
-        .build_cartesian_2d(t0..t1.max(t0 + 1.0), 0.0..ymax)?;
-    chart.configure_mesh().x_desc("t, s").y_desc("X, m²").draw()?;
-    for (k, (label, s)) in phases.iter().enumerate() {
-        let c = Palette99::pick(k).to_rgba();
+    let all = phases.iter().flat_map(|(_, s)| s.iter()).filter(|(_, x)| *x > 0.0 && x.is_finite());
+    let (t0, t1, lo, hi) = all.fold((f64::MAX, f64::MIN, f64::MAX, 0.0f64), |(a, b, l, h), (t, x)| {
+        (a.min(*t), b.max(*t), l.min(*x), h.max(*x))
+    });
+    let (t0, t1) = if t0 <= t1 { (t0, t1.max(t0 + 1.0)) } else { (0.0, 1.0) };
+    let (lo, hi) = if lo <= hi { (lo / 2.0, hi * 2.0) } else { (1e-4, 1.0) };
+    fn draw<DB: DrawingBackend>(
+        root: &DrawingArea<DB, Shift>,
+        phases: &[(String, Vec<(f64, f64)>)],
+        switch_t: Option<f64>,
+        (t0, t1, lo, hi): (f64, f64, f64, f64),
+    ) -> Res
+    where
+        DB::ErrorType: 'static,
+    {
+        let mut chart = ChartBuilder::on(root)
+            .caption("pattern error X(t) of the model flown, from the simulator's ground truth", ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .build_cartesian_2d(t0..t1, (lo..hi).log_scale())?;
+        chart.configure_mesh().x_desc("simulator time t, s").y_desc("X, m² (log scale)").draw()?;
+        for (k, (label, s)) in phases.iter().enumerate() {
+            let c = PHASE_COLOURS[k % PHASE_COLOURS.len()];
+            chart
+                .draw_series(LineSeries::new(s.iter().copied().filter(|(_, x)| *x > 0.0), c.stroke_width(2)))?
+                .label(label.clone())
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+        }
+        if let Some(t) = switch_t {
+            chart
+                .draw_series(DashedLineSeries::new(vec![(t, lo), (t, hi)], 6, 4, SWITCH_COLOUR.stroke_width(2)))?
+                .label(format!("`stencil mode rigid` (t = {t:.1} s)"))
+                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SWITCH_COLOUR.stroke_width(2)));
+        }
         chart
-            .draw_series(LineSeries::new(s.iter().copied(), c.stroke_width(2)))?
-            .label(label.clone())
-            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c));
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperLeft)
+            .border_style(BLACK)
+            .background_style(WHITE.mix(0.9))
+            .draw()?;
+        Ok(())
     }
-    if let Some(t) = switch_t {
-        chart
-            .draw_series(LineSeries::new(vec![(t, 0.0), (t, ymax)], RED.stroke_width(2)))?
-            .label("stencil mode rigid")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], RED));
+    svg_and_png!(path, (900, 450), |root| draw(&root, phases, switch_t, (t0, t1, lo, hi)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equal_aspect_gives_one_metre_the_same_pixels_on_both_axes() {
+        let (e0, e1, n0, n1) = equal_aspect((0.0, 10.0, 0.0, 4.0), (400, 200));
+        assert!(((e1 - e0) / 400.0 - (n1 - n0) / 200.0).abs() < 1e-12);
+        assert!(e1 - e0 >= 10.0 && n1 - n0 >= 4.0, "the box still fits");
+        assert!(((e0 + e1) / 2.0 - 5.0).abs() < 1e-12 && ((n0 + n1) / 2.0 - 2.0).abs() < 1e-12);
     }
-    chart.configure_series_labels().border_style(BLACK).background_style(WHITE).draw()?;
-    root.present()?;
-    Ok(())
+
+    #[test]
+    fn every_picture_is_written_as_svg_and_png() {
+        let dir = tempfile::tempdir().unwrap();
+        let ring = |t: f64, r: f64| Sample {
+            t,
+            pos: (0..6)
+                .map(|i| {
+                    let a = i as f64 * std::f64::consts::TAU / 6.0;
+                    Point::<2>::new(r * a.cos(), r * a.sin())
+                })
+                .collect(),
+            vel: vec![Point::<2>::zeros(); 6],
+            acc: vec![Point::<2>::zeros(); 6],
+        };
+        let samples = vec![ring(0.0, 5.0), ring(1.0, 5.2)];
+        let wind = crate::wind::Uniform::default();
+        trajectories(&dir.path().join("trajectories.svg"), &samples, &wind).unwrap();
+        snapshots(&dir.path().join("ring.svg"), &[("a".into(), &samples[0]), ("b".into(), &samples[1])]).unwrap();
+        let x = vec![(0.0, 0.006), (1.0, 0.004)];
+        x_of_t(
+            &dir.path().join("x_t.svg"),
+            &[("floppy".into(), x.clone()), ("rigid".into(), vec![(1.0, 20.0)])],
+            Some(1.0),
+        )
+        .unwrap();
+        for f in ["trajectories", "ring", "x_t"] {
+            for ext in ["svg", "png"] {
+                let p = dir.path().join(format!("{f}.{ext}"));
+                assert!(std::fs::metadata(&p).map(|m| m.len() > 1000).unwrap_or(false), "{}", p.display());
+            }
+        }
+        let svg = std::fs::read_to_string(dir.path().join("x_t.svg")).unwrap();
+        assert!(svg.contains("log scale") && svg.contains("stencil mode rigid"));
+    }
 }
