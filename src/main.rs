@@ -130,7 +130,7 @@ enum Command {
         #[arg(long)]
         truth: Option<PathBuf>,
         /// The truth's time window T0,T1 (simulator seconds; default: all of it).
-        #[arg(long, value_delimiter = ',', num_args = 2)]
+        #[arg(long, value_delimiter = ',', value_name = "T0,T1")]
         truth_window: Option<Vec<f64>>,
         /// Seconds after each model switch left out of S_F (the switch's transient).
         #[arg(long, default_value_t = 10.0)]
@@ -184,7 +184,12 @@ fn run(command: Command) -> Result<()> {
         }
         Command::Record { config, out, duration } => record(&config, &out, duration),
         Command::Analyze { log, out, gamma, truth, truth_window, settle } => {
-            analyze(&log, &out, gamma, settle, truth.as_deref(), truth_window.map(|w| (w[0], w[1])))
+            let window = match truth_window.as_deref() {
+                None => None,
+                Some([a, b]) => Some((*a, *b)),
+                Some(w) => anyhow::bail!("--truth-window takes T0,T1 (two numbers), got {w:?}"),
+            };
+            analyze(&log, &out, gamma, settle, truth.as_deref(), window)
         }
     }
 }

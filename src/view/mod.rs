@@ -37,6 +37,8 @@ const STYLE: &str = include_str!("view.css");
 
 /// Frames per second sent to the browser.
 pub const FRAME_HZ: f64 = 10.0;
+/// Seconds after a model switch left out of the running S_F (the switch's transient).
+pub const SETTLE_S: f64 = 10.0;
 /// X(t) history kept for a newly opened page, samples (10 minutes at 2 Hz).
 const HISTORY: usize = 1200;
 
@@ -327,7 +329,8 @@ fn listen(mut g: Ground, models: Models, wind: Option<PathBuf>, s: &Shared, stop
                 last_model.clone_from(&snap.model);
             }
             let formation = snap.slots.iter().filter(|x| !x.stale && x.phase.as_deref() == Some("formation")).count();
-            if snap.model.is_some() && formation == models.len() {
+            let settled = last_switch.as_ref().and_then(|v| v["t"].as_f64()).is_none_or(|ts| t - ts >= SETTLE_S);
+            if snap.model.is_some() && formation == models.len() && settled {
                 let k = usize::from(snap.model.as_deref() == Some("rigid"));
                 let pos: Vec<Option<Point<2>>> =
                     snap.slots.iter().map(|x| x.pos.map(|p| Point::<2>::new(p[0], p[1]))).collect();

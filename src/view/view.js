@@ -63,7 +63,7 @@ function viewOf(f, w, h) {
 
 function drawSwarm(f) {
   const cv = $("swarm"), g = cv.getContext("2d");
-  const W = cv.width, H = cv.height, plotW = W - 150;
+  const W = cv.width, H = cv.height, plotW = W - 175;
   g.clearRect(0, 0, W, H);
   const v = viewOf(f, plotW, H);
   if (!v) { g.fillText("waiting for positions…", 20, 20); return; }
@@ -78,7 +78,6 @@ function drawSwarm(f) {
       g.fillStyle = diverging(wd.vorticity[r * wd.cols + c] / m);
       g.fillRect(X(p), Y([p[0] + wd.step, p[1]]), wd.step * scale + 1, wd.step * scale + 1);
     }
-    colourBar(g, W - 140, 20, 16, H - 80, (s) => diverging(2 * s - 1), -m, m, "vorticity Γ, s⁻¹", `sim t = ${wd.t.toFixed(1)} s; red > 0: clockwise`);
   }
   // Axes in metres.
   g.strokeStyle = "#90a4ae"; g.fillStyle = "#455a64"; g.font = "11px sans-serif"; g.lineWidth = 1;
@@ -103,7 +102,9 @@ function drawSwarm(f) {
   const val = (s) => (by === "chi" ? s.chi : s.force_abs);
   const vals = f.slots.map(val).filter((x) => x !== null && x !== undefined && isFinite(x));
   const vmax = vals.length ? Math.max(...vals, 1e-9) : 1;
-  colourBar(g, W - 70, 20, 16, H - 80, viridis, 0, vmax, by === "chi" ? "χᵢ, m²" : "|F|/m, m s⁻²", "drones");
+  g.fillStyle = "#fff"; g.fillRect(plotW, 0, W - plotW, H);
+  if (wd && wd.vorticity) { const m = wd.max_abs > 0 ? wd.max_abs : 1; colourBar(g, W - 150, 20, 16, H - 90, (s) => diverging(2 * s - 1), -m, m, "vorticity Γ, s⁻¹ (red > 0: clockwise)", `wind at sim t = ${wd.t.toFixed(1)} s`); }
+  colourBar(g, W - 60, 20, 16, H - 90, viridis, 0, vmax, by === "chi" ? "drones: χᵢ, m²" : "drones: |F|/m, m s⁻²", null);
   for (const s of f.slots) {
     if (!s.pos) continue;
     const x = X(s.pos), y = Y(s.pos);
@@ -136,7 +137,7 @@ function colourBar(g, x, y, w, h, cmap, lo, hi, label, note) {
   g.fillStyle = "#000"; g.font = "10px sans-serif";
   for (let k = 0; k <= 4; k++) { const v = hi - (k / 4) * (hi - lo); g.fillText(fmt(v, 2), x + w + 2, y + (k / 4) * h + 3); }
   g.save(); g.translate(x - 3, y + h / 2); g.rotate(-Math.PI / 2); g.textAlign = "center"; g.fillText(label, 0, 0); g.restore();
-  if (note) { g.font = "9px sans-serif"; g.fillText(note, Math.min(x - 40, g.canvas.width - 140), y + h + 14); }
+  if (note) { g.font = "10px sans-serif"; g.fillText(note, x - 20, y + h + 16); }
 }
 
 function logPlot(cv, series, opts) {

@@ -90,7 +90,7 @@ where
         .margin_bottom(45)
         .margin_right(8)
         .y_label_area_size(0)
-        .right_y_label_area_size(50)
+        .right_y_label_area_size(75)
         .caption("red > 0: clockwise", ("sans-serif", 12))
         .build_cartesian_2d(0.0..1.0, -wmax..wmax)?;
     bar.configure_mesh()
@@ -99,6 +99,8 @@ where
         .disable_x_axis()
         .y_desc("vorticity Γ = ∂U_E/∂n − ∂U_N/∂e, s⁻¹")
         .y_labels(7)
+        .label_style(("sans-serif", 13))
+        .axis_desc_style(("sans-serif", 14))
         .draw()?;
     let steps = 100;
     bar.draw_series((0..steps).map(|k| {
@@ -139,7 +141,7 @@ pub fn trajectories(path: &Path, samples: &[Sample], wind: &dyn WindField) -> Re
         DB::ErrorType: 'static,
     {
         let (main, side) = root.split_horizontally(900);
-        let (bar, key) = side.split_horizontally(110);
+        let (bar, key) = side.split_horizontally(135);
         let mut chart = ChartBuilder::on(&main)
             .caption(
                 format!("trajectories over the wind's vorticity at t = {t_at:.0} s (simulator ground truth)"),
@@ -149,7 +151,13 @@ pub fn trajectories(path: &Path, samples: &[Sample], wind: &dyn WindField) -> Re
             .x_label_area_size(40)
             .y_label_area_size(55)
             .build_cartesian_2d(e0..e1, n0..n1)?;
-        chart.configure_mesh().x_desc("east, m").y_desc("north, m").draw()?;
+        chart
+            .configure_mesh()
+            .x_desc("east, m")
+            .y_desc("north, m")
+            .label_style(("sans-serif", 13))
+            .axis_desc_style(("sans-serif", 15))
+            .draw()?;
         if wmax > 0.0 {
             chart.draw_series(pts.iter().zip(w).map(|(p, v)| {
                 Rectangle::new(
@@ -187,7 +195,7 @@ pub fn trajectories(path: &Path, samples: &[Sample], wind: &dyn WindField) -> Re
         }
         Ok(())
     }
-    let size = (1130, 900);
+    let size = (1155, 900);
     // Equal aspect in the 900-px-wide main panel's plotting area (835 × 810 px).
     let r = equal_aspect(b, (900 - 20 - 55, 900 - 20 - 40 - 30));
     svg_and_png!(path, size, |root| draw(&root, r, (de, dn), &pts, &w, wmax, samples, n, t_at))
