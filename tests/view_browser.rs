@@ -3,7 +3,8 @@
 //! The page loads with no console error, shows every drone within 2 s of the demo's form-up,
 //! updates (two screenshots differ), and a click on "rigid" during the floppy phase switches
 //! the swarm (checked with `stencil status --json`, the daemons' heartbeats). Fails — does not
-//! skip — when Chromium is missing.
+//! skip — when Chromium is missing. (The demo's own verdict is not judged here: its later
+//! `stencil mode rigid` finds the swarm already rigid, so its switch check fails by design.)
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
@@ -111,12 +112,40 @@ impl Cdp {
     }
 }
 
+/// The body of a GET (empty on any error: the caller retries). Chromium's DevTools server keeps
+/// the connection open, so the body is read by its Content-Length.
 fn http_get(hostport: &str, path: &str) -> String {
-    let mut s = TcpStream::connect(hostport).unwrap();
-    write!(s, "GET {path} HTTP/1.0\r\nHost: {hostport}\r\n\r\n").unwrap();
-    let mut out = String::new();
-    s.read_to_string(&mut out).unwrap();
-    out.split_once("\r\n\r\n").map(|(_, b)| b.to_string()).unwrap_or_default()
+    let get = || -> std::io::Result<String> {
+        let s = TcpStream::connect(hostport)?;
+        s.set_read_timeout(Some(Duration::from_secs(5)))?;
+        write!(&s, "GET {path} HTTP/1.1\r\nHost: {hostport}\r\nConnection: close\r\n\r\n")?;
+        let mut r = BufReader::new(s);
+        let mut len = 0usize;
+        loop {
+            let mut l = String::new();
+            if r.read_line(&mut l)? == 0 || l.trim().is_empty() {
+                break;
+            }
+            if let Some((k, v)) = l.split_once(':') {
+                if k.eq_ignore_ascii_case("content-length") {
+                    len = v.trim().parse().unwrap_or(0);
+                }
+            }
+        }
+        let mut body = vec![0u8; len];
+        r.read_exact(&mut body)?;
+        Ok(String::from_utf8_lossy(&body).into_owned())
+    };
+    get().unwrap_or_default()
+}
+
+/// A child process ended (SIGTERM by pid, then SIGKILL) when the test ends, pass or panic.
+struct Ends(Child);
+
+impl Drop for Ends {
+    fn drop(&mut self) {
+        end(&mut self.0);
+    }
 }
 
 fn free_port() -> u16 {
@@ -152,15 +181,17 @@ fn the_view_shows_the_demo_live_in_chromium_and_a_click_switches_the_swarm() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("demo");
     let port = free_port();
-    let mut demo = Command::new(&sim)
-        .args(["demo", "--vehicles", &N.to_string(), "--duration", "15", "--view", &port.to_string(), "--out"])
-        .arg(&out)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .unwrap();
+    let mut demo = Ends(
+        Command::new(&sim)
+            .args(["demo", "--vehicles", &N.to_string(), "--duration", "15", "--view", &port.to_string(), "--out"])
+            .arg(&out)
+            .stdout(Stdio::piped())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .unwrap(),
+    );
     let (tx, rx) = mpsc::channel::<(Instant, String)>();
-    let stdout = demo.stdout.take().unwrap();
+    let stdout = demo.0.stdout.take().unwrap();
     std::thread::spawn(move || {
         for line in BufReader::new(stdout).lines().map_while(Result::ok) {
             println!("demo: {line}");
@@ -182,22 +213,24 @@ fn the_view_shows_the_demo_live_in_chromium_and_a_click_switches_the_swarm() {
     let url = format!("http://127.0.0.1:{port}/");
 
     let profile = dir.path().join("chromium-profile");
-    let mut browser = Command::new(&chromium)
-        .args([
-            "--headless",
-            "--no-sandbox",
-            "--disable-gpu",
-            "--no-first-run",
-            "--remote-debugging-port=0",
-            "--window-size=1400,900",
-        ])
-        .arg(format!("--user-data-dir={}", profile.display()))
-        .arg(&url)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut err = BufReader::new(browser.stderr.take().unwrap());
+    let mut browser = Ends(
+        Command::new(&chromium)
+            .args([
+                "--headless",
+                "--no-sandbox",
+                "--disable-gpu",
+                "--no-first-run",
+                "--remote-debugging-port=0",
+                "--window-size=1400,900",
+            ])
+            .arg(format!("--user-data-dir={}", profile.display()))
+            .arg(&url)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let mut err = BufReader::new(browser.0.stderr.take().unwrap());
     let mut devtools = String::new();
     let t = Instant::now();
     while t.elapsed() < Duration::from_secs(30) {
@@ -273,15 +306,19 @@ fn the_view_shows_the_demo_live_in_chromium_and_a_click_switches_the_swarm() {
         std::thread::sleep(Duration::from_millis(100));
     }
     assert_eq!(cdp.eval("document.body.dataset.model"), json!("rigid"));
+    // A picture for docs/ when asked (base64 PNG text: `base64 -d FILE > view.png`).
+    if let Ok(p) = std::env::var("STENCIL_VIEW_SCREENSHOT_B64") {
+        std::thread::sleep(Duration::from_secs(3));
+        std::fs::write(p, cdp.screenshot()).unwrap();
+    }
     let errors = cdp.errors();
     assert!(errors.is_empty(), "console errors: {errors:?}");
-    end(&mut browser);
+    drop(browser);
 
     // The demo lands and writes its flight log; bounded.
     let t = Instant::now();
-    while demo.try_wait().unwrap().is_none() {
+    while demo.0.try_wait().unwrap().is_none() {
         if t.elapsed() > Duration::from_secs(150) {
-            end(&mut demo);
             panic!("the demo did not finish in 150 s");
         }
         std::thread::sleep(Duration::from_millis(200));

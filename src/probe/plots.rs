@@ -12,6 +12,15 @@ use super::structure::{Bin, Estimate};
 
 type Res = Result<(), Box<dyn std::error::Error>>;
 
+/// A tick label with three significant digits (log axes otherwise print 0.7000000000000001).
+fn sig(v: &f64) -> String {
+    if *v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
+}
+
 const BLUE: RGBColor = RGBColor(31, 119, 180);
 const ORANGE: RGBColor = RGBColor(255, 127, 14);
 const GREEN: RGBColor = RGBColor(44, 160, 44);
@@ -63,7 +72,11 @@ pub fn x_of_t(path: &Path, a: &Analysis) -> Res {
             .x_label_area_size(40)
             .y_label_area_size(70)
             .build_cartesian_2d(t0..t1, (lo..hi).log_scale())?;
-        c.configure_mesh().x_desc("t since the recording started, s").y_desc("X, m² per bot (log scale)").draw()?;
+        c.configure_mesh()
+            .x_desc("t since the recording started, s")
+            .y_desc("X, m² per bot (log scale)")
+            .y_label_formatter(&sig)
+            .draw()?;
         for (label, col, p) in series {
             c.draw_series(LineSeries::new(p, col.stroke_width(2)))?
                 .label(label)
@@ -110,7 +123,12 @@ pub fn structure(path: &Path, a: &Analysis, truth: Option<&Estimate>) -> Res {
                 .x_label_area_size(40)
                 .y_label_area_size(70)
                 .build_cartesian_2d((r0..r1).log_scale(), (s0..s1).log_scale())?;
-            c.configure_mesh().x_desc("pair distance r, m (log)").y_desc(ylabel).draw()?;
+            c.configure_mesh()
+                .x_desc("pair distance r, m (log)")
+                .y_desc(ylabel)
+                .x_label_formatter(&sig)
+                .y_label_formatter(&sig)
+                .draw()?;
             for (label, col, p) in series {
                 let dashed = label.contains("r^(2/3)");
                 if dashed {

@@ -13,6 +13,15 @@ use crate::wind::WindField;
 
 type Res = Result<(), Box<dyn std::error::Error>>;
 
+/// A tick label with three significant digits (log axes otherwise print 0.7000000000000001).
+fn sig(v: &f64) -> String {
+    if *v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
+    format!("{v:.digits$}")
+}
+
 /// The colour of slot `i` (the drones' key).
 fn slot_colour(i: usize) -> RGBColor {
     let c = Palette99::pick(i).to_rgba();
@@ -265,7 +274,12 @@ pub fn x_of_t(path: &Path, phases: &[(String, Vec<(f64, f64)>)], switch_t: Optio
             .x_label_area_size(40)
             .y_label_area_size(70)
             .build_cartesian_2d(t0..t1, (lo..hi).log_scale())?;
-        chart.configure_mesh().x_desc("simulator time t, s").y_desc("X, m² (log scale)").draw()?;
+        chart
+            .configure_mesh()
+            .x_desc("simulator time t, s")
+            .y_desc("X, m² (log scale)")
+            .y_label_formatter(&sig)
+            .draw()?;
         for (k, (label, s)) in phases.iter().enumerate() {
             let c = PHASE_COLOURS[k % PHASE_COLOURS.len()];
             chart
