@@ -21,6 +21,9 @@ fn sig(v: &f64) -> String {
     format!("{v:.digits$}")
 }
 
+/// One labelled series of points.
+type Series = (String, RGBColor, Vec<(f64, f64)>);
+
 const BLUE: RGBColor = RGBColor(31, 119, 180);
 const ORANGE: RGBColor = RGBColor(255, 127, 14);
 const GREEN: RGBColor = RGBColor(44, 160, 44);
@@ -107,11 +110,7 @@ pub fn structure(path: &Path, a: &Analysis, truth: Option<&Estimate>) -> Res {
     {
         let (left, right) = root.split_horizontally(500);
         let pts = |b: &[Bin]| -> Vec<(f64, f64)> { b.iter().filter(|b| b.s > 0.0).map(|b| (b.r, b.s)).collect() };
-        let panel = |area: &DrawingArea<DB, Shift>,
-                     title: &str,
-                     ylabel: &str,
-                     series: Vec<(String, RGBColor, Vec<(f64, f64)>)>|
-         -> Res {
+        let panel = |area: &DrawingArea<DB, Shift>, title: &str, ylabel: &str, series: Vec<Series>| -> Res {
             let all: Vec<(f64, f64)> = series.iter().flat_map(|s| s.2.iter().copied()).collect();
             let (r0, r1) = all.iter().fold((f64::MAX, 0.0f64), |(a, b), p| (a.min(p.0), b.max(p.0)));
             let (s0, s1) = all.iter().fold((f64::MAX, 0.0f64), |(a, b), p| (a.min(p.1), b.max(p.1)));

@@ -70,8 +70,8 @@ impl Structure {
         let mut any = false;
         for i in 0..pos.len() {
             let (Some(pi), Some(vi)) = (pos[i], v.get(i).copied().flatten()) else { continue };
-            for j in i + 1..pos.len() {
-                let (Some(pj), Some(vj)) = (pos[j], v.get(j).copied().flatten()) else { continue };
+            for (j, pj) in pos.iter().enumerate().skip(i + 1) {
+                let (Some(pj), Some(vj)) = (*pj, v.get(j).copied().flatten()) else { continue };
                 let d = pj - pi;
                 let r = d.norm();
                 let Some(b) = self.bin(r) else { continue };

@@ -135,6 +135,8 @@ pub fn trajectories(path: &Path, samples: &[Sample], wind: &dyn WindField) -> Re
     let wmax = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let n = samples.first().map_or(0, |s| s.pos.len());
     let t_at = wind.time();
+    // Drawn twice (SVG, PNG) from the same precomputed grid: the arguments are that grid.
+    #[allow(clippy::too_many_arguments)]
     fn draw<DB: DrawingBackend>(
         root: &DrawingArea<DB, Shift>,
         (e0, e1, n0, n1): (f64, f64, f64, f64),
