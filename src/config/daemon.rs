@@ -129,8 +129,11 @@ impl MeshConfig {
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         rate("mesh.rate_hz", self.rate_hz, 1.0, 200.0)?;
         rate("mesh.stale_after_s", self.stale_after_s, 0.01, 60.0)?;
-        if self.send_to.is_empty() {
-            return Err(("mesh.send_to", "needs at least one address".into()));
+        if self.send_to.is_empty() || self.send_to.len() > 256 {
+            return Err(("mesh.send_to", format!("needs 1 … 256 addresses, got {}", self.send_to.len())));
+        }
+        if let Some(a) = self.send_to.iter().find(|a| a.port() == 0 || a.ip().is_unspecified()) {
+            return Err(("mesh.send_to", format!("{a} is not an address a peer listens on (port 0 or 0.0.0.0)")));
         }
         if self.shared_port && !self.send_to.iter().all(is_group) {
             return Err(("mesh.shared_port", "needs multicast or broadcast addresses in mesh.send_to".into()));
@@ -214,6 +217,44 @@ pub struct ControlConfig {
     /// needs it for any useful stiffness.
     #[serde(default)]
     pub damping: Damping,
+    /// A member not flying the formation (silent, or on the ground) for this long is gone:
+    /// the survivors re-slot into the pattern of N − k bots (`formation::reslot`); 0 never
+    /// re-slots (the reduced Ω only), s.
+    #[serde(default = "default_reslot_after")]
+    pub reslot_after_s: f64,
+    /// Model A's weak hold on the ring's affine mode (`formation::affine`): stiffness k, s⁻²,
+    /// and damping c of the affine velocity field, s⁻¹ (per unit mass). Keeps a floppy ring's
+    /// size and orientation on autopilots that track commanded velocity (docs/physics.md).
+    #[serde(default)]
+    pub affine_hold: AffineHold,
+}
+
+/// `control.affine_hold`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AffineHold {
+    #[serde(default = "default_affine_k")]
+    pub stiffness: f64,
+    #[serde(default = "default_affine_c")]
+    pub damping: f64,
+}
+
+impl Default for AffineHold {
+    fn default() -> Self {
+        Self { stiffness: default_affine_k(), damping: default_affine_c() }
+    }
+}
+
+fn default_affine_k() -> f64 {
+    0.01
+}
+
+fn default_affine_c() -> f64 {
+    0.3
+}
+
+fn default_reslot_after() -> f64 {
+    5.0
 }
 
 /// `control.damping`, s⁻¹.
@@ -256,6 +297,8 @@ impl ControlConfig {
             forming_tolerance_m: default_forming_tolerance(),
             law: ControlLaw::default(),
             damping: Damping::default(),
+            reslot_after_s: default_reslot_after(),
+            affine_hold: AffineHold::default(),
         }
     }
 
@@ -265,6 +308,14 @@ impl ControlConfig {
         rate("control.forming_tolerance_m", self.forming_tolerance_m, 0.01, 100.0)?;
         rate("control.damping.floppy", self.damping.floppy, 0.0, 100.0)?;
         rate("control.damping.rigid", self.damping.rigid, 0.0, 100.0)?;
+        rate("control.affine_hold.stiffness", self.affine_hold.stiffness, 0.0, 10.0)?;
+        rate("control.affine_hold.damping", self.affine_hold.damping, 0.0, 10.0)?;
+        if !(self.reslot_after_s == 0.0 || (0.5..=3600.0).contains(&self.reslot_after_s)) {
+            return Err((
+                "control.reslot_after_s",
+                format!("must be 0 (never) or 0.5 … 3600 s, got {}", self.reslot_after_s),
+            ));
+        }
         if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= 100_000.0) {
             return Err((
                 "control.centre",
@@ -358,11 +409,7 @@ impl FcuConfig {
 
     pub fn validate(&self) -> Result<(), (&'static str, String)> {
         rate("fcu.heartbeat_timeout_s", self.heartbeat_timeout_s, 0.1, 60.0)?;
-        let ok =
-            ["udpin:", "udpout:", "udpbcast:", "tcpin:", "tcpout:", "serial:"].iter().any(|p| self.link.starts_with(p));
-        if !ok {
-            return Err(("fcu.link", format!("{:?} is not udpin:/udpout:/tcpout:/serial: address", self.link)));
-        }
+        crate::fcu::endpoint::Endpoint::parse(&self.link).map_err(|e| ("fcu.link", e.to_string()))?;
         if !(self.readiness_rate_hz == 0.0 || (0.2..=50.0).contains(&self.readiness_rate_hz)) {
             return Err(("fcu.readiness_rate_hz", format!("must be 0 or 0.2 … 50, got {}", self.readiness_rate_hz)));
         }

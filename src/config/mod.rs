@@ -16,6 +16,8 @@ pub use daemon::{ControlConfig, ControlLaw, Damping, FcuConfig, GeoPoint, MeshCo
 
 /// Largest |h_X| a swarm file may give, s⁻² per unit mass (kg s⁻²).
 pub const MAX_ABS_H_X: f64 = 1e6;
+/// Largest swarm file or points file read, bytes (a pattern of 65 536 points fits in ~3 MB).
+pub const MAX_FILE_BYTES: u64 = 4 << 20;
 /// Largest ring a swarm file may describe (the stencil's set-up is O(N²) in memory and time).
 pub const MAX_BOTS: usize = 65_536;
 
@@ -126,7 +128,8 @@ impl AnySwarm {
 impl SwarmFile {
     /// Reads and parses a swarm file (no validation of the physics yet: see [`SwarmFile::build`]).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read { path: path.into(), source })?;
+        let text = daemon::read_small(path, MAX_FILE_BYTES)
+            .map_err(|message| ConfigError::Parse { path: path.into(), message })?;
         Self::parse(&text, path)
     }
 
@@ -160,6 +163,7 @@ impl SwarmFile {
         }
         let swarm = self.build_swarm()?;
         self.validate_daemon_sections(swarm.len())?;
+        self.validate_separation(&swarm)?;
         Ok(swarm)
     }
 
@@ -203,6 +207,28 @@ impl SwarmFile {
         self.mesh_key().map(|_| ())
     }
 
+    /// The separation filter acts within 1.5 × `limits.min_separation`: a pattern tighter than
+    /// that would fight its own neighbours (only checked for daemon files: ≤ 254 vehicles).
+    fn validate_separation(&self, swarm: &AnySwarm) -> Result<(), ConfigError> {
+        let Some(l) = self.limits.as_ref().filter(|l| l.min_separation > 0.0) else { return Ok(()) };
+        let spacing = match (&self.pattern, swarm) {
+            (PatternSpec::Ring { bots, radius }, _) => 2.0 * radius * (std::f64::consts::PI / *bots as f64).sin(),
+            (_, AnySwarm::D2(s)) => min_distance(s.formation(Model::Floppy).reference()),
+            (_, AnySwarm::D3(s)) => min_distance(s.formation(Model::Floppy).reference()),
+        };
+        let needed = crate::separation::safety_distance(l.min_separation);
+        if spacing < needed {
+            return Err(self.field(
+                "limits.min_separation",
+                format!(
+                    "{} m needs slots at least {needed} m apart (1.5×), but the pattern's closest slots are {spacing:.3} m apart: space the pattern out or lower it (0 turns the filter off)",
+                    l.min_separation
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     fn build_swarm(&self) -> Result<AnySwarm, ConfigError> {
         match &self.pattern {
             PatternSpec::Ring { bots, radius } => {
@@ -232,10 +258,20 @@ impl SwarmFile {
             (Some(p), None) => Ok((p.clone(), tags.clone())),
             (None, Some(rel)) => {
                 let path = self.path.parent().unwrap_or(Path::new(".")).join(rel);
-                let text = std::fs::read_to_string(&path)
-                    .map_err(|source| ConfigError::Read { path: path.clone(), source })?;
-                let pf: PointsFile = toml::from_str(&text)
-                    .map_err(|e| ConfigError::Parse { path: path.clone(), message: e.to_string() })?;
+                let text =
+                    daemon::read_small(&path, MAX_FILE_BYTES).map_err(|message| self.field("pattern.file", message))?;
+                // The message only, never the file's text: `file` may name any file.
+                let pf: PointsFile = toml::from_str(&text).map_err(|e| {
+                    let line = e.span().map(|s| text[..s.start].lines().count().max(1));
+                    let at = line.map_or(String::new(), |l| format!(" at line {l}"));
+                    self.field(
+                        "pattern.file",
+                        format!(
+                            "{}: not a points file{at} (expected `points = [[x, y], …]` and optional `tags`)",
+                            path.display()
+                        ),
+                    )
+                })?;
                 Ok((pf.points, tags.clone().or(pf.tags)))
             }
             _ => Err(self.field("pattern", "give exactly one of `points` and `file`".into())),
@@ -264,6 +300,16 @@ impl SwarmFile {
     fn field(&self, field: &'static str, message: String) -> ConfigError {
         ConfigError::Field { path: self.path.clone(), field, message }
     }
+}
+
+fn min_distance<const D: usize>(p: &[crate::formation::Point<D>]) -> f64 {
+    let mut best = f64::INFINITY;
+    for (a, pa) in p.iter().enumerate() {
+        for pb in &p[a + 1..] {
+            best = best.min((pa - pb).norm());
+        }
+    }
+    best
 }
 
 #[cfg(test)]
@@ -295,6 +341,10 @@ mod tests {
             (("system_ids = [1, 2, 3, 4, 5, 6, 7, 8]", "system_ids = [1, 2, 3]"), "roster.system_ids"),
             (("max_horizontal_accel = 3.0", "max_horizontal_accel = -3.0"), "max_horizontal_accel"),
             (("send_to = [\"127.0.0.1:15001\"]", "send_to = []"), "mesh.send_to"),
+            (("send_to = [\"127.0.0.1:15001\"]", "send_to = [\"127.0.0.1:0\"]"), "mesh.send_to"),
+            (("link = \"udpin:0.0.0.0:14540\"", "link = \"tcpout:\""), "fcu.link"),
+            (("link = \"udpin:0.0.0.0:14540\"", "link = \"udpout:127.0.0.1:99999\""), "fcu.link"),
+            (("link = \"udpin:0.0.0.0:14540\"", "link = \"serial:/dev/ttyUSB0\""), "fcu.link"),
             (("bind = \"127.0.0.1:15000\"", "bind = \"127.0.0.1:15000\"\nkey_hex = \"xyz\""), "mesh.key_hex"),
             (("mass_kg = 1.5", "mass_kg = 0.0"), "control.mass_kg"),
             (("link = \"udpin:0.0.0.0:14540\"", "link = \"/dev/ttyUSB0\""), "fcu.link"),
@@ -313,6 +363,9 @@ mod tests {
                 "roster.system_ids",
             ),
             (("max_horizontal_accel = 3.0", "max_horizontal_accel = 1e300"), "max_horizontal_accel"),
+            (("geofence_radius = 100.0", "geofence_radius = 100.0\nmin_separation = 3.0"), "limits.min_separation"),
+            (("geofence_radius = 100.0", "geofence_radius = 100.0\nmin_separation = -1.0"), "min_separation"),
+            (("mass_kg = 1.5", "mass_kg = 1.5\nreslot_after_s = 0.1"), "control.reslot_after_s"),
             (("altitude = 10.0", "altitude = 1e40"), "altitude"),
             (("bind = \"127.0.0.1:15000\"", "bind = \"not an address\""), "bind"),
             (("mass_kg = 1.5", "mass_kg = 1.5\nmas_kg = 2"), "mas_kg"),
@@ -334,6 +387,21 @@ mod tests {
             let e = error_of("", (from, to));
             assert!(e.contains(field), "{from} → {to}: {e}");
         }
+    }
+
+    #[test]
+    fn a_points_file_is_size_limited_and_never_echoed() {
+        let dir = tempfile::tempdir().unwrap();
+        std::fs::write(dir.path().join("secret.txt"), "root:$6$hunter2:19000:0:99999:7:::\n").unwrap();
+        let swarm = |file: &str| {
+            BASE.to_string()
+                .replace("shape = \"ring\"\nbots = 8\nradius = 5.0", &format!("shape = \"points\"\nfile = \"{file}\""))
+        };
+        let path = dir.path().join("swarm.toml");
+        let e = SwarmFile::parse(&swarm("secret.txt"), &path).unwrap().build().unwrap_err().to_string();
+        assert!(e.contains("pattern.file") && e.contains("line 1") && !e.contains("hunter2"), "{e}");
+        let e = SwarmFile::parse(&swarm("/dev/zero"), &path).unwrap().build().unwrap_err().to_string();
+        assert!(e.contains("larger than"), "{e}");
     }
 
     #[test]
