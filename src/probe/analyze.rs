@@ -201,6 +201,33 @@ pub fn truth_structure(text: &str, window: (f64, f64), range: (f64, f64)) -> Est
     s.estimate()
 }
 
+/// summary.json: the analysis, the truth's S_U and their comparison bin by bin (the bins are
+/// the same: both are placed by the pattern's pair distances).
+pub fn summary(a: &Analysis, truth: Option<(&Estimate, (f64, f64))>) -> serde_json::Value {
+    let mut v = serde_json::to_value(a).unwrap_or_default();
+    if let Some((t, window)) = truth {
+        let ratio: Vec<serde_json::Value> = a
+            .rigid
+            .s_f
+            .bins
+            .iter()
+            .filter_map(|b| {
+                let u = t.bins.iter().find(|u| (u.r / b.r - 1.0).abs() < 0.25 && u.s > 0.0)?;
+                Some(serde_json::json!({ "r": b.r, "s_f": b.s, "s_u": u.s, "s_f_over_s_u": b.s / u.s }))
+            })
+            .collect();
+        v["truth"] = serde_json::json!({
+            "note": "Eulerian S_U of the simulator's true wind at the vehicles' true positions over the window (simulator time, s)",
+            "window_s": [window.0, window.1],
+            "s_u": t,
+            "rigid_s_f_over_s_u": ratio,
+            "slope_s_f_rigid": a.rigid.s_f.slope,
+            "slope_s_u": t.slope,
+        });
+    }
+    v
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -257,31 +284,4 @@ mod tests {
         assert_eq!(e.samples, 2);
         assert_eq!((e.bins.len(), e.bins[0].s), (1, 1.0));
     }
-}
-
-/// summary.json: the analysis, the truth's S_U and their comparison bin by bin (the bins are
-/// the same: both are placed by the pattern's pair distances).
-pub fn summary(a: &Analysis, truth: Option<(&Estimate, (f64, f64))>) -> serde_json::Value {
-    let mut v = serde_json::to_value(a).unwrap_or_default();
-    if let Some((t, window)) = truth {
-        let ratio: Vec<serde_json::Value> = a
-            .rigid
-            .s_f
-            .bins
-            .iter()
-            .filter_map(|b| {
-                let u = t.bins.iter().find(|u| (u.r / b.r - 1.0).abs() < 0.25 && u.s > 0.0)?;
-                Some(serde_json::json!({ "r": b.r, "s_f": b.s, "s_u": u.s, "s_f_over_s_u": b.s / u.s }))
-            })
-            .collect();
-        v["truth"] = serde_json::json!({
-            "note": "Eulerian S_U of the simulator's true wind at the vehicles' true positions over the window (simulator time, s)",
-            "window_s": [window.0, window.1],
-            "s_u": t,
-            "rigid_s_f_over_s_u": ratio,
-            "slope_s_f_rigid": a.rigid.s_f.slope,
-            "slope_s_u": t.slope,
-        });
-    }
-    v
 }

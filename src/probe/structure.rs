@@ -134,7 +134,8 @@ pub fn two_thirds_error(bins: &[Bin]) -> Option<f64> {
 mod tests {
     use super::*;
 
-    /// A linear field V = 2 r: ((V_i − V_j)·r̂)² = 4 r², slope 2 and prefactor 4.
+    /// A linear field V = 2 r: ((V_i − V_j)·r̂)² = 4 r², slope 2 and prefactor 4 (up to the
+    /// bins' averaging: ⟨4 r²⟩ over a bin is not 4 ⟨r⟩²).
     #[test]
     fn a_power_law_field_gives_its_slope() {
         let pos: Vec<Option<Point<2>>> = (0..10).map(|i| Some(Point::<2>::new(1.5f64.powi(i), 0.3))).collect();
@@ -142,8 +143,8 @@ mod tests {
         let mut s = Structure::new(0.1, 100.0, 8);
         s.add(&pos, &v);
         let e = s.estimate();
-        assert!((e.slope.unwrap() - 2.0).abs() < 1e-9, "{e:?}");
-        assert!((e.prefactor.unwrap() - 4.0).abs() < 1e-6, "{e:?}");
+        assert!((e.slope.unwrap() - 2.0).abs() < 0.05, "{e:?}");
+        assert!((e.prefactor.unwrap() - 4.0).abs() < 0.2, "{e:?}");
         assert_eq!(e.samples, 1);
     }
 
