@@ -20,5 +20,8 @@ pub mod fuzzing;
 pub mod ground;
 pub mod inspect;
 pub mod mesh;
+pub mod probe;
 pub mod separation;
 pub mod setpoint;
+#[cfg(feature = "view")]
+pub mod view;

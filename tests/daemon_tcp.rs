@@ -74,8 +74,11 @@ fn a_daemon_flies_the_emulated_ardupilot_over_tcp() {
     let cmd = |c: &str, deadline: Duration| {
         let t0 = Instant::now();
         loop {
-            let o =
-                Command::new(&stencil).args(["swarm", c, "--timeout", "2", "--config"]).arg(&swarm).output().unwrap();
+            let o = Command::new(&stencil)
+                .args(["swarm", c, "--no-wait", "--timeout", "2", "--config"])
+                .arg(&swarm)
+                .output()
+                .unwrap();
             // One daemon of the ring's 8 slots flies here: one acceptance is everyone.
             if String::from_utf8_lossy(&o.stdout).contains("\"accepted\":1,") {
                 return;

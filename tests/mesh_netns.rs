@@ -164,7 +164,7 @@ impl Flight {
     fn swarm_cmd(&self, cmd: &str, deadline: Duration) {
         let t0 = Instant::now();
         loop {
-            let (ok, out) = self.ground(&["swarm", cmd, "--timeout", "2"]);
+            let (ok, out) = self.ground(&["swarm", cmd, "--no-wait", "--timeout", "2"]);
             if ok {
                 return;
             }
