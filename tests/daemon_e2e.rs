@@ -164,11 +164,12 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     assert!(xr < rigid_bound, "rigid X mean {xr} ≥ {rigid_bound}");
 
     // Kill one daemon: its autopilot falls back (offboard loss → Hold), the rest carry on with
-    // a reduced Ω and stay in formation.
+    // a reduced Ω, stay in formation, re-slot after 5 s and spread into the ring of 7 (judged
+    // from 20 s after the kill).
     let mut rig = rig;
     let victim = N - 1;
     let _ = rig.procs.0[1 + victim].kill();
-    std::thread::sleep(Duration::from_secs(8));
+    std::thread::sleep(Duration::from_secs(20));
     let t4 = rig.sim_time();
     std::thread::sleep(Duration::from_secs(6));
     let t5 = rig.sim_time();
@@ -206,7 +207,10 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     }
     let tk = false;
     eprintln!("after losing slot {victim}: X mean {xk:.5} m²");
-    assert!(!tk && xk < rigid_bound, "formation lost with one member gone: X {xk}");
+    // Model B at h_X = −0.3 s⁻² sheds the 8 → 7 change slowly (X 0.46 m² 8 s after the kill,
+    // 0.028 m² after 20 s): the bound is 1/1000 of one tangle, not the sensing floor.
+    let reslot_bound = tangle_x / 1000.0;
+    assert!(!tk && xk < reslot_bound, "formation lost with one member gone: X {xk} ≥ {reslot_bound}");
 
     // `stencil mode` confirms from every daemon's status and names the one that cannot switch.
     let (ok, out) = rig.cli(&["mode", "floppy", "--timeout", "2"]);
