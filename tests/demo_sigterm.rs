@@ -56,9 +56,11 @@ fn sigterm_to_the_demo_ends_the_simulator_and_every_daemon() {
             processes().into_iter().filter(|p| p.2 == pid && p.3 != own_group).collect();
         let stats = (0..8).filter(|i| dir.join(format!("stats-{i}.json")).exists()).count();
         if kids.len() >= 9 && stats == 8 {
-            let groups: std::collections::BTreeSet<u32> = kids.iter().map(|k| k.3).collect();
-            assert_eq!(groups.len(), 1, "the demo's children share one process group: {kids:?}");
-            break *groups.first().unwrap();
+            // The flight's group (simulator + daemons) and the flight recorder's own group.
+            let groups: Vec<u32> =
+                kids.iter().map(|k| k.3).collect::<std::collections::BTreeSet<u32>>().into_iter().collect();
+            assert!(groups.len() <= 2, "the demo's children are in its flight's and its recorder's groups: {kids:?}");
+            break groups;
         }
         if let Some(s) = demo.try_wait().unwrap() {
             panic!("the demo ended before its daemons ran: {s}; {}", dir.display());
@@ -69,7 +71,8 @@ fn sigterm_to_the_demo_ends_the_simulator_and_every_daemon() {
         }
         std::thread::sleep(Duration::from_millis(200));
     };
-    assert!(members(group).len() >= 9, "simulator + 8 daemons in group {group}");
+    let members = |g: &Vec<u32>| g.iter().flat_map(|&x| members(x)).collect::<Vec<_>>();
+    assert!(members(&group).len() >= 9, "simulator + 8 daemons in groups {group:?}");
 
     let ok = Command::new("kill").args(["-TERM", &pid.to_string()]).status().unwrap().success();
     assert!(ok, "kill -TERM {pid}");
@@ -77,7 +80,7 @@ fn sigterm_to_the_demo_ends_the_simulator_and_every_daemon() {
     // When the last live member went (zombies, exited but not yet reaped, do not count).
     let mut live_gone = None;
     let status = loop {
-        if live_gone.is_none() && members(group).is_empty() {
+        if live_gone.is_none() && members(&group).is_empty() {
             live_gone = Some(t1.elapsed().as_secs_f64());
         }
         if let Some(s) = demo.try_wait().unwrap() {
@@ -93,20 +96,22 @@ fn sigterm_to_the_demo_ends_the_simulator_and_every_daemon() {
     let demo_exit = t1.elapsed().as_secs_f64();
     // Its group ends with it: SIGTERM, then SIGKILL after 2 s. Wait a little beyond that.
     let left = loop {
-        let left = members(group);
+        let left = members(&group);
         if left.is_empty() || t1.elapsed() > Duration::from_secs(5) {
             break left;
         }
         std::thread::sleep(Duration::from_millis(50));
     };
     if !left.is_empty() {
-        let _ = Command::new("kill").args(["-KILL", &format!("-{group}")]).status();
+        for g in &group {
+            let _ = Command::new("kill").args(["-KILL", &format!("-{g}")]).status();
+        }
     }
-    assert!(left.is_empty(), "processes {left:?} of group {group} left {:?} after the demo's SIGTERM", t1.elapsed());
+    assert!(left.is_empty(), "processes {left:?} of groups {group:?} left {:?} after the demo's SIGTERM", t1.elapsed());
     let err = std::fs::read_to_string(dir.join("demo.err")).unwrap();
-    assert!(err.contains("signal 15; ended 1 process group(s)"), "{err}");
+    assert!(err.contains("signal 15; ended ") && err.contains("process group(s)"), "{err}");
     eprintln!(
-        "demo ended by SIGTERM: its children's live processes gone {:.2} s after the signal, the demo exited at {demo_exit:.2} s, group {group} empty at {:.2} s",
+        "demo ended by SIGTERM: its children's live processes gone {:.2} s after the signal, the demo exited at {demo_exit:.2} s, groups {group:?} empty at {:.2} s",
         live_gone.unwrap_or(f64::NAN),
         t1.elapsed().as_secs_f64()
     );
