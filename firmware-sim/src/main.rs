@@ -16,6 +16,8 @@ enum Command {
     Demo(cli::demo::Args),
     /// Run one of the paper's batch experiments.
     Experiment(cli::experiment::Args),
+    /// Combine the shard files of a sharded experiment into its summary and figures.
+    Merge(cli::merge::Args),
     /// Simulate N autopilots (PX4/ArduPilot flavour) behind MAVLink endpoints.
     Run(cli::run::Args),
     /// 2-D direct numerical simulation: spin-up and state files.
@@ -30,6 +32,7 @@ fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_env_filter(filter).init();
     let result = match Cli::parse().command {
         Command::Experiment(a) => cli::experiment::main(a),
+        Command::Merge(a) => cli::merge::main(a),
         Command::Run(a) => cli::run::main(a),
         Command::Demo(a) => cli::demo::main(a),
         Command::Dns(a) => cli::dns::main(a),

@@ -9,6 +9,8 @@ use anyhow::Context as _;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
+use crate::experiments::batch::{self, Batch, Shard, ShardFile};
+use crate::experiments::structure::Sweep;
 use crate::experiments::{self, Common, Context, ExperimentError, Meter};
 use crate::wind::dns::Evolution;
 use crate::wind::synthetic::PhaseMode;
@@ -108,6 +110,11 @@ pub struct Args {
     /// structure: recompute its amplitude readout S_F/(γ² S_U) from the stored profiles.
     #[arg(long)]
     pub refit: Option<PathBuf>,
+    /// Run only shard I of N (0 ≤ I < N: the jobs j with j mod N = I) and write
+    /// `shard-I-of-N.cbor` into --out instead of the summary; `stencil-sim merge` combines the
+    /// shards into the summary and figures of the whole run (docs/sweeps.md).
+    #[arg(long, value_name = "I/N")]
+    pub shard: Option<Shard>,
 }
 
 fn apply(common: &mut Common, a: &Args) {
@@ -143,19 +150,65 @@ struct Report<'a, S: Serialize> {
     mode_evals: u64,
     /// Mode evaluations (bots × modes, plus Eulerian probes) per wall-clock second.
     mode_eval_rate: f64,
+    /// Merged from this many shards (`stencil-sim merge`; wall time and evaluations summed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    shards: Option<usize>,
     figures: Vec<PathBuf>,
     result: &'a S,
 }
 
-fn go<S: Serialize>(
+/// How a run went: its wall time and mode evaluations, and the shard count of a merge.
+pub struct Cost {
+    pub threads: usize,
+    pub wall_seconds: f64,
+    pub mode_evals: u64,
+    pub shards: Option<usize>,
+}
+
+/// Plots the result and writes `summary.json` into `out`.
+pub fn write_summary<S: Serialize>(
     name: &str,
     out: &Path,
-    runs: u64,
-    threads: usize,
-    run: impl FnOnce(&Context<'_>) -> Result<S, ExperimentError>,
+    cost: Cost,
+    result: &S,
     plot: impl FnOnce(&S, &Path) -> Result<Vec<PathBuf>, ExperimentError>,
 ) -> anyhow::Result<()> {
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let figures = plot(result, out)?;
+    let report = Report {
+        experiment: name,
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        threads: cost.threads,
+        wall_seconds: cost.wall_seconds,
+        mode_evals: cost.mode_evals,
+        mode_eval_rate: cost.mode_evals as f64 / cost.wall_seconds.max(1e-9),
+        shards: cost.shards,
+        figures: figures.clone(),
+        result,
+    };
+    let path = out.join("summary.json");
+    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
+        .with_context(|| format!("writing {}", path.display()))?;
+    tracing::info!(
+        experiment = name,
+        wall_seconds = cost.wall_seconds,
+        mode_eval_rate = report.mode_eval_rate,
+        summary = %path.display(),
+        "experiment done"
+    );
+    println!("{}", path.display());
+    for f in figures {
+        println!("{}", f.display());
+    }
+    Ok(())
+}
+
+/// Runs `work` with a progress bar over `runs` realisations; its result, wall time and meter.
+fn metered<T>(
+    name: &str,
+    runs: u64,
+    work: impl FnOnce(&Context<'_>) -> Result<T, ExperimentError>,
+) -> anyhow::Result<(T, f64, u64)> {
     let bar = ProgressBar::new(runs);
     bar.set_style(
         ProgressStyle::with_template("{msg} [{elapsed_precise}] {wide_bar} {pos}/{len} runs (eta {eta})")
@@ -173,36 +226,69 @@ fn go<S: Serialize>(
             tracing::info!(experiment = name, done, runs, elapsed_s = start.elapsed().as_secs_f64(), "progress");
         }
     };
-    let ctx = Context { progress: &progress, meter: &meter };
-    let result = run(&ctx)?;
-    let wall = start.elapsed().as_secs_f64();
+    let result = work(&Context { progress: &progress, meter: &meter })?;
     bar.finish();
-    let figures = plot(&result, out)?;
-    let report = Report {
-        experiment: name,
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        threads,
-        wall_seconds: wall,
-        mode_evals: meter.total(),
-        mode_eval_rate: meter.total() as f64 / wall.max(1e-9),
-        figures: figures.clone(),
-        result: &result,
+    Ok((result, start.elapsed().as_secs_f64(), meter.total()))
+}
+
+/// The whole experiment, or with `shard` only that shard's jobs, written as a shard file.
+#[allow(clippy::too_many_arguments)]
+fn go<B: Batch>(
+    name: &str,
+    out: &Path,
+    runs: u64,
+    threads: usize,
+    shard: Option<Shard>,
+    config: serde_json::Value,
+    batch: &B,
+    plot: impl FnOnce(&B::Summary, &Path) -> Result<Vec<PathBuf>, ExperimentError>,
+) -> anyhow::Result<()>
+where
+    B::Summary: Serialize,
+{
+    let Some(shard) = shard else {
+        let (result, wall_seconds, mode_evals) = metered(name, runs, |x| batch::run_all(batch, x))?;
+        let cost = Cost { threads, wall_seconds, mode_evals, shards: None };
+        return write_summary(name, out, cost, &result, plot);
     };
-    let path = out.join("summary.json");
-    std::fs::write(&path, serde_json::to_string_pretty(&report)?)
-        .with_context(|| format!("writing {}", path.display()))?;
-    tracing::info!(
-        experiment = name,
-        wall_seconds = wall,
-        mode_eval_rate = report.mode_eval_rate,
-        summary = %path.display(),
-        "experiment done"
-    );
+    let jobs = batch.jobs();
+    let mine = shard.jobs(jobs).count();
+    let runs = runs * mine as u64 / jobs.max(1) as u64;
+    let (outcomes, wall_seconds, mode_evals) = metered(name, runs, |x| batch::run_shard(batch, shard, x))?;
+    let file = ShardFile {
+        format: batch::FORMAT.into(),
+        experiment: name.into(),
+        config,
+        shard,
+        jobs,
+        wall_seconds,
+        mode_evals,
+        outcomes,
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let path = out.join(shard_file_name(shard));
+    let w =
+        std::io::BufWriter::new(std::fs::File::create(&path).with_context(|| format!("creating {}", path.display()))?);
+    ciborium::into_writer(&file, w).with_context(|| format!("writing {}", path.display()))?;
+    tracing::info!(experiment = name, shard = %format!("{}/{}", shard.index, shard.count), jobs = mine, wall_seconds, file = %path.display(), "shard done");
     println!("{}", path.display());
-    for f in figures {
-        println!("{}", f.display());
-    }
     Ok(())
+}
+
+/// `shard-I-of-N.cbor`.
+pub fn shard_file_name(shard: Shard) -> String {
+    format!("shard-{}-of-{}.cbor", shard.index, shard.count)
+}
+
+fn json<T: Serialize>(v: &T) -> anyhow::Result<serde_json::Value> {
+    Ok(serde_json::to_value(v)?)
+}
+
+/// What a structure sweep's shards carry as configuration: the experiment's and the wind's name.
+#[derive(Serialize, serde::Deserialize)]
+pub struct StructureSetup {
+    pub config: experiments::structure::Config,
+    pub wind: String,
 }
 
 pub fn main(a: Args) -> anyhow::Result<()> {
@@ -210,23 +296,24 @@ pub fn main(a: Args) -> anyhow::Result<()> {
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
     let name = format!("{:?}", a.name).to_lowercase();
     let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&name));
+    let sh = a.shard;
     pool.install(|| match a.name {
         Name::Scaling => {
             let mut c =
                 if a.quick { experiments::scaling::Config::quick() } else { experiments::scaling::Config::paper() };
             apply(&mut c.common, &a);
-            go(&name, &out, c.runs(), threads, |x| experiments::scaling::run(&c, x), experiments::scaling::plot)
+            go(&name, &out, c.runs(), threads, sh, json(&c)?, &c, experiments::scaling::plot)
         }
         Name::Power => {
             let mut c = if a.quick { experiments::power::Config::quick() } else { experiments::power::Config::paper() };
             apply(&mut c.common, &a);
-            go(&name, &out, c.runs(), threads, |x| experiments::power::run(&c, x), experiments::power::plot)
+            go(&name, &out, c.runs(), threads, sh, json(&c)?, &c, experiments::power::plot)
         }
         Name::Harmonic => {
             let mut c =
                 if a.quick { experiments::harmonic::Config::quick() } else { experiments::harmonic::Config::paper() };
             apply(&mut c.common, &a);
-            go(&name, &out, c.runs(), threads, |x| experiments::harmonic::run(&c, x), experiments::harmonic::plot)
+            go(&name, &out, c.runs(), threads, sh, json(&c)?, &c, experiments::harmonic::plot)
         }
         Name::Structure => {
             if let Some(path) = &a.refit {
@@ -244,27 +331,33 @@ pub fn main(a: Args) -> anyhow::Result<()> {
                 }
             }
             apply(&mut c.common, &a);
+            let plot = experiments::structure::plot;
+            let cfg = &c;
             match a.wind {
-                Wind::Synthetic => go(
-                    &name,
-                    &out,
-                    c.runs(),
-                    threads,
-                    |x| experiments::structure::run(&c, x),
-                    experiments::structure::plot,
-                ),
+                Wind::Synthetic => {
+                    let wind = experiments::structure::synthetic_wind(&c);
+                    let factory = experiments::synthetic_factory(&wind);
+                    let sweep = Sweep { cfg, wind: &factory, modes: c.common.n_modes, wind_name: "synthetic" };
+                    let setup = json(&StructureSetup { config: c.clone(), wind: "synthetic".into() })?;
+                    go(&name, &out, c.runs(), threads, sh, setup, &sweep, plot)
+                }
                 Wind::Dns => {
                     let state = a.state.as_ref().context("--wind dns needs --state FILE (stencil-sim dns spinup)")?;
                     let dns = crate::wind::dns::state_file::load(state, None)
                         .with_context(|| format!("loading {}", state.display()))?;
                     let evolution = if a.frozen { Evolution::Frozen } else { Evolution::Evolving };
                     let factory = experiments::dns_factory(dns, evolution, c.common.seed);
-                    let run = |x: &Context<'_>| experiments::structure::run_with(&c, x, &factory, 0, "dns");
-                    go(&name, &out, c.runs(), threads, run, experiments::structure::plot)
+                    let sweep = Sweep { cfg, wind: &factory, modes: 0, wind_name: "dns" };
+                    let setup = json(&StructureSetup { config: c.clone(), wind: "dns".into() })?;
+                    go(&name, &out, c.runs(), threads, sh, setup, &sweep, plot)
                 }
             }
         }
         Name::DnsSpectrum => {
+            anyhow::ensure!(
+                sh.is_none(),
+                "dns-spectrum is one integration of one flow in time; it has no independent jobs to shard"
+            );
             let state = a.state.clone().context("dns-spectrum needs --state FILE (stencil-sim dns spinup)")?;
             let args = experiments::dns_spectrum::Args {
                 state,
@@ -285,14 +378,14 @@ pub fn main(a: Args) -> anyhow::Result<()> {
             let mut c = if a.quick { experiments::modes::Config::quick() } else { experiments::modes::Config::paper() };
             apply(&mut c.common, &a);
             (c.fit_kc_rs, c.bootstrap) = (a.fit_kc_rs, a.bootstrap);
-            go(&name, &out, c.runs(), threads, |x| experiments::modes::run(&c, x), experiments::modes::plot)
+            go(&name, &out, c.runs(), threads, sh, json(&c)?, &c, experiments::modes::plot)
         }
         Name::Snapshots => {
             let mut c =
                 if a.quick { experiments::snapshots::Config::quick() } else { experiments::snapshots::Config::paper() };
             apply(&mut c.common, &a);
             let c = experiments::snapshots::Config::sized(c.common.clone());
-            go(&name, &out, c.runs(), threads, |x| experiments::snapshots::run(&c, x), experiments::snapshots::plot)
+            go(&name, &out, c.runs(), threads, sh, json(&c)?, &c, experiments::snapshots::plot)
         }
     })
 }
@@ -306,7 +399,8 @@ fn refit_modes(path: &Path, out: &Path, a: &Args) -> anyhow::Result<()> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let stored: Stored = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
     let summary = experiments::modes::refit(&stored.result, a.fit_kc_rs, a.bootstrap);
-    go("modes", out, 0, 1, |_| Ok(summary), experiments::modes::plot)
+    let cost = Cost { threads: 1, wall_seconds: 0.0, mode_evals: 0, shards: None };
+    write_summary("modes", out, cost, &summary, experiments::modes::plot)
 }
 
 /// `experiment structure --refit FILE`: the amplitude readout of a stored run.
@@ -318,5 +412,6 @@ fn reanalyse_structure(path: &Path, out: &Path) -> anyhow::Result<()> {
     let text = std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
     let stored: Stored = serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
     let summary = experiments::structure::reanalyse(&stored.result);
-    go("structure", out, 0, 1, |_| Ok(summary), experiments::structure::plot)
+    let cost = Cost { threads: 1, wall_seconds: 0.0, mode_evals: 0, shards: None };
+    write_summary("structure", out, cost, &summary, experiments::structure::plot)
 }

@@ -4,5 +4,6 @@ pub mod demo;
 pub mod dns;
 pub mod experiment;
 pub mod json_physics;
+pub mod merge;
 pub mod procstat;
 pub mod run;

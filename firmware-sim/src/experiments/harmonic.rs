@@ -3,9 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::batch::{self, Batch};
 use super::plot;
 use super::snapshots::{panel, PanelSpec};
 use super::{fly, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, SwarmSpec};
@@ -73,7 +73,9 @@ pub struct Summary {
     pub controllers: Vec<ControllerResult>,
 }
 
-struct One {
+/// One realisation of one controller: when it first tangled and how often.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct One {
     first: Option<f64>,
     at_end: bool,
     tangled_checks: usize,
@@ -92,61 +94,69 @@ pub fn wind(cfg: &Config) -> SyntheticParams {
     }
 }
 
-pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
-    let c = &cfg.common;
-    let factory = synthetic_factory(&wind(cfg));
-    let plant = PlantParams { dt: c.dt, gamma: cfg.gamma, ..Default::default() };
-    let jobs: Vec<(usize, u64)> =
-        (0..cfg.controllers.len()).flat_map(|i| (0..c.ensembles as u64).map(move |r| (i, r))).collect();
-    let all: Vec<(usize, One)> = jobs
-        .par_iter()
-        .map(|&(i, r)| {
-            let swarm = SwarmSpec { n_bots: cfg.n_bots, radius: cfg.radius, controller: cfg.controllers[i] };
-            let mut one = One { first: None, at_end: false, tangled_checks: 0, checks: 0 };
-            fly(
-                Flight { swarm: &swarm, plant: &plant, wind: &factory, steps: c.steps, modes: c.n_modes },
-                r,
-                ctx.meter,
-                |s, p, _| {
-                    if s % cfg.check_every == 0 || s == c.steps {
-                        let t = p.tangled();
-                        one.checks += 1;
-                        if t {
-                            one.tangled_checks += 1;
-                            one.first.get_or_insert(s as f64 * c.dt);
-                        }
-                        if s == c.steps {
-                            one.at_end = t;
-                        }
-                    }
-                },
-            )?;
-            (ctx.progress)(1);
-            Ok((i, one))
-        })
-        .collect::<Result<_, ExperimentError>>()?;
-    let controllers = cfg
-        .controllers
-        .iter()
-        .enumerate()
-        .map(|(i, &controller)| {
-            let runs: Vec<&One> = all.iter().filter(|a| a.0 == i).map(|a| &a.1).collect();
-            let n = runs.len().max(1) as f64;
-            let mut firsts: Vec<f64> = runs.iter().filter_map(|o| o.first).collect();
-            firsts.sort_by(f64::total_cmp);
-            let checks: usize = runs.iter().map(|o| o.checks).sum();
-            ControllerResult {
-                controller,
-                tangled_fraction: firsts.len() as f64 / n,
-                tangled_at_end: runs.iter().filter(|o| o.at_end).count() as f64 / n,
-                time_fraction_tangled: runs.iter().map(|o| o.tangled_checks).sum::<usize>() as f64
-                    / checks.max(1) as f64,
-                first_tangle_mean: (!firsts.is_empty()).then(|| firsts.iter().sum::<f64>() / firsts.len() as f64),
-                first_tangle_median: firsts.get(firsts.len() / 2).copied(),
+/// Job j is realisation j mod ensembles of controller j div ensembles.
+impl Batch for Config {
+    type Outcome = One;
+    type Summary = Summary;
+
+    fn jobs(&self) -> usize {
+        self.controllers.len() * self.common.ensembles
+    }
+
+    fn job(&self, j: usize, ctx: &Context<'_>) -> Result<One, ExperimentError> {
+        let c = &self.common;
+        let (i, r) = (j / c.ensembles, (j % c.ensembles) as u64);
+        let factory = synthetic_factory(&wind(self));
+        let plant = PlantParams { dt: c.dt, gamma: self.gamma, ..Default::default() };
+        let swarm = SwarmSpec { n_bots: self.n_bots, radius: self.radius, controller: self.controllers[i] };
+        let mut one = One { first: None, at_end: false, tangled_checks: 0, checks: 0 };
+        let flight = Flight { swarm: &swarm, plant: &plant, wind: &factory, steps: c.steps, modes: c.n_modes };
+        fly(flight, r, ctx.meter, |s, p, _| {
+            if s % self.check_every == 0 || s == c.steps {
+                let t = p.tangled();
+                one.checks += 1;
+                if t {
+                    one.tangled_checks += 1;
+                    one.first.get_or_insert(s as f64 * c.dt);
+                }
+                if s == c.steps {
+                    one.at_end = t;
+                }
             }
-        })
-        .collect();
-    Ok(Summary { config: cfg.clone(), controllers })
+        })?;
+        (ctx.progress)(1);
+        Ok(one)
+    }
+
+    fn summarise(&self, all: Vec<One>) -> Result<Summary, ExperimentError> {
+        let e = self.common.ensembles;
+        let controllers = self
+            .controllers
+            .iter()
+            .enumerate()
+            .map(|(i, &controller)| {
+                let runs = &all[i * e..(i + 1) * e];
+                let n = runs.len().max(1) as f64;
+                let mut firsts: Vec<f64> = runs.iter().filter_map(|o| o.first).collect();
+                firsts.sort_by(f64::total_cmp);
+                let checks: usize = runs.iter().map(|o| o.checks).sum();
+                ControllerResult {
+                    controller,
+                    tangled_fraction: firsts.len() as f64 / n,
+                    tangled_at_end: runs.iter().filter(|o| o.at_end).count() as f64 / n,
+                    time_fraction_tangled: runs.iter().map(|o| o.tangled_checks).sum::<usize>() as f64
+                        / checks.max(1) as f64,
+                    first_tangle_mean: (!firsts.is_empty()).then(|| firsts.iter().sum::<f64>() / firsts.len() as f64),
+                    first_tangle_median: firsts.get(firsts.len() / 2).copied(),
+                }
+            })
+            .collect();
+        Ok(Summary { config: self.clone(), controllers })
+    }
+}
+
+pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
+    batch::run_all(cfg, ctx)
 }
 
 /// The springs' ring in realisation 0 at t = 0, T/2 and T over the vorticity (Fig. S3).

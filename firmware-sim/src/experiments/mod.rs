@@ -7,6 +7,7 @@
 //! transient), then averaged over realisations. Realisation r of a point uses ChaCha8 stream r
 //! of the seed, so every controller in one experiment flies the same flows.
 
+pub mod batch;
 pub mod dns_spectrum;
 pub mod harmonic;
 pub mod modes;

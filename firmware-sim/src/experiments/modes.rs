@@ -21,10 +21,10 @@
 
 use std::path::{Path, PathBuf};
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use stencil::formation::Model;
 
+use super::batch::{self, Batch};
 use super::plot::{self, Chart, Series, Style};
 use super::{
     fit_line, fly, mean_std, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, SteadyMean,
@@ -415,61 +415,66 @@ pub fn row_mode_sums(row: &Row, modes: &[usize]) -> ModeSums {
     }
 }
 
+/// Job j is realisation j mod E of mode count (j div E) mod M of distinct flight j div (E M)
+/// (E realisations, M mode counts); its outcome is that flight's second-half ⟨X⟩.
+impl Batch for Config {
+    type Outcome = f64;
+    type Summary = Summary;
+
+    fn jobs(&self) -> usize {
+        self.flights().0.len() * self.modes.len() * self.common.ensembles
+    }
+
+    fn job(&self, j: usize, ctx: &Context<'_>) -> Result<f64, ExperimentError> {
+        let c = &self.common;
+        let (e, m_count) = (c.ensembles, self.modes.len());
+        let (u, m, r) = (j / (e * m_count), (j / e) % m_count, (j % e) as u64);
+        let row = &self.rows[self.flights().0[u]];
+        let n_modes = self.modes[m];
+        let wind = SyntheticParams {
+            v0: row.v0,
+            c: row.c,
+            n_modes,
+            zeta: row.box_size,
+            seed: c.seed,
+            phase: c.phase,
+            ..Default::default()
+        };
+        let controller = ControllerSpec::non_affine(row.model, row.h_x);
+        let swarm = SwarmSpec { n_bots: row.n_bots, radius: row.radius, controller };
+        let plant = PlantParams { dt: c.dt, gamma: row.gamma, ..Default::default() };
+        let mut x = SteadyMean::default();
+        let flight =
+            Flight { swarm: &swarm, plant: &plant, wind: &synthetic_factory(&wind), steps: c.steps, modes: n_modes };
+        fly(flight, r, ctx.meter, |s, p, _| x.push(s, c.steps, p.x()))?;
+        (ctx.progress)(1);
+        Ok(x.mean())
+    }
+
+    fn summarise(&self, res: Vec<f64>) -> Result<Summary, ExperimentError> {
+        let (e, m_count) = (self.common.ensembles, self.modes.len());
+        let map = self.flights().1;
+        let points: Vec<Vec<(usize, f64, f64)>> = (0..self.rows.len())
+            .map(|i| {
+                let u = map[i];
+                self.modes
+                    .iter()
+                    .enumerate()
+                    .map(|(m, &n)| {
+                        let start = (u * m_count + m) * e;
+                        let xs = &res[start..start + e];
+                        let (mean, sd) = mean_std(xs);
+                        (n, mean, sd / (xs.len().max(2) as f64 - 1.0).sqrt())
+                    })
+                    .collect()
+            })
+            .collect();
+        Ok(analyse(self, points))
+    }
+}
+
 pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
-    let c = &cfg.common;
-    let (unique, map) = cfg.flights();
-    let jobs: Vec<(usize, usize, u64)> = (0..unique.len())
-        .flat_map(|u| (0..cfg.modes.len()).flat_map(move |m| (0..c.ensembles as u64).map(move |r| (u, m, r))))
-        .collect();
-    let res: Vec<(usize, usize, f64)> = jobs
-        .par_iter()
-        .map(|&(u, m, r)| {
-            let row = &cfg.rows[unique[u]];
-            let n_modes = cfg.modes[m];
-            let wind = SyntheticParams {
-                v0: row.v0,
-                c: row.c,
-                n_modes,
-                zeta: row.box_size,
-                seed: c.seed,
-                phase: c.phase,
-                ..Default::default()
-            };
-            let controller = ControllerSpec::non_affine(row.model, row.h_x);
-            let swarm = SwarmSpec { n_bots: row.n_bots, radius: row.radius, controller };
-            let plant = PlantParams { dt: c.dt, gamma: row.gamma, ..Default::default() };
-            let mut x = SteadyMean::default();
-            fly(
-                Flight {
-                    swarm: &swarm,
-                    plant: &plant,
-                    wind: &synthetic_factory(&wind),
-                    steps: c.steps,
-                    modes: n_modes,
-                },
-                r,
-                ctx.meter,
-                |s, p, _| x.push(s, c.steps, p.x()),
-            )?;
-            (ctx.progress)(1);
-            Ok((u, m, x.mean()))
-        })
-        .collect::<Result<_, ExperimentError>>()?;
-    let points: Vec<Vec<(usize, f64, f64)>> = (0..cfg.rows.len())
-        .map(|i| {
-            let u = map[i];
-            cfg.modes
-                .iter()
-                .enumerate()
-                .map(|(m, &n)| {
-                    let xs: Vec<f64> = res.iter().filter(|r| r.0 == u && r.1 == m).map(|r| r.2).collect();
-                    let (mean, sd) = mean_std(&xs);
-                    (n, mean, sd / (xs.len().max(2) as f64 - 1.0).sqrt())
-                })
-                .collect()
-        })
-        .collect();
-    Ok(analyse(cfg, points))
+    batch::run_all(cfg, ctx)
 }
 
 /// Refits a finished run's ⟨X⟩(n) points (e.g. a stored summary.json) with `cfg`'s fit range.

@@ -156,7 +156,7 @@ where
 }
 
 /// One panel of a snapshot: the vorticity on a grid and the bots (and ghosts) over it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Panel {
     pub title: String,
     /// Extent (x0, x1, y0, y1) of the grid.

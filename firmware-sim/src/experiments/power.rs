@@ -10,9 +10,9 @@
 
 use std::path::{Path, PathBuf};
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use super::batch::{self, Batch};
 use super::plot::{self, Chart, Series, Style};
 use super::{fly, mean_std, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, SwarmSpec};
 use crate::plant::PlantParams;
@@ -138,102 +138,129 @@ pub struct Summary {
     pub cases: Vec<CaseResult>,
 }
 
-/// Sums over realisations of Fᵢ·vᵢ (steps × bots) and of the kinetic energy (steps).
-struct Acc {
+/// Sums over a block of realisations of Fᵢ·vᵢ over the second half (steps × bots) and of the
+/// kinetic energy (every step).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Acc {
     power: Vec<f64>,
     ke: Vec<f64>,
 }
 
 impl Acc {
-    fn zero(n: usize, steps: usize) -> Self {
-        Self { power: vec![0.0; n * steps], ke: vec![0.0; steps] }
-    }
-
     fn add(&mut self, b: &Acc) {
         self.power.iter_mut().zip(&b.power).for_each(|(x, y)| *x += y);
         self.ke.iter_mut().zip(&b.ke).for_each(|(x, y)| *x += y);
     }
 }
 
-/// Flies the realisations `rs` in parallel and sums their power and kinetic energy.
-fn fly_group(
-    flight: Flight<'_>,
-    rs: std::ops::Range<u64>,
-    n: usize,
-    ctx: &Context<'_>,
-) -> Result<Acc, ExperimentError> {
-    let steps = flight.steps;
-    rs.into_par_iter()
-        .try_fold(
-            || Acc::zero(n, steps),
-            |mut acc, r| {
-                fly(flight, r, ctx.meter, |s, p, _| {
-                    let row = &mut acc.power[(s - 1) * n..s * n];
-                    for (a, pw) in row.iter_mut().zip(p.power()) {
-                        *a += pw;
-                    }
-                    acc.ke[s - 1] += p.kinetic_energy();
-                })?;
-                (ctx.progress)(1);
-                Ok::<_, ExperimentError>(acc)
-            },
-        )
-        .try_reduce(
-            || Acc::zero(n, steps),
-            |mut a, b| {
-                a.add(&b);
-                Ok(a)
-            },
-        )
+/// Realisations per job at most: a job sums its block in realisation order, so that the sums
+/// (and the summary) do not depend on how the jobs were scheduled or sharded.
+const BLOCK: usize = 25;
+
+impl Config {
+    /// The jobs: (case, first realisation, end) blocks that never straddle a reported count.
+    fn blocks(&self) -> Vec<(usize, usize, usize)> {
+        let mut jobs = Vec::new();
+        for case in 0..self.cases.len() {
+            let mut start = 0;
+            for end in self.count_steps() {
+                for a in (start..end).step_by(BLOCK) {
+                    jobs.push((case, a, (a + BLOCK).min(end)));
+                }
+                start = end;
+            }
+        }
+        jobs
+    }
 }
 
-pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
-    let c = &cfg.common;
-    let n = cfg.n_bots;
-    let mut out = Vec::new();
-    for case in &cfg.cases {
+/// Job j is a block of one case's realisations ([`BLOCK`] at most); its outcome their sums.
+impl Batch for Config {
+    type Outcome = Acc;
+    type Summary = Summary;
+
+    fn jobs(&self) -> usize {
+        self.blocks().len()
+    }
+
+    fn job(&self, j: usize, ctx: &Context<'_>) -> Result<Acc, ExperimentError> {
+        let (c, n) = (&self.common, self.n_bots);
+        let (case, start, end) = self.blocks()[j];
+        let case = &self.cases[case];
         let wind = SyntheticParams {
             v0: case.v0,
             n_modes: c.n_modes,
-            zeta: cfg.box_size,
+            zeta: self.box_size,
             seed: c.seed,
             phase: c.phase,
             ..Default::default()
         };
         let factory = synthetic_factory(&wind);
-        let swarm = SwarmSpec { n_bots: n, radius: cfg.radius, controller: case.controller };
+        let swarm = SwarmSpec { n_bots: n, radius: self.radius, controller: case.controller };
         let plant = PlantParams { dt: c.dt, gamma: case.gamma, ..Default::default() };
-        let mut acc = Acc { power: vec![0.0; n * c.steps], ke: vec![0.0; c.steps] };
+        let flight = Flight { swarm: &swarm, plant: &plant, wind: &factory, steps: c.steps, modes: c.n_modes };
         let half = c.steps / 2;
-        let mut by_count = Vec::new();
-        let mut done = 0;
-        for count in cfg.count_steps() {
-            let flight = Flight { swarm: &swarm, plant: &plant, wind: &factory, steps: c.steps, modes: c.n_modes };
-            let part = fly_group(flight, done as u64..count as u64, n, ctx)?;
-            acc.add(&part);
-            done = count;
-            let mean: Vec<f64> = acc.power[half * n..].iter().map(|v| v / count as f64).collect();
-            by_count.push(CountStats { count, stats: norms(&mean, n) });
+        let mut acc = Acc { power: vec![0.0; n * (c.steps - half)], ke: vec![0.0; c.steps] };
+        for r in start..end {
+            fly(flight, r as u64, ctx.meter, |s, p, _| {
+                if s > half {
+                    let row = &mut acc.power[(s - 1 - half) * n..(s - half) * n];
+                    row.iter_mut().zip(p.power()).for_each(|(a, pw)| *a += pw);
+                }
+                acc.ke[s - 1] += p.kinetic_energy();
+            })?;
+            (ctx.progress)(1);
         }
-        let e = c.ensembles as f64;
-        let values: Vec<f64> = acc.power[half * n..].iter().map(|v| v / e).collect();
-        let (mean, std) = mean_std(&values);
-        let ke: Vec<f64> = acc.ke.iter().map(|v| v / e).collect();
-        let q = |a: usize, b: usize| ke[a..b].iter().sum::<f64>() / (b - a).max(1) as f64;
-        let (q3, q4) = (q(half, 3 * c.steps / 4), q(3 * c.steps / 4, c.steps));
-        let every = (c.steps / 500).max(1);
-        out.push(CaseResult {
-            case: case.clone(),
-            mean,
-            std,
-            histogram: histogram(&values, cfg.bins),
-            kinetic_energy: ke.iter().enumerate().step_by(every).map(|(i, k)| ((i + 1) as f64 * c.dt, *k)).collect(),
-            ke_steady: q(half, c.steps),
-            ke_drift: (q4 - q3) / q3.abs().max(1e-300),
-            by_count,
-        });
+        Ok(acc)
     }
-    Ok(Summary { config: cfg.clone(), cases: out })
+
+    fn summarise(&self, outcomes: Vec<Acc>) -> Result<Summary, ExperimentError> {
+        let (c, n) = (&self.common, self.n_bots);
+        let blocks = self.blocks();
+        let mut out = Vec::new();
+        for (i, case) in self.cases.iter().enumerate() {
+            let half = c.steps / 2;
+            let mut acc = Acc { power: vec![0.0; n * (c.steps - half)], ke: vec![0.0; c.steps] };
+            let mut by_count = Vec::new();
+            let counts = self.count_steps();
+            for (&(_, _, end), part) in blocks.iter().zip(&outcomes).filter(|(b, _)| b.0 == i) {
+                acc.add(part);
+                if counts.contains(&end) {
+                    let mean: Vec<f64> = acc.power.iter().map(|v| v / end as f64).collect();
+                    by_count.push(CountStats { count: end, stats: norms(&mean, n) });
+                }
+            }
+            out.push(case_result(self, case, &acc, by_count));
+        }
+        Ok(Summary { config: self.clone(), cases: out })
+    }
+}
+
+/// A case's result from its sums over all realisations.
+fn case_result(cfg: &Config, case: &Case, acc: &Acc, by_count: Vec<CountStats>) -> CaseResult {
+    let c = &cfg.common;
+    let half = c.steps / 2;
+    let e = c.ensembles as f64;
+    let values: Vec<f64> = acc.power.iter().map(|v| v / e).collect();
+    let (mean, std) = mean_std(&values);
+    let ke: Vec<f64> = acc.ke.iter().map(|v| v / e).collect();
+    let q = |a: usize, b: usize| ke[a..b].iter().sum::<f64>() / (b - a).max(1) as f64;
+    let (q3, q4) = (q(half, 3 * c.steps / 4), q(3 * c.steps / 4, c.steps));
+    let every = (c.steps / 500).max(1);
+    CaseResult {
+        case: case.clone(),
+        mean,
+        std,
+        histogram: histogram(&values, cfg.bins),
+        kinetic_energy: ke.iter().enumerate().step_by(every).map(|(i, k)| ((i + 1) as f64 * c.dt, *k)).collect(),
+        ke_steady: q(half, c.steps),
+        ke_drift: (q4 - q3) / q3.abs().max(1e-300),
+        by_count,
+    }
+}
+
+pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
+    batch::run_all(cfg, ctx)
 }
 
 /// Normalised histogram (density integrates to 1) over [min, max] in `bins` bins.

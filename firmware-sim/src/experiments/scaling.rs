@@ -5,10 +5,10 @@
 
 use std::path::{Path, PathBuf};
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use stencil::formation::Model;
 
+use super::batch::{self, Batch};
 use super::plot::{self, Chart, Series, Style};
 use super::{
     fit_line, fly, mean_std, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, LineFit,
@@ -121,72 +121,82 @@ pub struct Summary {
     pub models: Vec<ModelFit>,
 }
 
-pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
-    let c = &cfg.common;
-    let jobs: Vec<(usize, u64)> =
-        (0..cfg.grid.len()).flat_map(|i| (0..c.ensembles as u64).map(move |r| (i, r))).collect();
-    let results: Vec<(usize, f64, bool)> = jobs
-        .par_iter()
-        .map(|&(i, r)| {
-            let gp = cfg.grid[i];
-            let wind = SyntheticParams {
-                v0: gp.v0,
-                n_modes: c.n_modes,
-                zeta: cfg.box_size,
-                seed: c.seed,
-                phase: c.phase,
-                ..Default::default()
-            };
-            let controller = ControllerSpec::non_affine(gp.model, gp.h_x);
-            let swarm = SwarmSpec { n_bots: cfg.n_bots, radius: cfg.radius, controller };
-            let plant = PlantParams { dt: c.dt, gamma: gp.gamma, ..Default::default() };
-            let (mut x, mut tangled) = (SteadyMean::default(), false);
-            fly(
-                Flight {
-                    swarm: &swarm,
-                    plant: &plant,
-                    wind: &synthetic_factory(&wind),
-                    steps: c.steps,
-                    modes: c.n_modes,
-                },
-                r,
-                ctx.meter,
-                |s, p, _| {
-                    x.push(s, c.steps, p.x());
-                    if s % 10 == 0 && !tangled {
-                        tangled = p.tangled();
-                    }
-                },
-            )?;
-            (ctx.progress)(1);
-            Ok((i, x.mean(), tangled))
-        })
-        .collect::<Result<_, ExperimentError>>()?;
-    let mut models = Vec::new();
-    for model in [Model::Floppy, Model::Rigid] {
-        let points: Vec<PointResult> = (0..cfg.grid.len())
-            .filter(|&i| cfg.grid[i].model == model)
-            .map(|i| {
-                let xs: Vec<f64> = results.iter().filter(|r| r.0 == i).map(|r| r.1).collect();
-                let tangled = results.iter().filter(|r| r.0 == i && r.2).count();
-                let (m, sd) = mean_std(&xs);
-                PointResult {
-                    point: cfg.grid[i],
-                    s: cfg.grid[i].s(),
-                    mean_x: m,
-                    std_err: sd / (xs.len().max(2) as f64 - 1.0).sqrt(),
-                    tangled_fraction: tangled as f64 / xs.len().max(1) as f64,
-                }
-            })
-            .collect();
-        if points.is_empty() {
-            continue;
-        }
-        let (s, x): (Vec<f64>, Vec<f64>) = points.iter().map(|p| (p.s, p.mean_x)).unzip();
-        let through = s.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>() / s.iter().map(|a| a * a).sum::<f64>();
-        models.push(ModelFit { model, fit: fit_line(&s, &x), slope_through_origin: through, points });
+/// One realisation of one grid point: ⟨X⟩ over the second half, and whether it ever tangled.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+pub struct Outcome {
+    pub mean_x: f64,
+    pub tangled: bool,
+}
+
+/// Job j is realisation j mod ensembles of grid point j div ensembles.
+impl Batch for Config {
+    type Outcome = Outcome;
+    type Summary = Summary;
+
+    fn jobs(&self) -> usize {
+        self.grid.len() * self.common.ensembles
     }
-    Ok(Summary { config: cfg.clone(), models })
+
+    fn job(&self, j: usize, ctx: &Context<'_>) -> Result<Outcome, ExperimentError> {
+        let c = &self.common;
+        let (gp, r) = (self.grid[j / c.ensembles], (j % c.ensembles) as u64);
+        let wind = SyntheticParams {
+            v0: gp.v0,
+            n_modes: c.n_modes,
+            zeta: self.box_size,
+            seed: c.seed,
+            phase: c.phase,
+            ..Default::default()
+        };
+        let controller = ControllerSpec::non_affine(gp.model, gp.h_x);
+        let swarm = SwarmSpec { n_bots: self.n_bots, radius: self.radius, controller };
+        let plant = PlantParams { dt: c.dt, gamma: gp.gamma, ..Default::default() };
+        let (mut x, mut tangled) = (SteadyMean::default(), false);
+        let flight =
+            Flight { swarm: &swarm, plant: &plant, wind: &synthetic_factory(&wind), steps: c.steps, modes: c.n_modes };
+        fly(flight, r, ctx.meter, |s, p, _| {
+            x.push(s, c.steps, p.x());
+            if s % 10 == 0 && !tangled {
+                tangled = p.tangled();
+            }
+        })?;
+        (ctx.progress)(1);
+        Ok(Outcome { mean_x: x.mean(), tangled })
+    }
+
+    fn summarise(&self, outcomes: Vec<Outcome>) -> Result<Summary, ExperimentError> {
+        let e = self.common.ensembles;
+        let mut models = Vec::new();
+        for model in [Model::Floppy, Model::Rigid] {
+            let points: Vec<PointResult> = (0..self.grid.len())
+                .filter(|&i| self.grid[i].model == model)
+                .map(|i| {
+                    let runs = &outcomes[i * e..(i + 1) * e];
+                    let xs: Vec<f64> = runs.iter().map(|o| o.mean_x).collect();
+                    let tangled = runs.iter().filter(|o| o.tangled).count();
+                    let (m, sd) = mean_std(&xs);
+                    PointResult {
+                        point: self.grid[i],
+                        s: self.grid[i].s(),
+                        mean_x: m,
+                        std_err: sd / (xs.len().max(2) as f64 - 1.0).sqrt(),
+                        tangled_fraction: tangled as f64 / xs.len().max(1) as f64,
+                    }
+                })
+                .collect();
+            if points.is_empty() {
+                continue;
+            }
+            let (s, x): (Vec<f64>, Vec<f64>) = points.iter().map(|p| (p.s, p.mean_x)).unzip();
+            let through = s.iter().zip(&x).map(|(a, b)| a * b).sum::<f64>() / s.iter().map(|a| a * a).sum::<f64>();
+            models.push(ModelFit { model, fit: fit_line(&s, &x), slope_through_origin: through, points });
+        }
+        Ok(Summary { config: self.clone(), models })
+    }
+}
+
+pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
+    batch::run_all(cfg, ctx)
 }
 
 pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {

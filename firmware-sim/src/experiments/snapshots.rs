@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use serde::{Deserialize, Serialize};
 use stencil::formation::Point;
 
+use super::batch::{self, Batch};
 use super::plot::{self, Panel};
 use super::{
     centroid, fly, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, Meter, SwarmSpec,
@@ -128,24 +129,42 @@ pub struct Summary {
     pub panels: Vec<Panel>,
 }
 
-pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
-    let mut shots = Vec::new();
-    let mut panels = Vec::new();
-    for spec in &cfg.panels {
-        let spec = PanelSpec { steps: cfg.common.steps, ..spec.clone() };
+/// Job j is panel spec j; its outcome the pictures at its times.
+impl Batch for Config {
+    type Outcome = Vec<Panel>;
+    type Summary = Summary;
+
+    fn jobs(&self) -> usize {
+        self.panels.len()
+    }
+
+    fn job(&self, j: usize, ctx: &Context<'_>) -> Result<Vec<Panel>, ExperimentError> {
+        let spec = PanelSpec { steps: self.common.steps, ..self.panels[j].clone() };
         let ps = panel(&spec)?;
         ctx.meter.add(((spec.steps + 1) * spec.swarm.n_bots * spec.wind.n_modes) as u64);
         (ctx.progress)(1);
-        for p in &ps {
-            shots.push(Shot {
-                controller: spec.swarm.controller,
-                title: p.title.clone(),
-                bots: p.bots.iter().map(|b| (b.x, b.y)).collect(),
-            });
-        }
-        panels.extend(ps);
+        Ok(ps)
     }
-    Ok(Summary { config: cfg.clone(), shots, panels })
+
+    fn summarise(&self, outcomes: Vec<Vec<Panel>>) -> Result<Summary, ExperimentError> {
+        let mut shots = Vec::new();
+        let mut panels = Vec::new();
+        for (spec, ps) in self.panels.iter().zip(outcomes) {
+            for p in &ps {
+                shots.push(Shot {
+                    controller: spec.swarm.controller,
+                    title: p.title.clone(),
+                    bots: p.bots.iter().map(|b| (b.x, b.y)).collect(),
+                });
+            }
+            panels.extend(ps);
+        }
+        Ok(Summary { config: self.clone(), shots, panels })
+    }
+}
+
+pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
+    batch::run_all(cfg, ctx)
 }
 
 pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {

@@ -12,10 +12,10 @@ use std::path::{Path, PathBuf};
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 use stencil::formation::Point;
 
+use super::batch::{self, Batch};
 use super::plot::{self, Chart, Series, Style};
 use super::{
     centroid, fit_line, fly, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, SwarmSpec,
@@ -199,7 +199,7 @@ fn bin_of(edges: &[f64], d: f64) -> Option<usize> {
     Some(edges.partition_point(|&e| e <= d) - 1)
 }
 
-#[derive(Clone)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 struct Sums {
     s: Vec<f64>,
     n: Vec<u64>,
@@ -223,16 +223,20 @@ impl Sums {
 
 /// The synthetic-wind experiment.
 pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> {
+    run_with(cfg, ctx, &synthetic_factory(&synthetic_wind(cfg)), cfg.common.n_modes, "synthetic")
+}
+
+/// The synthetic field of the experiment's V₀, box and modes.
+pub fn synthetic_wind(cfg: &Config) -> SyntheticParams {
     let c = &cfg.common;
-    let wind = SyntheticParams {
+    SyntheticParams {
         v0: cfg.v0,
         n_modes: c.n_modes,
         zeta: cfg.box_size,
         seed: c.seed,
         phase: c.phase,
         ..Default::default()
-    };
-    run_with(cfg, ctx, &synthetic_factory(&wind), c.n_modes, "synthetic")
+    }
 }
 
 /// The experiment in any wind (`modes` only feeds the mode-evaluation meter).
@@ -243,68 +247,102 @@ pub fn run_with(
     modes: usize,
     wind_name: &str,
 ) -> Result<Summary, ExperimentError> {
-    let c = &cfg.common;
+    batch::run_all(&Sweep { cfg, wind, modes, wind_name }, ctx)
+}
+
+/// The experiment in one wind, as a batch: job j is realisation j mod E of (γ, |h_X|) cell
+/// j div E (cells γ-major), E realisations.
+pub struct Sweep<'a> {
+    pub cfg: &'a Config,
+    pub wind: &'a WindFactory<'a>,
+    pub modes: usize,
+    pub wind_name: &'a str,
+}
+
+/// One realisation's sums of the forces' and the flow's structure functions.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Outcome {
+    forces: Sums,
+    eulerian: Sums,
+}
+
+impl Batch for Sweep<'_> {
+    type Outcome = Outcome;
+    type Summary = Summary;
+
+    fn jobs(&self) -> usize {
+        self.cfg.gammas.len() * self.cfg.abs_h_x.len() * self.cfg.common.ensembles
+    }
+
+    fn job(&self, j: usize, ctx: &Context<'_>) -> Result<Outcome, ExperimentError> {
+        let Sweep { cfg, wind, modes, .. } = *self;
+        let (c, e) = (&cfg.common, cfg.common.ensembles);
+        let (g, h, r) = (j / (e * cfg.abs_h_x.len()), (j / e) % cfg.abs_h_x.len(), (j % e) as u64);
+        let edges = cfg.edges();
+        let b = cfg.bins;
+        let swarm = SwarmSpec {
+            n_bots: cfg.n_bots,
+            radius: cfg.radius,
+            controller: ControllerSpec::Rigid { h_x: -cfg.abs_h_x[h] },
+        };
+        let plant = PlantParams { dt: c.dt, gamma: cfg.gammas[g], ..Default::default() };
+        let (mut sf, mut se) = (Sums::new(b), Sums::new(b));
+        let mut rng = ChaCha8Rng::seed_from_u64(c.seed ^ 0x5eed);
+        rng.set_stream(r);
+        let centres: Vec<f64> = (0..b).map(|i| (edges[i] * edges[i + 1]).sqrt()).collect();
+        let (mut base, mut probe) = (vec![Point::<2>::zeros(); 1], vec![Point::<2>::zeros(); b]);
+        let (mut u0, mut u1) = (vec![Point::<2>::zeros(); 1], vec![Point::<2>::zeros(); b]);
+        let mut extra = 0u64;
+        fly(Flight { swarm: &swarm, plant: &plant, wind, steps: c.steps, modes }, r, ctx.meter, |s, p, w| {
+            if 2 * s <= c.steps || s % cfg.sample_every != 0 {
+                return;
+            }
+            let (x, f) = (p.positions(), p.forces());
+            for i in 0..x.len() {
+                for j in i + 1..x.len() {
+                    let d = x[i] - x[j];
+                    let len = d.norm();
+                    if let Some(k) = bin_of(&edges, len) {
+                        sf.s[k] += ((f[i] - f[j]).dot(&d) / len).powi(2);
+                        sf.n[k] += 1;
+                    }
+                }
+            }
+            let cm = centroid(x);
+            for _ in 0..cfg.eulerian_points {
+                let hw = 2.0 * cfg.radius;
+                base[0] = cm + Point::<2>::new(rng.random_range(-hw..hw), rng.random_range(-hw..hw));
+                let th: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                let e = Point::<2>::new(th.cos(), th.sin());
+                for (q, &rc) in probe.iter_mut().zip(&centres) {
+                    *q = base[0] + e * rc;
+                }
+                w.velocity(&base, &mut u0);
+                w.velocity(&probe, &mut u1);
+                for (k, u) in u1.iter().enumerate() {
+                    se.s[k] += (u - u0[0]).dot(&e).powi(2);
+                    se.n[k] += 1;
+                }
+                extra += (1 + b) as u64;
+            }
+        })?;
+        ctx.meter.add(extra * modes as u64);
+        (ctx.progress)(1);
+        Ok(Outcome { forces: sf, eulerian: se })
+    }
+
+    fn summarise(&self, res: Vec<Outcome>) -> Result<Summary, ExperimentError> {
+        summarise(self.cfg, self.wind_name, res)
+    }
+}
+
+/// The summary from every realisation's sums, in job order ([`Sweep`]).
+pub fn summarise(cfg: &Config, wind_name: &str, res: Vec<Outcome>) -> Result<Summary, ExperimentError> {
+    let e = cfg.common.ensembles;
     let edges = cfg.edges();
     let b = cfg.bins;
-    let jobs: Vec<(usize, usize, u64)> = (0..cfg.gammas.len())
-        .flat_map(|g| (0..cfg.abs_h_x.len()).flat_map(move |h| (0..c.ensembles as u64).map(move |r| (g, h, r))))
-        .collect();
-    let res: Vec<(usize, usize, Sums, Sums)> = jobs
-        .par_iter()
-        .map(|&(g, h, r)| {
-            let swarm = SwarmSpec {
-                n_bots: cfg.n_bots,
-                radius: cfg.radius,
-                controller: ControllerSpec::Rigid { h_x: -cfg.abs_h_x[h] },
-            };
-            let plant = PlantParams { dt: c.dt, gamma: cfg.gammas[g], ..Default::default() };
-            let (mut sf, mut se) = (Sums::new(b), Sums::new(b));
-            let mut rng = ChaCha8Rng::seed_from_u64(c.seed ^ 0x5eed);
-            rng.set_stream(r);
-            let centres: Vec<f64> = (0..b).map(|i| (edges[i] * edges[i + 1]).sqrt()).collect();
-            let (mut base, mut probe) = (vec![Point::<2>::zeros(); 1], vec![Point::<2>::zeros(); b]);
-            let (mut u0, mut u1) = (vec![Point::<2>::zeros(); 1], vec![Point::<2>::zeros(); b]);
-            let mut extra = 0u64;
-            fly(Flight { swarm: &swarm, plant: &plant, wind, steps: c.steps, modes }, r, ctx.meter, |s, p, w| {
-                if 2 * s <= c.steps || s % cfg.sample_every != 0 {
-                    return;
-                }
-                let (x, f) = (p.positions(), p.forces());
-                for i in 0..x.len() {
-                    for j in i + 1..x.len() {
-                        let d = x[i] - x[j];
-                        let len = d.norm();
-                        if let Some(k) = bin_of(&edges, len) {
-                            sf.s[k] += ((f[i] - f[j]).dot(&d) / len).powi(2);
-                            sf.n[k] += 1;
-                        }
-                    }
-                }
-                let cm = centroid(x);
-                for _ in 0..cfg.eulerian_points {
-                    let hw = 2.0 * cfg.radius;
-                    base[0] = cm + Point::<2>::new(rng.random_range(-hw..hw), rng.random_range(-hw..hw));
-                    let th: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-                    let e = Point::<2>::new(th.cos(), th.sin());
-                    for (q, &rc) in probe.iter_mut().zip(&centres) {
-                        *q = base[0] + e * rc;
-                    }
-                    w.velocity(&base, &mut u0);
-                    w.velocity(&probe, &mut u1);
-                    for (k, u) in u1.iter().enumerate() {
-                        se.s[k] += (u - u0[0]).dot(&e).powi(2);
-                        se.n[k] += 1;
-                    }
-                    extra += (1 + b) as u64;
-                }
-            })?;
-            ctx.meter.add(extra * modes as u64);
-            (ctx.progress)(1);
-            Ok((g, h, sf, se))
-        })
-        .collect::<Result<_, ExperimentError>>()?;
     let mut eul = Sums::new(b);
-    res.iter().for_each(|r| eul.add(&r.3));
+    res.iter().for_each(|r| eul.add(&r.eulerian));
     let eulerian = eul.profile(&edges);
     let chords = cfg.chord_bins();
     let eulerian_chords = select(&eulerian, &edges, &chords);
@@ -312,7 +350,8 @@ pub fn run_with(
     for (g, &gamma) in cfg.gammas.iter().enumerate() {
         for (h, &abs_h_x) in cfg.abs_h_x.iter().enumerate() {
             let mut sf = Sums::new(b);
-            res.iter().filter(|r| r.0 == g && r.1 == h).for_each(|r| sf.add(&r.2));
+            let cell = (g * cfg.abs_h_x.len() + h) * e;
+            res[cell..cell + e].iter().for_each(|r| sf.add(&r.forces));
             let forces = sf.profile(&edges);
             let kept = select(&forces, &edges, &chords);
             cells.push(Cell {
