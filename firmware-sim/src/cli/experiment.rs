@@ -258,8 +258,7 @@ pub fn main(a: Args) -> anyhow::Result<()> {
                     let dns = crate::wind::dns::state_file::load(state, None)
                         .with_context(|| format!("loading {}", state.display()))?;
                     let evolution = if a.frozen { Evolution::Frozen } else { Evolution::Evolving };
-                    let factory = experiments::dns_factory(dns, evolution, c.common.seed);
-                    let run = |x: &Context<'_>| experiments::structure::run_with(&c, x, &factory, 0, "dns");
+                    let run = |x: &Context<'_>| experiments::structure::run_dns(&c, x, dns, evolution);
                     go(&name, &out, c.runs(), threads, run, experiments::structure::plot)
                 }
             }

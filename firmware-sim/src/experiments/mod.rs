@@ -143,17 +143,139 @@ pub fn dns_factory(
     evolution: Evolution,
     seed: u64,
 ) -> impl Fn(u64) -> Result<Box<dyn WindField>, ExperimentError> + Sync {
-    use rand::{Rng, SeedableRng};
-    let u_rms = (2.0 * dns.energy()).sqrt();
-    let scale = SiScale { length_m: 1.0, time_s: u_rms };
+    let scale = dns_unit_scale(&dns);
     move |r| {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xd45);
-        rng.set_stream(r);
-        let tau = std::f64::consts::TAU;
-        let offset = Point::<2>::new(rng.random_range(0.0..tau), rng.random_range(0.0..tau));
+        let offset = dns_offset(seed, r);
         let inner = DnsWind::new(dns.clone(), evolution, scale, 2).boxed();
         Ok(Box::new(Shifted { inner, offset }) as Box<dyn WindField>)
     }
+}
+
+/// The per-realisation offset of [`dns_factory`] and [`dns_shared`] (uniform in the 2π box,
+/// ChaCha8 stream r of `seed`), so the frozen and the evolving runs start at the same places.
+fn dns_offset(seed: u64, r: u64) -> Point<2> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed ^ 0xd45);
+    rng.set_stream(r);
+    let tau = std::f64::consts::TAU;
+    Point::<2>::new(rng.random_range(0.0..tau), rng.random_range(0.0..tau))
+}
+
+/// The DNS scaled to unit r.m.s. velocity (see [`dns_factory`]).
+fn dns_unit_scale(dns: &Dns) -> SiScale {
+    SiScale { length_m: 1.0, time_s: (2.0 * dns.energy()).sqrt() }
+}
+
+/// One evolving field that every run of an experiment flies through in lock step (the flow does
+/// not depend on the swarms, so one solver serves them all); realisation r sees it from
+/// `offset(r)`.
+pub struct SharedFlow {
+    pub field: Box<dyn WindField + Sync>,
+    pub offset: Box<dyn Fn(u64) -> Point<2> + Sync>,
+}
+
+/// Fig. 4b in the evolving DNS: one solver, unit r.m.s. velocity, realisation r at the offset
+/// [`dns_factory`] gives it (so a frozen and an evolving run start from the same places).
+pub fn dns_shared(dns: Dns, seed: u64) -> SharedFlow {
+    let scale = dns_unit_scale(&dns);
+    SharedFlow {
+        field: Box::new(DnsWind::new(dns, Evolution::Evolving, scale, 2)),
+        offset: Box::new(move |r| dns_offset(seed, r)),
+    }
+}
+
+/// A run's view of a [`SharedFlow`]: U'(r) = U(r + offset). Its `advance` moves only its own
+/// clock; the shared field is advanced once per step by [`fly_shared`].
+struct View<'a> {
+    field: &'a (dyn WindField + Sync),
+    offset: Point<2>,
+    time: f64,
+}
+
+impl View<'_> {
+    fn shifted(&self, points: &[Point<2>]) -> Vec<Point<2>> {
+        points.iter().map(|p| p + self.offset).collect()
+    }
+}
+
+impl WindField for View<'_> {
+    fn time(&self) -> f64 {
+        self.time
+    }
+
+    fn advance(&mut self, dt: f64) {
+        self.time += dt;
+        debug_assert_eq!(self.time, self.field.time(), "the shared field leads the runs by one step");
+    }
+
+    fn velocity(&self, points: &[Point<2>], out: &mut [Point<2>]) {
+        self.field.velocity(&self.shifted(points), out);
+    }
+
+    fn vorticity(&self, points: &[Point<2>], out: &mut [f64]) {
+        self.field.vorticity(&self.shifted(points), out);
+    }
+}
+
+/// One run of a lock-step flight: what is flown and its realisation.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub swarm: SwarmSpec,
+    pub plant: PlantParams,
+    pub realisation: u64,
+}
+
+/// Flies every run through the one `flow` in lock step for `steps` steps (all runs share δt):
+/// each step the field is advanced once, then every run steps in parallel and
+/// `observe(observer, step, plant, wind)` is called with its own observer (the same contract as
+/// [`fly`]). `modes` feeds the meter. Logs its progress every 5 % of the steps.
+pub fn fly_shared<O: Send>(
+    runs: &[Run],
+    flow: &mut SharedFlow,
+    steps: usize,
+    modes: usize,
+    meter: &Meter,
+    observers: &mut [O],
+    observe: impl Fn(&mut O, usize, &Plant, &dyn WindField) + Sync,
+) -> Result<(), ExperimentError> {
+    use rayon::prelude::*;
+    let Some(dt) = runs.first().map(|r| r.plant.dt) else {
+        return Ok(());
+    };
+    if runs.iter().any(|r| r.plant.dt != dt) || observers.len() != runs.len() {
+        return Err(ExperimentError::Invalid("lock-step runs need one δt and one observer each".into()));
+    }
+    if flow.field.time() != 0.0 {
+        return Err(ExperimentError::Invalid("a shared flow starts at time 0".into()));
+    }
+    let offsets: Vec<Point<2>> = runs.iter().map(|r| (flow.offset)(r.realisation)).collect();
+    let mut plants = runs
+        .iter()
+        .zip(&offsets)
+        .map(|(r, &offset)| {
+            let pattern = r.swarm.pattern()?;
+            let view = View { field: flow.field.as_ref(), offset, time: 0.0 };
+            Ok(Plant::new(&r.plant, r.swarm.build(&pattern)?, pattern.points().to_vec(), &view)?)
+        })
+        .collect::<Result<Vec<Plant>, ExperimentError>>()?;
+    let start = std::time::Instant::now();
+    for s in 1..=steps {
+        let t_prev = flow.field.time();
+        flow.field.advance(dt);
+        let field = flow.field.as_ref();
+        plants.par_iter_mut().zip(observers.par_iter_mut()).zip(offsets.par_iter()).for_each(|((p, o), &offset)| {
+            // The run's clock: the same sum of δt as the shared field's.
+            let mut view = View { field, offset, time: t_prev };
+            p.step(&mut view);
+            observe(o, s, p, &view);
+        });
+        if s * 20 / steps != (s - 1) * 20 / steps {
+            tracing::info!(step = s, steps, elapsed_s = start.elapsed().as_secs_f64(), "lock-step flight");
+        }
+    }
+    let bots: usize = runs.iter().map(|r| r.swarm.n_bots).sum();
+    meter.add(((steps + 1) * bots * modes) as u64);
+    Ok(())
 }
 
 /// A factory of synthetic realisations (box-centred).

@@ -18,11 +18,12 @@ use stencil::formation::Point;
 
 use super::plot::{self, Chart, Series, Style};
 use super::{
-    centroid, fit_line, fly, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, SwarmSpec,
-    WindFactory,
+    centroid, dns_factory, dns_shared, fit_line, fly, fly_shared, synthetic_factory, Common, Context, ControllerSpec,
+    ExperimentError, Flight, Run, SharedFlow, SwarmSpec, WindFactory,
 };
-use crate::plant::PlantParams;
-use crate::wind::SyntheticParams;
+use crate::plant::{Plant, PlantParams};
+use crate::wind::dns::Evolution;
+use crate::wind::{SyntheticParams, WindField};
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Config {
@@ -235,6 +236,136 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
     run_with(cfg, ctx, &synthetic_factory(&wind), c.n_modes, "synthetic")
 }
 
+/// What one run samples: S_F from its bots' forces, S_U at random Eulerian chords near it.
+struct Sampler<'a> {
+    cfg: &'a Config,
+    edges: &'a [f64],
+    centres: Vec<f64>,
+    rng: ChaCha8Rng,
+    sf: Sums,
+    se: Sums,
+    base: Vec<Point<2>>,
+    probe: Vec<Point<2>>,
+    u0: Vec<Point<2>>,
+    u1: Vec<Point<2>>,
+    /// Wind evaluations beyond the bots' own (for the meter).
+    extra: u64,
+}
+
+impl<'a> Sampler<'a> {
+    fn new(cfg: &'a Config, edges: &'a [f64], realisation: u64) -> Self {
+        let b = cfg.bins;
+        let mut rng = ChaCha8Rng::seed_from_u64(cfg.common.seed ^ 0x5eed);
+        rng.set_stream(realisation);
+        Self {
+            cfg,
+            edges,
+            centres: (0..b).map(|i| (edges[i] * edges[i + 1]).sqrt()).collect(),
+            rng,
+            sf: Sums::new(b),
+            se: Sums::new(b),
+            base: vec![Point::<2>::zeros(); 1],
+            probe: vec![Point::<2>::zeros(); b],
+            u0: vec![Point::<2>::zeros(); 1],
+            u1: vec![Point::<2>::zeros(); b],
+            extra: 0,
+        }
+    }
+
+    /// After step `s`: samples in the second half, every `sample_every` steps.
+    fn observe(&mut self, s: usize, p: &Plant, w: &dyn WindField) {
+        let (cfg, edges) = (self.cfg, self.edges);
+        if 2 * s <= cfg.common.steps || s % cfg.sample_every != 0 {
+            return;
+        }
+        let (x, f) = (p.positions(), p.forces());
+        for i in 0..x.len() {
+            for j in i + 1..x.len() {
+                let d = x[i] - x[j];
+                let len = d.norm();
+                if let Some(k) = bin_of(edges, len) {
+                    self.sf.s[k] += ((f[i] - f[j]).dot(&d) / len).powi(2);
+                    self.sf.n[k] += 1;
+                }
+            }
+        }
+        let cm = centroid(x);
+        for _ in 0..cfg.eulerian_points {
+            let hw = 2.0 * cfg.radius;
+            self.base[0] = cm + Point::<2>::new(self.rng.random_range(-hw..hw), self.rng.random_range(-hw..hw));
+            let th: f64 = self.rng.random_range(0.0..std::f64::consts::TAU);
+            let e = Point::<2>::new(th.cos(), th.sin());
+            for (q, &rc) in self.probe.iter_mut().zip(&self.centres) {
+                *q = self.base[0] + e * rc;
+            }
+            w.velocity(&self.base, &mut self.u0);
+            w.velocity(&self.probe, &mut self.u1);
+            for (k, u) in self.u1.iter().enumerate() {
+                self.se.s[k] += (u - self.u0[0]).dot(&e).powi(2);
+                self.se.n[k] += 1;
+            }
+            self.extra += (1 + cfg.bins) as u64;
+        }
+    }
+}
+
+/// The (γ index, |h_X| index, realisation) of every run, and what it flies.
+fn runs_of(cfg: &Config) -> Vec<(usize, usize, Run)> {
+    let c = &cfg.common;
+    (0..cfg.gammas.len())
+        .flat_map(|g| (0..cfg.abs_h_x.len()).flat_map(move |h| (0..c.ensembles as u64).map(move |r| (g, h, r))))
+        .map(|(g, h, realisation)| {
+            let swarm = SwarmSpec {
+                n_bots: cfg.n_bots,
+                radius: cfg.radius,
+                controller: ControllerSpec::Rigid { h_x: -cfg.abs_h_x[h] },
+            };
+            let plant = PlantParams { dt: c.dt, gamma: cfg.gammas[g], ..Default::default() };
+            (g, h, Run { swarm, plant, realisation })
+        })
+        .collect()
+}
+
+/// Fig. 4b: the experiment in the DNS flow `dns` (unit r.m.s. velocity, a random offset in the
+/// periodic box per realisation). Evolving: one solver shared by all runs in lock step
+/// ([`fly_shared`]); frozen: each run drifts through the snapshot.
+pub fn run_dns(
+    cfg: &Config,
+    ctx: &Context<'_>,
+    dns: crate::wind::dns::Dns,
+    evolution: Evolution,
+) -> Result<Summary, ExperimentError> {
+    match evolution {
+        Evolution::Frozen => run_with(cfg, ctx, &dns_factory(dns, evolution, cfg.common.seed), 0, "dns (frozen)"),
+        Evolution::Evolving => run_shared(cfg, ctx, dns_shared(dns, cfg.common.seed), 0, "dns (evolving)"),
+    }
+}
+
+/// The experiment with every run in one shared, evolving flow (`modes` only feeds the meter).
+pub fn run_shared(
+    cfg: &Config,
+    ctx: &Context<'_>,
+    mut flow: SharedFlow,
+    modes: usize,
+    wind_name: &str,
+) -> Result<Summary, ExperimentError> {
+    let edges = cfg.edges();
+    let jobs = runs_of(cfg);
+    let runs: Vec<Run> = jobs.iter().map(|j| j.2.clone()).collect();
+    let mut samplers: Vec<Sampler<'_>> = runs.iter().map(|r| Sampler::new(cfg, &edges, r.realisation)).collect();
+    fly_shared(&runs, &mut flow, cfg.common.steps, modes, ctx.meter, &mut samplers, |o, s, p, w| o.observe(s, p, w))?;
+    (ctx.progress)(runs.len() as u64);
+    let res: Vec<(usize, usize, Sums, Sums)> = jobs
+        .iter()
+        .zip(samplers)
+        .map(|(j, o)| {
+            ctx.meter.add(o.extra * modes as u64);
+            (j.0, j.1, o.sf, o.se)
+        })
+        .collect();
+    summarise(cfg, &edges, res, wind_name)
+}
+
 /// The experiment in any wind (`modes` only feeds the mode-evaluation meter).
 pub fn run_with(
     cfg: &Config,
@@ -245,64 +376,29 @@ pub fn run_with(
 ) -> Result<Summary, ExperimentError> {
     let c = &cfg.common;
     let edges = cfg.edges();
-    let b = cfg.bins;
-    let jobs: Vec<(usize, usize, u64)> = (0..cfg.gammas.len())
-        .flat_map(|g| (0..cfg.abs_h_x.len()).flat_map(move |h| (0..c.ensembles as u64).map(move |r| (g, h, r))))
-        .collect();
-    let res: Vec<(usize, usize, Sums, Sums)> = jobs
+    let res: Vec<(usize, usize, Sums, Sums)> = runs_of(cfg)
         .par_iter()
-        .map(|&(g, h, r)| {
-            let swarm = SwarmSpec {
-                n_bots: cfg.n_bots,
-                radius: cfg.radius,
-                controller: ControllerSpec::Rigid { h_x: -cfg.abs_h_x[h] },
-            };
-            let plant = PlantParams { dt: c.dt, gamma: cfg.gammas[g], ..Default::default() };
-            let (mut sf, mut se) = (Sums::new(b), Sums::new(b));
-            let mut rng = ChaCha8Rng::seed_from_u64(c.seed ^ 0x5eed);
-            rng.set_stream(r);
-            let centres: Vec<f64> = (0..b).map(|i| (edges[i] * edges[i + 1]).sqrt()).collect();
-            let (mut base, mut probe) = (vec![Point::<2>::zeros(); 1], vec![Point::<2>::zeros(); b]);
-            let (mut u0, mut u1) = (vec![Point::<2>::zeros(); 1], vec![Point::<2>::zeros(); b]);
-            let mut extra = 0u64;
-            fly(Flight { swarm: &swarm, plant: &plant, wind, steps: c.steps, modes }, r, ctx.meter, |s, p, w| {
-                if 2 * s <= c.steps || s % cfg.sample_every != 0 {
-                    return;
-                }
-                let (x, f) = (p.positions(), p.forces());
-                for i in 0..x.len() {
-                    for j in i + 1..x.len() {
-                        let d = x[i] - x[j];
-                        let len = d.norm();
-                        if let Some(k) = bin_of(&edges, len) {
-                            sf.s[k] += ((f[i] - f[j]).dot(&d) / len).powi(2);
-                            sf.n[k] += 1;
-                        }
-                    }
-                }
-                let cm = centroid(x);
-                for _ in 0..cfg.eulerian_points {
-                    let hw = 2.0 * cfg.radius;
-                    base[0] = cm + Point::<2>::new(rng.random_range(-hw..hw), rng.random_range(-hw..hw));
-                    let th: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-                    let e = Point::<2>::new(th.cos(), th.sin());
-                    for (q, &rc) in probe.iter_mut().zip(&centres) {
-                        *q = base[0] + e * rc;
-                    }
-                    w.velocity(&base, &mut u0);
-                    w.velocity(&probe, &mut u1);
-                    for (k, u) in u1.iter().enumerate() {
-                        se.s[k] += (u - u0[0]).dot(&e).powi(2);
-                        se.n[k] += 1;
-                    }
-                    extra += (1 + b) as u64;
-                }
-            })?;
-            ctx.meter.add(extra * modes as u64);
+        .map(|(g, h, run)| {
+            let (g, h) = (*g, *h);
+            let mut o = Sampler::new(cfg, &edges, run.realisation);
+            let flight = Flight { swarm: &run.swarm, plant: &run.plant, wind, steps: c.steps, modes };
+            fly(flight, run.realisation, ctx.meter, |s, p, w| o.observe(s, p, w))?;
+            ctx.meter.add(o.extra * modes as u64);
             (ctx.progress)(1);
-            Ok((g, h, sf, se))
+            Ok((g, h, o.sf, o.se))
         })
         .collect::<Result<_, ExperimentError>>()?;
+    summarise(cfg, &edges, res, wind_name)
+}
+
+/// Profiles, ℰ, slopes and the best |h_X| per γ from the runs' sums.
+fn summarise(
+    cfg: &Config,
+    edges: &[f64],
+    res: Vec<(usize, usize, Sums, Sums)>,
+    wind_name: &str,
+) -> Result<Summary, ExperimentError> {
+    let (edges, b) = (edges.to_vec(), cfg.bins);
     let mut eul = Sums::new(b);
     res.iter().for_each(|r| eul.add(&r.3));
     let eulerian = eul.profile(&edges);
@@ -478,6 +574,65 @@ pub fn plot(summary: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentErr
 mod tests {
     use super::*;
     use crate::experiments::Meter;
+
+    /// Flying every run in lock step through one shared field is the same computation as
+    /// flying each run alone through its own copy of that field: identical summaries.
+    #[test]
+    fn lock_step_flights_in_a_shared_field_equal_separate_flights() {
+        use crate::experiments::{synthetic_centred, SharedFlow};
+        use crate::wind::{Shifted, Synthetic};
+        let cfg = Config {
+            common: Common { ensembles: 2, steps: 400, n_modes: 50, ..Common::paper(2) },
+            n_bots: 16,
+            radius: 1.0,
+            box_size: 20.0,
+            gammas: vec![1.0, 3.0],
+            abs_h_x: vec![2.0, 8.0],
+            bins: 6,
+            sample_every: 20,
+            eulerian_points: 4,
+            ..Config::paper()
+        };
+        let p = synthetic_centred(&SyntheticParams { n_modes: 50, zeta: 20.0, ..Default::default() });
+        let offset = |r: u64| Point::<2>::new(0.3 * r as f64, -0.7 * r as f64);
+        let factory = |r: u64| -> Result<Box<dyn WindField>, ExperimentError> {
+            let inner = Box::new(Synthetic::new(&p, 0)?);
+            Ok(Box::new(Shifted { inner, offset: offset(r) }))
+        };
+        let meter = Meter::default();
+        let separate = run_with(&cfg, &Context::silent(&meter), &factory, 50, "synthetic").unwrap();
+        let shared = SharedFlow { field: Box::new(Synthetic::new(&p, 0).unwrap()), offset: Box::new(offset) };
+        let meter2 = Meter::default();
+        let together = run_shared(&cfg, &Context::silent(&meter2), shared, 50, "synthetic").unwrap();
+        assert_eq!(separate, together);
+        assert_eq!(meter.total(), meter2.total());
+        assert!(separate.cells.iter().all(|c| c.forces.len() >= 3), "the runs sampled something");
+    }
+
+    /// The evolving DNS: one solver shared by all runs gives the flights that each run's own
+    /// evolving copy gives (the flow does not depend on the swarms).
+    #[test]
+    fn one_shared_evolving_dns_equals_one_solver_per_run() {
+        use crate::wind::dns::{Dns, DnsParams};
+        let mut dns = Dns::new(DnsParams { n: 32, k_inj: 8.0, nu_hyper: 1e-16, ..DnsParams::seed_paper() }).unwrap();
+        dns.set_random_spectrum(2, 1.0, 10.0, -5.0 / 3.0, 1e-2);
+        let cfg = Config {
+            common: Common { ensembles: 2, steps: 300, ..Common::paper(2) },
+            n_bots: 16,
+            radius: std::f64::consts::PI / 5.0,
+            box_size: std::f64::consts::TAU,
+            gammas: vec![1.0],
+            abs_h_x: vec![1.0, 4.0],
+            bins: 6,
+            sample_every: 10,
+            eulerian_points: 4,
+            ..Config::paper()
+        };
+        let factory = dns_factory(dns.clone(), Evolution::Evolving, cfg.common.seed);
+        let separate = run_with(&cfg, &Context::silent(&Meter::default()), &factory, 0, "dns").unwrap();
+        let shared = run_shared(&cfg, &Context::silent(&Meter::default()), dns_shared(dns, 1), 0, "dns").unwrap();
+        assert_eq!(separate, shared);
+    }
 
     #[test]
     fn the_amplitude_ratio_averages_shared_bins_over_gamma_squared() {

@@ -209,42 +209,49 @@ pub fn kolmogorov(c: f64, k: f64) -> f64 {
     c * k.powf(-5.0 / 3.0)
 }
 
-const TAU_HI: f64 = f64::from_bits(TAU.to_bits() & !0xFFFFF);
-const TAU_LO: f64 = TAU - TAU_HI;
-/// 1.5·2⁵²: adding and subtracting it rounds |y| < 2⁵¹ to the nearest integer.
+/// π in two parts for the Cody–Waite reduction: `PI_HI` has its 20 low mantissa bits clear, so
+/// n·PI_HI is exact for |n| < 2²⁰, and PI_LO = π − PI_HI exactly.
+const PI_HI: f64 = f64::from_bits(std::f64::consts::PI.to_bits() & !0xFFFFF);
+const PI_LO: f64 = std::f64::consts::PI - PI_HI;
+/// 1.5·2⁵²: adding it rounds |y| < 2⁵¹ to the nearest integer, which then sits in the low
+/// mantissa bits (bit 0 = its parity); subtracting it again gives the integer as an f64.
 const ROUND_MAGIC: f64 = 6755399441055744.0;
-/// (−1)ʲ/(2j)!, j = 13 … 0: the Taylor series of cos to x²⁶ (truncation < 3e−16 on [−π, π]).
-const COS_TAYLOR: [f64; 14] = {
-    let mut c = [0.0; 14];
-    let mut j = 0;
-    let mut fact = 1.0;
-    while j < 14 {
-        if j > 0 {
-            fact *= ((2 * j - 1) * (2 * j)) as f64;
-        }
-        c[13 - j] = if j % 2 == 0 { 1.0 / fact } else { -1.0 / fact };
-        j += 1;
-    }
-    c
-};
+/// cos r ≈ Σ cⱼ (r²)ʲ on |r| ≤ π/2, highest power first (Horner): the degree-7 Chebyshev fit in
+/// s = r² on [0, π²/4] (mpmath `chebyfit`, 40 digits), max error 1.9e−15 (2.2e−15 evaluated in
+/// f64). Eight terms where the former [−π, π] Taylor series needed fourteen.
+const COS_POLY: [f64; 8] = [
+    -1.1007956573034519e-11,
+    2.085831802290141e-09,
+    -2.7556935431582117e-07,
+    2.4801582870372985e-05,
+    -0.0013888888861087183,
+    0.04166666666580973,
+    -0.49999999999989936,
+    0.9999999999999981,
+];
 
-/// cos of four lanes, |x| < 2⁵⁰: x reduced to [−π, π] by a two-part 2π (Cody–Waite), then a
-/// 14-term Taylor polynomial in Horner form. Only mul/add/FMA: vectorises on any x86-64 level,
-/// unlike `wide`'s `sin_cos`, whose quadrant logic falls back to scalar code without SSE4.1
-/// (the bench `wind` measured 95 M mode-evals/s with it on the baseline target). `avx2::cos4`
-/// is the same sequence of operations in AVX2 + FMA.
+/// cos of four lanes, |x| < 2²⁰π ≈ 3.3·10⁶: n = round(x/π), r = x − nπ ∈ [−π/2, π/2] by a
+/// two-part π (Cody–Waite), cos x = (−1)ⁿ cos r with cos r from [`COS_POLY`]. Error < 1e−12 for
+/// |x| ≲ 10⁴ (test `fast_cosine_matches_libm`): the polynomial's 2e−15 plus the reduction's
+/// |n|·(π − fl(π)) ≈ 1.2e−16·|x|/π, as with the former two-part 2π.
+/// Mul/add/FMA and a sign flip only: vectorises on any x86-64 level, unlike `wide`'s `sin_cos`,
+/// whose quadrant logic falls back to scalar code without SSE4.1 (the bench `wind` measured
+/// 95 M mode-evals/s with it on the baseline target). `avx2::cos4` is the same sequence of
+/// operations in AVX2 + FMA (the sign taken from the rounded integer's low bit).
 #[inline(always)]
 fn cos4(x: f64x4) -> f64x4 {
     let magic = f64x4::splat(ROUND_MAGIC);
-    let n = (x * f64x4::splat(1.0 / TAU) + magic) - magic;
-    let r = (-n).mul_add(f64x4::splat(TAU_HI), x);
-    let r = (-n).mul_add(f64x4::splat(TAU_LO), r);
+    let t = x * f64x4::splat(1.0 / std::f64::consts::PI) + magic;
+    let n = t - magic;
+    let r = (-n).mul_add(f64x4::splat(PI_HI), x);
+    let r = (-n).mul_add(f64x4::splat(PI_LO), r);
     let r2 = r * r;
-    let mut p = f64x4::splat(COS_TAYLOR[0]);
-    for &c in &COS_TAYLOR[1..] {
+    let mut p = f64x4::splat(COS_POLY[0]);
+    for &c in &COS_POLY[1..] {
         p = p.mul_add(r2, f64x4::splat(c));
     }
-    p
+    let (t, p) = (t.to_array(), p.to_array());
+    f64x4::from(std::array::from_fn::<f64, 4, _>(|l| f64::from_bits(p[l].to_bits() ^ (t[l].to_bits() << 63))))
 }
 
 /// The per-mode lanes that the per-point kernels read (struct-of-arrays, 4 modes per group;
@@ -313,14 +320,14 @@ mod avx2 {
     use std::arch::x86_64::{
         __m256d, _mm256_add_pd, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_fmadd_pd, _mm256_fnmadd_pd,
         _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd, _mm256_sub_pd, _mm_add_pd, _mm_add_sd,
-        _mm_cvtsd_f64, _mm_unpackhi_pd,
+        _mm_cvtsd_f64, _mm_unpackhi_pd, _mm256_castpd_si256, _mm256_castsi256_pd, _mm256_slli_epi64, _mm256_xor_pd,
     };
-    use std::f64::consts::{FRAC_PI_2, TAU};
+    use std::f64::consts::{FRAC_PI_2, PI};
 
     use stencil::formation::Point;
     use wide::f64x4;
 
-    use super::{Modes, COS_TAYLOR, ROUND_MAGIC, TAU_HI, TAU_LO};
+    use super::{Modes, COS_POLY, PI_HI, PI_LO, ROUND_MAGIC};
 
     #[inline]
     #[target_feature(enable = "avx,avx2,fma")]
@@ -342,16 +349,18 @@ mod avx2 {
     #[target_feature(enable = "avx,avx2,fma")]
     pub(super) fn cos4(x: __m256d) -> __m256d {
         let magic = _mm256_set1_pd(ROUND_MAGIC);
-        let n = _mm256_sub_pd(_mm256_add_pd(_mm256_mul_pd(x, _mm256_set1_pd(1.0 / TAU)), magic), magic);
-        // x − n·2π in two parts, each with one rounding: (−n).mul_add(c, x).
-        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(TAU_HI), x);
-        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(TAU_LO), r);
+        let t = _mm256_add_pd(_mm256_mul_pd(x, _mm256_set1_pd(1.0 / PI)), magic);
+        let n = _mm256_sub_pd(t, magic);
+        // x − n·π in two parts, each with one rounding: (−n).mul_add(c, x).
+        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(PI_HI), x);
+        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(PI_LO), r);
         let r2 = _mm256_mul_pd(r, r);
-        let mut p = _mm256_set1_pd(COS_TAYLOR[0]);
-        for &c in &COS_TAYLOR[1..] {
+        let mut p = _mm256_set1_pd(COS_POLY[0]);
+        for &c in &COS_POLY[1..] {
             p = _mm256_fmadd_pd(p, r2, _mm256_set1_pd(c));
         }
-        p
+        // (−1)ⁿ: n's parity is t's lowest mantissa bit; move it to the sign bit.
+        _mm256_xor_pd(p, _mm256_castsi256_pd(_mm256_slli_epi64::<63>(_mm256_castpd_si256(t))))
     }
 
     /// Two points per pass: their two Horner chains are independent, so the FMA units are
@@ -749,6 +758,13 @@ mod tests {
                 }
             }
             assert!(worst < 1e-12, "{path}: worst error {worst}");
+            // Where the reduction is exact enough to show the polynomial itself (|x| < 8).
+            let mut near: f64 = 0.0;
+            for i in -40000..40000 {
+                let x = i as f64 * 2e-4 + 1e-5;
+                near = near.max((cos([x, -x, 0.5 * x, 0.25 * x])[0] - x.cos()).abs());
+            }
+            assert!(near < 1e-14, "{path}: worst error {near} on |x| < 8");
         }
     }
 

@@ -163,6 +163,132 @@ impl Fft2 {
     }
 }
 
+/// Buffers of [`Fft2::products`]: the two fields' column-transformed spectra and the two
+/// products' row-major half spectra.
+#[derive(Clone, Debug, Default)]
+pub struct PairScratch {
+    cols_a: Vec<Complex64>,
+    cols_b: Vec<Complex64>,
+    rows_p: Vec<Complex64>,
+    rows_q: Vec<Complex64>,
+}
+
+/// Rows per task of the fused row pass (two c2r, the products, two r2c: ≈ 100 KB at 512²).
+const FUSED_ROWS: usize = 8;
+
+impl Fft2 {
+    /// Spectral rows per task of a column pass over `keep` rows: an even split over the pool.
+    fn col_chunk(keep: usize) -> usize {
+        let tasks = 8 * rayon::current_num_threads().max(1);
+        keep.div_ceil(tasks).max(1)
+    }
+
+    /// The pseudo-spectral product of two fields in one sweep over memory: a, b = inverse
+    /// transforms of the spectral rows `fill_a(kx, row)`, `fill_b(kx, row)` (kx ≤ kx_keep, the
+    /// others zero); per physical row, `point(a, b, p, q)` forms two product rows (and returns a
+    /// value whose maximum over rows is returned); then P, Q = forward transforms (normalised),
+    /// and `combine(kx, P_row, Q_row, out_row)` writes the output's spectral rows kx ≤ kx_keep
+    /// (the other rows of `out` are not touched). Equal, to round-off, to [`Fft2::inverse_from`]
+    /// twice, the pointwise products and [`Fft2::forward`] twice, without the physical fields
+    /// ever leaving a task's cache.
+    #[allow(clippy::too_many_arguments)]
+    pub fn products(
+        &self,
+        fill_a: impl Fn(usize, &mut [Complex64]) + Sync,
+        fill_b: impl Fn(usize, &mut [Complex64]) + Sync,
+        point: impl Fn(&[f64], &[f64], &mut [f64], &mut [f64]) -> f64 + Sync,
+        combine: impl Fn(usize, &[Complex64], &[Complex64], &mut [Complex64]) + Sync,
+        out: &mut [Complex64],
+        kx_keep: usize,
+        s: &mut PairScratch,
+    ) -> f64 {
+        let (n, nkx) = (self.n, self.nkx());
+        let keep = kx_keep.min(nkx - 1) + 1;
+        for v in [&mut s.cols_a, &mut s.cols_b] {
+            v.resize(keep * n, Complex64::default());
+        }
+        for v in [&mut s.rows_p, &mut s.rows_q] {
+            v.resize(n * nkx, Complex64::default());
+        }
+        let cc = Self::col_chunk(keep);
+        // 1. Column (ky) inverse transforms of both fields.
+        let col = &self.col_inv;
+        s.cols_a.par_chunks_mut(n * cc).zip(s.cols_b.par_chunks_mut(n * cc)).enumerate().for_each_init(
+            || vec![Complex64::default(); col.get_inplace_scratch_len()],
+            |scr, (ci, (wa, wb))| {
+                for (d, (ra, rb)) in wa.chunks_mut(n).zip(wb.chunks_mut(n)).enumerate() {
+                    fill_a(ci * cc + d, ra);
+                    fill_b(ci * cc + d, rb);
+                }
+                col.process_with_scratch(wa, scr);
+                col.process_with_scratch(wb, scr);
+            },
+        );
+        // 2. Per block of physical rows: transpose in, c2r both, products, r2c both.
+        let (ca, cb) = (&s.cols_a[..], &s.cols_b[..]);
+        let (c2r, r2c) = (&self.c2r, &self.r2c);
+        let max = s
+            .rows_p
+            .par_chunks_mut(nkx * FUSED_ROWS)
+            .zip(s.rows_q.par_chunks_mut(nkx * FUSED_ROWS))
+            .enumerate()
+            .map_init(
+                || {
+                    let len = c2r.get_scratch_len().max(r2c.get_scratch_len());
+                    (vec![Complex64::default(); len], vec![Complex64::default(); nkx], vec![0.0; 4 * n])
+                },
+                |(scr, half, phys), (ci, (rp, rq))| {
+                    let j0 = ci * FUSED_ROWS;
+                    let (a, rest) = phys.split_at_mut(n);
+                    let (b, rest) = rest.split_at_mut(n);
+                    let (p, q) = rest.split_at_mut(n);
+                    let mut m = f64::NEG_INFINITY;
+                    for (dj, (op, oq)) in rp.chunks_mut(nkx).zip(rq.chunks_mut(nkx)).enumerate() {
+                        let j = j0 + dj;
+                        for (src, dst) in [(ca, &mut *a), (cb, &mut *b)] {
+                            for kx in 0..keep {
+                                half[kx] = src[kx * n + j];
+                            }
+                            half[keep..].iter_mut().for_each(|r| *r = Complex64::default());
+                            half[0].im = 0.0;
+                            half[nkx - 1].im = 0.0;
+                            c2r.process_with_scratch(half, dst, scr).expect("c2r lengths");
+                        }
+                        m = m.max(point(a, b, p, q));
+                        r2c.process_with_scratch(p, op, scr).expect("r2c lengths");
+                        r2c.process_with_scratch(q, oq, scr).expect("r2c lengths");
+                    }
+                    m
+                },
+            )
+            .reduce(|| f64::NEG_INFINITY, f64::max);
+        // 3. Column (ky) forward transforms of both products and the spectral combination.
+        let (rp, rq) = (&s.rows_p[..], &s.rows_q[..]);
+        let col = &self.col_fwd;
+        let scale = 1.0 / (n * n) as f64;
+        out[..keep * n].par_chunks_mut(n * cc).enumerate().for_each_init(
+            || {
+                let len = col.get_inplace_scratch_len();
+                (vec![Complex64::default(); len], vec![Complex64::default(); n * cc], vec![Complex64::default(); n * cc])
+            },
+            |(scr, tp, tq), (ci, o)| {
+                let kx0 = ci * cc;
+                let rows = o.len() / n;
+                let (tp, tq) = (&mut tp[..rows * n], &mut tq[..rows * n]);
+                transpose_into(rp, nkx, kx0, tp, n);
+                transpose_into(rq, nkx, kx0, tq, n);
+                col.process_with_scratch(tp, scr);
+                col.process_with_scratch(tq, scr);
+                tp.iter_mut().chain(tq.iter_mut()).for_each(|c| *c *= scale);
+                for (d, orow) in o.chunks_mut(n).enumerate() {
+                    combine(kx0 + d, &tp[d * n..(d + 1) * n], &tq[d * n..(d + 1) * n], orow);
+                }
+            },
+        );
+        max
+    }
+}
+
 /// Copies rows kx0.. of the transposed layout out of the row-major half spectrum `rows`
 /// (`rows[j * nkx + kx]`) into `out[(kx - kx0) * n + j]`.
 fn transpose_into(rows: &[Complex64], nkx: usize, kx0: usize, out: &mut [Complex64], n: usize) {

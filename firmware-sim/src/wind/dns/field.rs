@@ -148,13 +148,7 @@ impl WindField for DnsWind {
     fn velocity(&self, points: &[Point<2>], out: &mut [Point<2>]) {
         let p = self.to_dns(points);
         let mut a = vec![[0.0; 2]; p.len()];
-        self.prev.velocity(&p, &mut a);
-        let w = self.weight();
-        if w > 0.0 {
-            let mut b = vec![[0.0; 2]; p.len()];
-            self.next.velocity(&p, &mut b);
-            a.iter_mut().zip(&b).for_each(|(a, b)| *a = [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]);
-        }
+        self.prev.velocity_blend(Some((&self.next, self.weight())), &p, &mut a);
         let s = self.scale.velocity();
         for (o, v) in out.iter_mut().zip(&a) {
             *o = Point::<2>::new(v[0] * s, v[1] * s);

@@ -14,6 +14,9 @@ use super::fft2::{wavenumber, Fft2, Fft2Scratch};
 use super::ops::{derive, Deriv};
 use super::vorticity::Dns;
 
+/// Point batches at least this large are interpolated in parallel.
+pub const PAR_POINTS: usize = 4096;
+
 /// Fields (u, v, Γ) sampled on an m×m grid, m = refine·n.
 #[derive(Clone, Debug)]
 pub struct Refined {
@@ -94,10 +97,31 @@ impl Refined {
 
     /// Velocity at `points` (DNS units, any real coordinates; the box is periodic).
     pub fn velocity(&self, points: &[[f64; 2]], out: &mut [[f64; 2]]) {
-        out.par_iter_mut().zip(points.par_iter()).for_each(|(o, p)| {
-            let st = Stencil::new(p[0], p[1], self.m);
-            *o = [st.apply(&self.u, self.m), st.apply(&self.v, self.m)];
-        });
+        self.velocity_blend(None, points, out);
+    }
+
+    /// (1 − w)·U_self + w·U_later at `points`, with `later = Some((other, w))` (two snapshots on
+    /// the same grid: one stencil per point serves both); U_self with `None`. Batches smaller
+    /// than [`PAR_POINTS`] run on the calling thread (a swarm's lookup inside a parallel run).
+    pub fn velocity_blend(&self, later: Option<(&Refined, f64)>, points: &[[f64; 2]], out: &mut [[f64; 2]]) {
+        let m = self.m;
+        let one = |p: &[f64; 2]| {
+            let st = Stencil::new(p[0], p[1], m);
+            let a = [st.apply(&self.u, m), st.apply(&self.v, m)];
+            match later {
+                Some((b, w)) if w > 0.0 => {
+                    debug_assert_eq!(b.m, m);
+                    let b = [st.apply(&b.u, m), st.apply(&b.v, m)];
+                    [a[0] + w * (b[0] - a[0]), a[1] + w * (b[1] - a[1])]
+                }
+                _ => a,
+            }
+        };
+        if points.len() < PAR_POINTS {
+            out.iter_mut().zip(points).for_each(|(o, p)| *o = one(p));
+        } else {
+            out.par_iter_mut().zip(points.par_iter()).for_each(|(o, p)| *o = one(p));
+        }
     }
 
     /// Vorticity at `points`.

@@ -12,7 +12,7 @@ use rand_distr::{Distribution, Normal};
 use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 
-use super::fft2::{Fft2, Fft2Scratch};
+use super::fft2::{Fft2, Fft2Scratch, PairScratch};
 use super::forcing::{add_forcing, add_noise, reseed_empty_shell};
 use super::ops::{derive, derive_row, Deriv, Ops};
 use super::params::{DnsParams, ForcingNorm, ParamsError};
@@ -22,9 +22,8 @@ use super::params::{DnsParams, ForcingNorm, ParamsError};
 struct Work {
     spec_tmp: Vec<Complex64>,
     spec_work: Vec<Complex64>,
-    u: Vec<f64>,
-    v: Vec<f64>,
     scratch: Fft2Scratch,
+    pair: PairScratch,
 }
 
 /// Stage buffers of IF-RK4.
@@ -128,7 +127,6 @@ impl Dns {
         let ops = Ops::new(&params);
         let sl = fft.spec_len();
         let zc = vec![Complex64::default(); sl];
-        let zr = vec![0.0; n * n];
         Ok(Self {
             params,
             fft,
@@ -139,9 +137,8 @@ impl Dns {
             work: Work {
                 spec_tmp: zc.clone(),
                 spec_work: zc.clone(),
-                u: zr.clone(),
-                v: zr,
                 scratch: Fft2Scratch::default(),
+                pair: PairScratch::default(),
             },
             stages: Stages { a: zc.clone(), b: zc.clone(), c: zc.clone(), d: zc.clone(), y: zc },
             factors: None,
@@ -320,20 +317,22 @@ impl Dns {
         }
     }
 
-    /// IF-RK4 stages 2–4 given stage a = N(Γ) already in `stages.a`.
+    /// IF-RK4 stages 2–4 given stage a = N(Γ) already in `stages.a`. Only the dealiased rows
+    /// kx ≤ kmax are updated (the others of Γ̂ and of every stage are zero).
     fn finish_step(&mut self, h: f64) {
         let Self { fft, ops, work, stages, omega, params, factors, .. } = self;
         let f = factors.as_ref().expect("factors set");
-        let (eh, ef) = (&f.half, &f.full);
+        let live = (ops.kmax + 1) * ops.n;
+        let (eh, ef) = (&f.half[..live], &f.full[..live]);
         let hh = 0.5 * h;
         // y = E_h (Γ + h/2 a)
-        par_zip(&mut stages.y, omega, &stages.a, eh, |y, g, a, e| *y = (g + a * hh) * e);
+        par_zip(&mut stages.y[..live], &omega[..live], &stages.a[..live], eh, |y, g, a, e| *y = (g + a * hh) * e);
         rhs(fft, ops, params, &stages.y, &mut stages.b, work);
         // y = E_h Γ + h/2 b
-        par_zip(&mut stages.y, omega, &stages.b, eh, |y, g, b, e| *y = g * e + b * hh);
+        par_zip(&mut stages.y[..live], &omega[..live], &stages.b[..live], eh, |y, g, b, e| *y = g * e + b * hh);
         rhs(fft, ops, params, &stages.y, &mut stages.c, work);
         // y = E Γ + h E_h c
-        stages.y.par_iter_mut().zip(omega.par_iter()).zip(stages.c.par_iter()).enumerate().for_each(
+        stages.y[..live].par_iter_mut().zip(omega[..live].par_iter()).zip(stages.c[..live].par_iter()).enumerate().for_each(
             |(i, ((y, g), c))| {
                 *y = g * ef[i] + c * (h * eh[i]);
             },
@@ -342,7 +341,7 @@ impl Dns {
         // Γ ← E Γ + h/6 (E a + 2 E_h (b + c) + d)
         let h6 = h / 6.0;
         let (a, b, c, d) = (&stages.a, &stages.b, &stages.c, &stages.d);
-        omega.par_iter_mut().enumerate().for_each(|(i, g)| {
+        omega[..live].par_iter_mut().enumerate().for_each(|(i, g)| {
             *g = *g * ef[i] + (a[i] * ef[i] + (b[i] + c[i]) * (2.0 * eh[i]) + d[i]) * h6;
         });
         if params.forcing == ForcingNorm::RandomPhase {
@@ -402,37 +401,33 @@ fn ladder_step(p: &DnsParams, info: RhsInfo, dx: f64) -> f64 {
 /// are exact, so this is the same Galerkin term as the advective form, to round-off.
 fn rhs(fft: &Fft2, ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Complex64], w: &mut Work) -> RhsInfo {
     let km = ops.kmax;
-    for (which, dst) in [(Deriv::U, &mut w.u), (Deriv::V, &mut w.v)] {
-        fft.inverse_from(|kx, row| derive_row(ops, omega, kx, row, which), dst, km, &mut w.spec_work, &mut w.scratch);
-    }
-    let n = ops.n;
-    let speed =
-        w.u.par_chunks_mut(n)
-            .zip(w.v.par_chunks_mut(n))
-            .map(|(u, v)| {
-                let mut m = 0.0f64;
-                for i in 0..n {
-                    let (a, b) = (u[i], v[i]);
-                    let s = a.abs() + b.abs();
-                    if s > m {
-                        m = s;
-                    }
-                    u[i] = a * b;
-                    v[i] = b * b - a * a;
+    let speed = fft.products(
+        |kx, row| derive_row(ops, omega, kx, row, Deriv::U),
+        |kx, row| derive_row(ops, omega, kx, row, Deriv::V),
+        |u, v, uv, vv_uu| {
+            let mut m = 0.0f64;
+            for i in 0..u.len() {
+                let (a, b) = (u[i], v[i]);
+                let s = a.abs() + b.abs();
+                if s > m {
+                    m = s;
                 }
-                m
-            })
-            .reduce(|| 0.0, |a, b| if a > b { a } else { b });
-    fft.forward(&mut w.u, out, km, &mut w.scratch);
-    fft.forward(&mut w.v, &mut w.spec_tmp, km, &mut w.scratch);
-    let p2 = &w.spec_tmp;
-    out[..(km + 1) * n].par_chunks_mut(n).enumerate().for_each(|(kx, row)| {
-        let kx = kx as f64;
-        for (q, c) in row.iter_mut().enumerate() {
-            let ky = ops.ky[q];
-            *c = (*c * (kx * kx - ky * ky) + p2[kx as usize * n + q] * (kx * ky)) * ops.keep_q[q];
-        }
-    });
+                uv[i] = a * b;
+                vv_uu[i] = b * b - a * a;
+            }
+            m
+        },
+        |kx, p1, p2, row| {
+            let kx = kx as f64;
+            for (q, c) in row.iter_mut().enumerate() {
+                let ky = ops.ky[q];
+                *c = (p1[q] * (kx * kx - ky * ky) + p2[q] * (kx * ky)) * ops.keep_q[q];
+            }
+        },
+        out,
+        km,
+        &mut w.pair,
+    );
     out[0] = Complex64::default();
     let forcing_rate = add_forcing(ops, p, omega, out);
     RhsInfo { speed, forcing_rate }
