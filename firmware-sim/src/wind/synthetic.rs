@@ -318,9 +318,10 @@ fn vorticity_baseline(m: &Modes, points: &[Point<2>], out: &mut [f64]) {
 #[cfg(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma"))))]
 mod avx2 {
     use std::arch::x86_64::{
-        __m256d, _mm256_add_pd, _mm256_castpd256_pd128, _mm256_extractf128_pd, _mm256_fmadd_pd, _mm256_fnmadd_pd,
-        _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd, _mm256_sub_pd, _mm_add_pd, _mm_add_sd,
-        _mm_cvtsd_f64, _mm_unpackhi_pd, _mm256_castpd_si256, _mm256_castsi256_pd, _mm256_slli_epi64, _mm256_xor_pd,
+        __m256d, _mm256_add_pd, _mm256_castpd256_pd128, _mm256_castpd_si256, _mm256_castsi256_pd,
+        _mm256_extractf128_pd, _mm256_fmadd_pd, _mm256_fnmadd_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd,
+        _mm256_setzero_pd, _mm256_slli_epi64, _mm256_sub_pd, _mm256_xor_pd, _mm_add_pd, _mm_add_sd, _mm_cvtsd_f64,
+        _mm_unpackhi_pd,
     };
     use std::f64::consts::{FRAC_PI_2, PI};
 

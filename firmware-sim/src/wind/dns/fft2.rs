@@ -269,7 +269,11 @@ impl Fft2 {
         out[..keep * n].par_chunks_mut(n * cc).enumerate().for_each_init(
             || {
                 let len = col.get_inplace_scratch_len();
-                (vec![Complex64::default(); len], vec![Complex64::default(); n * cc], vec![Complex64::default(); n * cc])
+                (
+                    vec![Complex64::default(); len],
+                    vec![Complex64::default(); n * cc],
+                    vec![Complex64::default(); n * cc],
+                )
             },
             |(scr, tp, tq), (ci, o)| {
                 let kx0 = ci * cc;

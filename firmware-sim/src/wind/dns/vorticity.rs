@@ -332,11 +332,14 @@ impl Dns {
         par_zip(&mut stages.y[..live], &omega[..live], &stages.b[..live], eh, |y, g, b, e| *y = g * e + b * hh);
         rhs(fft, ops, params, &stages.y, &mut stages.c, work);
         // y = E Γ + h E_h c
-        stages.y[..live].par_iter_mut().zip(omega[..live].par_iter()).zip(stages.c[..live].par_iter()).enumerate().for_each(
-            |(i, ((y, g), c))| {
+        stages.y[..live]
+            .par_iter_mut()
+            .zip(omega[..live].par_iter())
+            .zip(stages.c[..live].par_iter())
+            .enumerate()
+            .for_each(|(i, ((y, g), c))| {
                 *y = g * ef[i] + c * (h * eh[i]);
-            },
-        );
+            });
         rhs(fft, ops, params, &stages.y, &mut stages.d, work);
         // Γ ← E Γ + h/6 (E a + 2 E_h (b + c) + d)
         let h6 = h / 6.0;
