@@ -171,6 +171,14 @@ pub struct PairScratch {
     cols_b: Vec<Complex64>,
     rows_p: Vec<Complex64>,
     rows_q: Vec<Complex64>,
+    /// Per task of the row pass: the c2r/r2c scratch, one half-spectrum row, four physical rows.
+    row_scr: Vec<Complex64>,
+    row_half: Vec<Complex64>,
+    row_phys: Vec<f64>,
+    /// Per task of the column passes: the column FFT's scratch and the two transposed blocks.
+    col_scr: Vec<Complex64>,
+    col_tp: Vec<Complex64>,
+    col_tq: Vec<Complex64>,
 }
 
 /// Rows per task of the fused row pass (two c2r, the products, two r2c: ≈ 100 KB at 512²).
@@ -211,84 +219,93 @@ impl Fft2 {
             v.resize(n * nkx, Complex64::default());
         }
         let cc = Self::col_chunk(keep);
+        // Per-task buffers, kept between calls (no allocation in a step).
+        let col_tasks = keep.div_ceil(cc);
+        let col_len = self.col_inv.get_inplace_scratch_len().max(self.col_fwd.get_inplace_scratch_len()).max(1);
+        let row_tasks = n.div_ceil(FUSED_ROWS);
+        let (c2r, r2c) = (&self.c2r, &self.r2c);
+        let (c2r_len, r2c_len) = (c2r.get_scratch_len(), r2c.get_scratch_len());
+        let row_len = c2r_len.max(r2c_len).max(1);
+        s.col_scr.resize(col_tasks * col_len, Complex64::default());
+        s.col_tp.resize(col_tasks * cc * n, Complex64::default());
+        s.col_tq.resize(col_tasks * cc * n, Complex64::default());
+        s.row_scr.resize(row_tasks * row_len, Complex64::default());
+        s.row_half.resize(row_tasks * nkx, Complex64::default());
+        s.row_phys.resize(row_tasks * 4 * n, 0.0);
         // 1. Column (ky) inverse transforms of both fields.
         let col = &self.col_inv;
-        s.cols_a.par_chunks_mut(n * cc).zip(s.cols_b.par_chunks_mut(n * cc)).enumerate().for_each_init(
-            || vec![Complex64::default(); col.get_inplace_scratch_len()],
-            |scr, (ci, (wa, wb))| {
+        s.cols_a
+            .par_chunks_mut(n * cc)
+            .zip(s.cols_b.par_chunks_mut(n * cc))
+            .zip(s.col_scr.par_chunks_mut(col_len))
+            .enumerate()
+            .for_each(|(ci, ((wa, wb), scr))| {
                 for (d, (ra, rb)) in wa.chunks_mut(n).zip(wb.chunks_mut(n)).enumerate() {
                     fill_a(ci * cc + d, ra);
                     fill_b(ci * cc + d, rb);
                 }
+                let scr = &mut scr[..col.get_inplace_scratch_len()];
                 col.process_with_scratch(wa, scr);
                 col.process_with_scratch(wb, scr);
-            },
-        );
+            });
         // 2. Per block of physical rows: transpose in, c2r both, products, r2c both.
         let (ca, cb) = (&s.cols_a[..], &s.cols_b[..]);
-        let (c2r, r2c) = (&self.c2r, &self.r2c);
         let max = s
             .rows_p
             .par_chunks_mut(nkx * FUSED_ROWS)
             .zip(s.rows_q.par_chunks_mut(nkx * FUSED_ROWS))
+            .zip(s.row_scr.par_chunks_mut(row_len))
+            .zip(s.row_half.par_chunks_mut(nkx))
+            .zip(s.row_phys.par_chunks_mut(4 * n))
             .enumerate()
-            .map_init(
-                || {
-                    let len = c2r.get_scratch_len().max(r2c.get_scratch_len());
-                    (vec![Complex64::default(); len], vec![Complex64::default(); nkx], vec![0.0; 4 * n])
-                },
-                |(scr, half, phys), (ci, (rp, rq))| {
-                    let j0 = ci * FUSED_ROWS;
-                    let (a, rest) = phys.split_at_mut(n);
-                    let (b, rest) = rest.split_at_mut(n);
-                    let (p, q) = rest.split_at_mut(n);
-                    let mut m = f64::NEG_INFINITY;
-                    for (dj, (op, oq)) in rp.chunks_mut(nkx).zip(rq.chunks_mut(nkx)).enumerate() {
-                        let j = j0 + dj;
-                        for (src, dst) in [(ca, &mut *a), (cb, &mut *b)] {
-                            for kx in 0..keep {
-                                half[kx] = src[kx * n + j];
-                            }
-                            half[keep..].iter_mut().for_each(|r| *r = Complex64::default());
-                            half[0].im = 0.0;
-                            half[nkx - 1].im = 0.0;
-                            c2r.process_with_scratch(half, dst, scr).expect("c2r lengths");
+            .map(|(ci, ((((rp, rq), scr), half), phys))| {
+                let j0 = ci * FUSED_ROWS;
+                let (a, rest) = phys.split_at_mut(n);
+                let (b, rest) = rest.split_at_mut(n);
+                let (p, q) = rest.split_at_mut(n);
+                let mut m = f64::NEG_INFINITY;
+                for (dj, (op, oq)) in rp.chunks_mut(nkx).zip(rq.chunks_mut(nkx)).enumerate() {
+                    let j = j0 + dj;
+                    for (src, dst) in [(ca, &mut *a), (cb, &mut *b)] {
+                        for kx in 0..keep {
+                            half[kx] = src[kx * n + j];
                         }
-                        m = m.max(point(a, b, p, q));
-                        r2c.process_with_scratch(p, op, scr).expect("r2c lengths");
-                        r2c.process_with_scratch(q, oq, scr).expect("r2c lengths");
+                        half[keep..].iter_mut().for_each(|r| *r = Complex64::default());
+                        half[0].im = 0.0;
+                        half[nkx - 1].im = 0.0;
+                        c2r.process_with_scratch(half, dst, &mut scr[..c2r_len]).expect("c2r lengths");
                     }
-                    m
-                },
-            )
+                    m = m.max(point(a, b, p, q));
+                    r2c.process_with_scratch(p, op, &mut scr[..r2c_len]).expect("r2c lengths");
+                    r2c.process_with_scratch(q, oq, &mut scr[..r2c_len]).expect("r2c lengths");
+                }
+                m
+            })
             .reduce(|| f64::NEG_INFINITY, f64::max);
         // 3. Column (ky) forward transforms of both products and the spectral combination.
         let (rp, rq) = (&s.rows_p[..], &s.rows_q[..]);
         let col = &self.col_fwd;
         let scale = 1.0 / (n * n) as f64;
-        out[..keep * n].par_chunks_mut(n * cc).enumerate().for_each_init(
-            || {
-                let len = col.get_inplace_scratch_len();
-                (
-                    vec![Complex64::default(); len],
-                    vec![Complex64::default(); n * cc],
-                    vec![Complex64::default(); n * cc],
-                )
-            },
-            |(scr, tp, tq), (ci, o)| {
+        out[..keep * n]
+            .par_chunks_mut(n * cc)
+            .zip(s.col_scr.par_chunks_mut(col_len))
+            .zip(s.col_tp.par_chunks_mut(n * cc))
+            .zip(s.col_tq.par_chunks_mut(n * cc))
+            .enumerate()
+            .for_each(|(ci, (((o, scr), tp), tq))| {
                 let kx0 = ci * cc;
                 let rows = o.len() / n;
                 let (tp, tq) = (&mut tp[..rows * n], &mut tq[..rows * n]);
                 transpose_into(rp, nkx, kx0, tp, n);
                 transpose_into(rq, nkx, kx0, tq, n);
+                let scr = &mut scr[..col.get_inplace_scratch_len()];
                 col.process_with_scratch(tp, scr);
                 col.process_with_scratch(tq, scr);
                 tp.iter_mut().chain(tq.iter_mut()).for_each(|c| *c *= scale);
                 for (d, orow) in o.chunks_mut(n).enumerate() {
                     combine(kx0 + d, &tp[d * n..(d + 1) * n], &tq[d * n..(d + 1) * n], orow);
                 }
-            },
-        );
+            });
         max
     }
 }
