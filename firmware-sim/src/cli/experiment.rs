@@ -254,7 +254,20 @@ where
     let jobs = batch.jobs();
     let mine = shard.jobs(jobs).count();
     let runs = runs * mine as u64 / jobs.max(1) as u64;
-    let (outcomes, wall_seconds, mode_evals) = metered(name, runs, |x| batch::run_shard(batch, shard, x))?;
+    let done = metered(name, runs, |x| batch::run_shard(batch, shard, x))?;
+    write_shard(name, out, shard, jobs, config, done)
+}
+
+/// Writes a shard's outcomes (with their wall time and mode evaluations) as `shard-I-of-N.cbor`.
+fn write_shard<O: Serialize>(
+    name: &str,
+    out: &Path,
+    shard: Shard,
+    jobs: usize,
+    config: serde_json::Value,
+    (outcomes, wall_seconds, mode_evals): (Vec<(usize, O)>, f64, u64),
+) -> anyhow::Result<()> {
+    let mine = outcomes.len();
     let file = ShardFile {
         format: batch::FORMAT.into(),
         experiment: name.into(),
@@ -346,10 +359,32 @@ pub fn main(a: Args) -> anyhow::Result<()> {
                     let dns = crate::wind::dns::state_file::load(state, None)
                         .with_context(|| format!("loading {}", state.display()))?;
                     let evolution = if a.frozen { Evolution::Frozen } else { Evolution::Evolving };
-                    let factory = experiments::dns_factory(dns, evolution, c.common.seed);
-                    let sweep = Sweep { cfg, wind: &factory, modes: 0, wind_name: "dns" };
-                    let setup = json(&StructureSetup { config: c.clone(), wind: "dns".into() })?;
-                    go(&name, &out, c.runs(), threads, sh, setup, &sweep, plot)
+                    let seed = c.common.seed;
+                    let setup = |wind: &str| json(&StructureSetup { config: c.clone(), wind: wind.into() });
+                    match evolution {
+                        Evolution::Frozen => {
+                            let factory = experiments::dns_factory(dns, evolution, seed);
+                            let sweep = Sweep { cfg, wind: &factory, modes: 0, wind_name: "dns (frozen)" };
+                            go(&name, &out, c.runs(), threads, sh, setup("dns (frozen)")?, &sweep, plot)
+                        }
+                        Evolution::Evolving => {
+                            let flow = || experiments::dns_shared(dns.clone(), seed);
+                            let (wind, runs) = ("dns (evolving)", c.runs());
+                            let Some(shard) = sh else {
+                                let work =
+                                    |x: &Context<'_>| experiments::structure::run_shared(cfg, x, flow(), 0, wind);
+                                let (result, wall_seconds, mode_evals) = metered(&name, runs, work)?;
+                                let cost = Cost { threads, wall_seconds, mode_evals, shards: None };
+                                return write_summary(&name, &out, cost, &result, plot);
+                            };
+                            let jobs = c.gammas.len() * c.abs_h_x.len() * c.common.ensembles;
+                            let mine: Vec<usize> = shard.jobs(jobs).collect();
+                            let work =
+                                |x: &Context<'_>| experiments::structure::run_shared_jobs(cfg, x, flow(), 0, &mine);
+                            let done = metered(&name, mine.len() as u64, work)?;
+                            write_shard(&name, &out, shard, jobs, setup(wind)?, done)
+                        }
+                    }
                 }
             }
         }
