@@ -353,6 +353,17 @@ pub struct FcuConfig {
     /// EKF_STATUS_REPORT), Hz; 0 leaves the autopilot's rates alone.
     #[serde(default = "default_readiness_rate")]
     pub readiness_rate_hz: f64,
+    /// Take the swarm's commands (COMMAND_LONG MAV_CMD_USER_1/2 for component 191) from a
+    /// ground station that reaches the daemon through the autopilot (a GCS on the telemetry
+    /// radio, routed by ArduPilot or forwarded by PX4): they are trusted as the autopilot link
+    /// is, executed, relayed to the (signed) mesh and acknowledged back over the link.
+    /// docs/security.md.
+    #[serde(default = "default_accept_gcs_commands")]
+    pub accept_gcs_commands: bool,
+}
+
+fn default_accept_gcs_commands() -> bool {
+    true
 }
 
 fn default_unused_streams() -> Vec<String> {
@@ -404,6 +415,7 @@ impl FcuConfig {
             swarm_origin: None,
             unused_streams: default_unused_streams(),
             readiness_rate_hz: default_readiness_rate(),
+            accept_gcs_commands: default_accept_gcs_commands(),
         }
     }
 

@@ -126,8 +126,8 @@ pub struct Autopilot {
     last_request: f64,
     landed: Option<bool>,
     home_local_z: Option<f64>,
-    /// The last STATUSTEXT and when (the first 50 bytes of a long one: this build's MAVLink
-    /// has no message extensions, so no chunk ids).
+    /// The last STATUSTEXT and when (the first 50 bytes of a long one: its chunk ids are not
+    /// joined).
     last_text: Option<(f64, String)>,
     arm_refused_at: Option<f64>,
     last_foreign_log: f64,
@@ -566,13 +566,14 @@ impl Autopilot {
         self.target(MASK_ACCEL, [0.0; 3], a)
     }
 
-    /// The companion's HEARTBEAT to the autopilot.
-    pub fn companion_heartbeat() -> apm::MavMessage {
+    /// The companion's HEARTBEAT to the autopilot, with the daemon's status word
+    /// (`mesh::protocol::Beat::custom_mode`) for ground stations that see it routed.
+    pub fn companion_heartbeat(custom_mode: u32) -> apm::MavMessage {
         apm::MavMessage::HEARTBEAT(apm::HEARTBEAT_DATA {
-            custom_mode: 0,
+            custom_mode,
             mavtype: apm::MavType::MAV_TYPE_ONBOARD_CONTROLLER,
             autopilot: apm::MavAutopilot::MAV_AUTOPILOT_INVALID,
-            base_mode: apm::MavModeFlag::empty(),
+            base_mode: apm::MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
             system_status: apm::MavState::MAV_STATE_ACTIVE,
             mavlink_version: 3,
         })

@@ -5,7 +5,7 @@
 //! [`router::Daemon`] is a pure router over parts it owns, each pure and unit-tested:
 //! [`autopilot`] (the autopilot session: trust, heartbeat, streams, readiness, frame, own
 //! position, what is sent), [`control`] (positions in → setpoint out), [`flight`] (the flight
-//! sequence), [`settings`], [`stats`]; the mesh protocol is [`crate::mesh`]. Also pure:
+//! sequence), [`gcs`] (ground stations behind the autopilot), [`settings`], [`stats`]; the mesh protocol is [`crate::mesh`]. Also pure:
 //! [`frame`] (local ↔ swarm frame), [`latency`]. The shell: [`run`] (sockets, timers, the
 //! clock, the state directory).
 
@@ -13,6 +13,7 @@ pub mod autopilot;
 pub mod control;
 pub mod flight;
 pub mod frame;
+pub mod gcs;
 pub mod harness;
 pub mod latency;
 pub mod router;

@@ -14,6 +14,7 @@ use mavlink::MavHeader;
 use super::autopilot::{Autopilot, Own, Source};
 use super::control::{FormationControl, Members, Target};
 use super::flight::{Flight, Phase};
+use super::gcs;
 use super::settings::Settings;
 use super::stats::Stats;
 use crate::config::AnySwarm;
@@ -138,12 +139,46 @@ impl Daemon {
 
     /// A frame from the autopilot link; the bool says a trusted own position arrived.
     pub fn on_fcu(&mut self, now: f64, from: Source, h: &MavHeader, msg: &apm::MavMessage) -> (Vec<Out>, bool) {
+        if let apm::MavMessage::COMMAND_LONG(c) = msg {
+            if let Some(out) = self.gcs_command(now, from, h, c) {
+                return (out, false);
+            }
+        }
         let heard = self.autopilot.on_frame(now, from, h, msg);
         let mut out: Vec<Out> = heard.out.into_iter().map(Out::Fcu).collect();
         if heard.trusted {
             self.advance_flight(now, &mut out);
         }
         (out, heard.position)
+    }
+
+    /// A ground station's command that the autopilot passed on (`None`: not one for this
+    /// daemon, or not from where the autopilot speaks). It is taken as a command from the mesh
+    /// is — at most once by (origin, id), relayed to the mesh once — and acknowledged to its
+    /// sender over the autopilot link.
+    fn gcs_command(&mut self, now: f64, from: Source, h: &MavHeader, c: &apm::COMMAND_LONG_DATA) -> Option<Vec<Out>> {
+        let the_autopilot = h.system_id == self.s.sysid as u32 && h.component_id == self.s.fcu_component;
+        if the_autopilot || self.autopilot.source() != Some(from) {
+            return None;
+        }
+        let verdict =
+            gcs::judge(h, c, self.s.sysid, self.s.accept_gcs_commands, &self.s.ground_ids);
+        let mut out = Vec::new();
+        let result = match verdict {
+            gcs::Verdict::NotOurs => return None,
+            gcs::Verdict::Refused { result, why } => {
+                self.stats.gcs_commands_refused += 1;
+                tracing::warn!(gcs_sysid = h.system_id, gcs_component = h.component_id, command = ?c.command, %why, "ground station command over the autopilot link refused");
+                result
+            }
+            gcs::Verdict::Command(cmd) => {
+                self.stats.gcs_commands += 1;
+                tracing::info!(gcs_sysid = h.system_id, origin = cmd.key.origin, id = cmd.key.id, "ground station command over the autopilot link");
+                gcs::result(self.take(now, cmd, &mut out))
+            }
+        };
+        out.push(Out::Fcu(gcs::ack(h, c.command, result)));
+        Some(out)
     }
 
     fn advance_flight(&mut self, now: f64, out: &mut Vec<Out>) {
@@ -206,7 +241,8 @@ impl Daemon {
         out
     }
 
-    /// A command, first copy or not. Only ground ids issue commands; members relay them.
+    /// A command from the mesh, first copy or not. Only ground ids issue commands; members
+    /// relay them.
     fn command(&mut self, now: f64, from: SocketAddr, direct: bool, c: Command, out: &mut Vec<Out>) {
         if !self.s.ground_ids.contains(&c.key.origin) {
             self.stats.commands_malformed += 1;
@@ -216,7 +252,16 @@ impl Daemon {
             Order::Model { .. } => protocol::CMD_SET_MODEL,
             Order::Flight(_) => protocol::CMD_FLIGHT,
         };
-        let accepted = match self.recent.answer(&c.key) {
+        let accepted = self.take(now, c, out);
+        if direct {
+            out.push(Out::Reply(from, protocol::ack(name, accepted)));
+        }
+    }
+
+    /// A command from a ground id, however it came: the answer given to its key before, or
+    /// executed (and relayed to the mesh once, as far as the relay budget goes) now.
+    fn take(&mut self, now: f64, c: Command, out: &mut Vec<Out>) -> bool {
+        match self.recent.answer(&c.key) {
             Some(answer) => {
                 self.stats.commands_duplicate += 1;
                 answer
@@ -233,9 +278,6 @@ impl Daemon {
                 self.recent.remember(c.key, accepted);
                 accepted
             }
-        };
-        if direct {
-            out.push(Out::Reply(from, protocol::ack(name, accepted)));
         }
     }
 
@@ -379,7 +421,10 @@ impl Daemon {
     /// The status tick (2 Hz): heartbeats to the autopilot and the mesh, link supervision,
     /// stream requests, status to subscribed ground stations.
     pub fn status(&mut self, now: f64) -> Vec<Out> {
-        let mut fcu = vec![Autopilot::companion_heartbeat()];
+        let beat = self.beat(now);
+        // The status word goes to the autopilot too: a ground station behind it (routed or
+        // forwarded) sees the daemon's model and phase.
+        let mut fcu = vec![Autopilot::companion_heartbeat(beat.custom_mode())];
         if self.autopilot.tick(now, &mut fcu) {
             self.flight.link_lost(now);
         }
@@ -387,15 +432,7 @@ impl Daemon {
         if self.autopilot.up() {
             self.advance_flight(now, &mut out);
         }
-        let holding =
-            self.flight.phase() == Phase::Formation && (self.control.holding() || self.autopilot.own(now).is_err());
-        let beat = Beat {
-            model: self.agreement.model,
-            seq: self.agreement.seq,
-            phase: self.flight.phase(),
-            holding,
-            fcu_link: self.autopilot.up(),
-        };
+        let beat = self.beat(now);
         out.push(Out::Mesh(beat.heartbeat()));
         self.subscribers.expire(now);
         let positions = self.positions(now);
@@ -421,6 +458,19 @@ impl Daemon {
         out
     }
 
+    /// The daemon's status, as its HEARTBEAT carries it.
+    fn beat(&self, now: f64) -> Beat {
+        let holding =
+            self.flight.phase() == Phase::Formation && (self.control.holding() || self.autopilot.own(now).is_err());
+        Beat {
+            model: self.agreement.model,
+            seq: self.agreement.seq,
+            phase: self.flight.phase(),
+            holding,
+            fcu_link: self.autopilot.up(),
+        }
+    }
+
     /// The subscribers that can afford a frame of `bytes`, charged for it.
     pub fn charge_subscribers(&mut self, bytes: usize) -> Vec<SocketAddr> {
         self.subscribers.charge(bytes)
@@ -429,3 +479,5 @@ impl Daemon {
 
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod gcs_tests;

@@ -35,6 +35,8 @@ pub struct Settings {
     pub unused_streams: Vec<u32>,
     /// Rate of SYS_STATUS, GPS_RAW_INT, EKF_STATUS_REPORT, Hz (0: not asked).
     pub readiness_rate: f64,
+    /// Swarm commands from a ground station over the autopilot link are taken (`fcu.accept_gcs_commands`).
+    pub accept_gcs_commands: bool,
     /// UNIX time at the shell's `now` = 0 (for the stats file only).
     pub unix_at_zero: f64,
 }
@@ -74,6 +76,7 @@ impl Settings {
             },
             unused_streams: crate::config::daemon::message_ids(&fcu.unused_streams)?,
             readiness_rate: fcu.readiness_rate_hz,
+            accept_gcs_commands: fcu.accept_gcs_commands,
             unix_at_zero: 0.0,
         })
     }

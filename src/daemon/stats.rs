@@ -42,6 +42,10 @@ pub struct Stats {
     /// Commands relayed; new commands not relayed because the relay budget was spent.
     pub relayed: u64,
     pub relay_budget_spent: u64,
+    /// Swarm commands from ground stations behind the autopilot: taken (first copies and
+    /// repeats), refused (switched off, unknown, malformed, not a ground id).
+    pub gcs_commands: u64,
+    pub gcs_commands_refused: u64,
     /// Mesh datagrams left in the socket for the next tick (reads per tick are bounded).
     pub mesh_reads_deferred: u64,
     /// Status subscriptions refused (too many subscribers, or not a ground id).

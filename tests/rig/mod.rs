@@ -51,13 +51,35 @@ pub fn swarm_toml(mesh: &[u16], signing: &str) -> String {
 }
 
 pub fn sim_toml(truth: &Path) -> String {
+    sim_toml_with(truth, &Flavour::Px4, false)
+}
+
+/// The simulator's autopilot flavour in a rig.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Flavour {
+    Px4,
+    Ardupilot,
+}
+
+/// As [`sim_toml`], with the autopilot `flavour` and, with `gcs`, each vehicle's GCS link on an
+/// ephemeral loopback port that answers whoever spoke last (no fixed remote).
+pub fn sim_toml_with(truth: &Path, flavour: &Flavour, gcs: bool) -> String {
     // Vehicles spawn 5 m apart, each with its own home and local frame: the daemons place their
     // local frames in the swarm frame from HOME_POSITION and the swarm origin.
+    let (name, params) = match flavour {
+        Flavour::Px4 => ("px4", "COM_OF_LOSS_T = 1.0"),
+        Flavour::Ardupilot => ("ardupilot", "GUID_TIMEOUT = 1.0"),
+    };
+    let gcs = if gcs {
+        "gcs = true\ngcs_bind = \"127.0.0.1\"\ngcs_port = 0\ngcs_remote_port = 0\n"
+    } else {
+        "gcs = false\n"
+    };
     format!(
-        "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
-         [autopilot.params]\nCOM_OF_LOSS_T = 1.0\n[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
+        "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"{name}\"\nreadiness_delay = 1.0\n\
+         [autopilot.params]\n{params}\n[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
          [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"127.0.0.1\"\n\
-         onboard_port = 0\nonboard_remote_port = 0\ngcs = false\n[truth]\npath = {:?}\nrate_hz = 10.0\n",
+         onboard_port = 0\nonboard_remote_port = 0\n{gcs}[truth]\npath = {:?}\nrate_hz = 10.0\n",
         truth
     )
 }
@@ -70,12 +92,19 @@ pub struct Rig {
     pub procs: Procs,
     /// Each daemon's command line (to restart one).
     pub daemon_args: Vec<Vec<String>>,
+    /// Each vehicle's GCS link (the autopilot's second MAVLink link), when the rig has them.
+    pub gcs: Vec<SocketAddr>,
 }
 
 impl Rig {
     /// Starts the simulator and N daemons; `signed`: make a key with `stencil keygen` and fly
     /// a signed mesh (state in the rig's folder).
     pub fn start(name: &str, signed: bool) -> Self {
+        Self::start_with(name, signed, Flavour::Px4, false)
+    }
+
+    /// As [`Self::start`], with the autopilot `flavour` and GCS links on the vehicles.
+    pub fn start_with(name: &str, signed: bool, flavour: Flavour, gcs: bool) -> Self {
         let (stencil, sim) = bins();
         let dir = std::env::temp_dir().join(format!("stencil-e2e-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -93,7 +122,7 @@ impl Rig {
             String::new()
         };
         std::fs::write(&swarm, swarm_toml(&mesh, &signing)).unwrap();
-        std::fs::write(dir.join("sim.toml"), sim_toml(&dir.join("truth.jsonl"))).unwrap();
+        std::fs::write(dir.join("sim.toml"), sim_toml_with(&dir.join("truth.jsonl"), &flavour, gcs)).unwrap();
         let mut s = Command::new(&sim)
             .args(["run", "--duration", "170", "--config"])
             .arg(dir.join("sim.toml"))
@@ -110,7 +139,13 @@ impl Rig {
             .iter()
             .map(|e| e["onboard"].as_str().unwrap().rsplit(':').next().unwrap().parse().unwrap())
             .collect();
-        let mut rig = Rig { stencil, dir, swarm, mesh, procs: Procs(vec![s]), daemon_args: Vec::new() };
+        let gcs: Vec<SocketAddr> = eps["endpoints"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter_map(|e| e["gcs"].as_str().map(|a| a.parse().unwrap()))
+            .collect();
+        let mut rig = Rig { stencil, dir, swarm, mesh, procs: Procs(vec![s]), daemon_args: Vec::new(), gcs };
         for (i, p) in ports.iter().enumerate() {
             let args: Vec<String> = [
                 "daemon",

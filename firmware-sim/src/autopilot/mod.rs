@@ -9,6 +9,7 @@ pub mod ardupilot;
 pub mod control;
 pub mod params;
 pub mod px4;
+pub mod routing;
 pub mod setpoint;
 pub mod streams;
 pub mod telemetry;
@@ -57,6 +58,8 @@ pub enum Dest {
 #[derive(Debug, Default)]
 pub struct Outbox {
     pub msgs: Vec<(Dest, MavMessage)>,
+    /// Frames of others passed on to link `.0`, with their own header ([`routing`]).
+    pub forwards: Vec<(usize, MavHeader, MavMessage)>,
 }
 
 impl Outbox {
@@ -117,6 +120,14 @@ impl Command {
 
 /// One emulated autopilot.
 pub trait Autopilot: Send {
+    /// A frame received on `link`: passed on to the links its target was seen on
+    /// ([`routing`]), then handled.
+    fn receive(&mut self, now: f64, link: usize, header: &MavHeader, msg: &MavMessage, out: &mut Outbox) {
+        for to in self.core_mut().routes.forward(link, header, msg) {
+            out.forwards.push((to, *header, msg.clone()));
+        }
+        self.handle(now, link, header, msg, out);
+    }
     /// Handles one message received on `link`.
     fn handle(&mut self, now: f64, link: usize, header: &MavHeader, msg: &MavMessage, out: &mut Outbox);
     /// Mode logic, failsafes and the controller for one tick of `dt`, given the latest estimate.
@@ -203,6 +214,8 @@ pub struct Core {
     pending: Vec<(MavSeverity, String)>,
     text_id: u16,
     due: Vec<u32>,
+    /// Who was heard on which link, and where frames for others go.
+    pub routes: routing::Routes,
 }
 
 /// Message ids a flavour can stream, and the STATUSTEXT it prints when asked for another.
@@ -254,8 +267,17 @@ impl Core {
                 s.set_rate(id, hz, 0.0);
             }
         }
+        let sysid = (index + 1) as u8;
+        let routes = match cfg.flavour {
+            Flavour::Ardupilot => routing::Routes::ardupilot(sysid, 1, links),
+            Flavour::Px4 => {
+                let on = |name: &str| params.get(name).is_some_and(|v| v != 0.0);
+                let forwarding = (0..links).map(|l| on(px4::forward_param(l))).collect();
+                routing::Routes::px4(sysid, 1, forwarding, on("MAV_HB_FORW_EN"))
+            }
+        };
         Ok(Self {
-            sysid: (index + 1) as u8,
+            sysid,
             compid: 1,
             params,
             streams,
@@ -275,6 +297,7 @@ impl Core {
             pending: Vec::new(),
             text_id: 0,
             due: Vec::new(),
+            routes,
         })
     }
 

@@ -80,6 +80,16 @@ pub fn custom_mode(main: u8, sub: u8) -> u32 {
 }
 
 /// PX4's defaults for the parameters that matter here.
+/// The forwarding parameter of the simulator's link `link`. PX4 SITL numbers its MAVLink
+/// instances in start order: 0 the GCS link (18570 + i), 1 the onboard link (14580 + i) —
+/// the simulator's links 1 and 0. Read at start, as PX4 reads it at boot.
+pub fn forward_param(link: usize) -> &'static str {
+    match link {
+        0 => "MAV_1_FORWARD",
+        _ => "MAV_0_FORWARD",
+    }
+}
+
 pub fn default_params(sysid: u8) -> ParamTable {
     ParamTable::new(
         Encoding::Bytewise,
@@ -109,6 +119,11 @@ pub fn default_params(sysid: u8) -> ParamTable {
             Param::int("MAV_SYS_ID", sysid as f64, MavParamType::MAV_PARAM_TYPE_INT32),
             Param::int("MAV_COMP_ID", 1.0, MavParamType::MAV_PARAM_TYPE_INT32),
             Param::int("SYS_AUTOSTART", 10015.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            // Forwarding between MAVLink instances: on for both, as PX4 SITL starts them with
+            // `-f` (px4-rc.mavlink); heartbeats forwarded (PX4's default).
+            Param::int("MAV_0_FORWARD", 1.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            Param::int("MAV_1_FORWARD", 1.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            Param::int("MAV_HB_FORW_EN", 1.0, MavParamType::MAV_PARAM_TYPE_INT32),
         ],
     )
 }

@@ -404,7 +404,9 @@ fn write_wind_file(path: &std::path::Path, grid: &super::truth::WindGrid) {
     }
 }
 
-/// Serialises and sends everything in `out` for vehicle `i` (MAVLink 2, system id i+1, comp 1).
+/// Serialises and sends everything in `out` for vehicle `i`: its own messages as MAVLink 2,
+/// system id i+1, component 1, on each link's sequence; forwarded frames with the header they
+/// came with (as the firmware passes them on unchanged).
 fn send_all(links: &mut [Link], i: usize, out: &mut Outbox, frame: &mut Vec<u8>, stats: &mut RunStats) {
     for (dest, msg) in out.msgs.drain(..) {
         let range = match dest {
@@ -414,37 +416,46 @@ fn send_all(links: &mut [Link], i: usize, out: &mut Outbox, frame: &mut Vec<u8>,
         for link in &mut links[range] {
             let header = MavHeader { system_id: (i + 1) as u32, component_id: 1, sequence: link.seq };
             link.seq = link.seq.wrapping_add(1);
-            frame.clear();
-            if let Err(e) = mavlink::write_v2_msg(frame, header, &msg) {
-                tracing::warn!(vehicle = i, id = msg.message_id(), error = %e, "encode");
-                stats.encode_errors += 1;
-                continue;
+            send_one(link, i, header, &msg, frame, stats);
+        }
+    }
+    for (l, header, msg) in out.forwards.drain(..) {
+        if let Some(link) = links.get_mut(l) {
+            send_one(link, i, header, &msg, frame, stats);
+        }
+    }
+}
+
+fn send_one(link: &mut Link, i: usize, header: MavHeader, msg: &MavMessage, frame: &mut Vec<u8>, stats: &mut RunStats) {
+    frame.clear();
+    if let Err(e) = mavlink::write_v2_msg(frame, header, msg) {
+        tracing::warn!(vehicle = i, id = msg.message_id(), error = %e, "encode");
+        stats.encode_errors += 1;
+        return;
+    }
+    if msg.message_id() == crate::autopilot::telemetry::LOCAL_POSITION_NED {
+        stats.local_position_ned_out += 1;
+    }
+    let sock = match &link.socket {
+        Socket::Udp(s) => s,
+        Socket::Tcp(_, client) => {
+            // Over TCP to the connected client, if any (ArduPilot SITL's SERIAL0).
+            let sent = client.lock().ok().and_then(|c| c.as_ref().map(|c| c.send(frame.clone()).is_ok()));
+            match sent {
+                Some(true) => stats.frames_out += 1,
+                Some(false) => stats.send_errors += 1,
+                None => {}
             }
-            if msg.message_id() == crate::autopilot::telemetry::LOCAL_POSITION_NED {
-                stats.local_position_ned_out += 1;
-            }
-            let sock = match &link.socket {
-                Socket::Udp(s) => s,
-                Socket::Tcp(_, client) => {
-                    // Over TCP to the connected client, if any (ArduPilot SITL's SERIAL0).
-                    let sent = client.lock().ok().and_then(|c| c.as_ref().map(|c| c.send(frame.clone()).is_ok()));
-                    match sent {
-                        Some(true) => stats.frames_out += 1,
-                        Some(false) => stats.send_errors += 1,
-                        None => {}
-                    }
-                    continue;
-                }
-            };
-            // Reply to the last sender, else the configured remote (PX4's behaviour on UDP).
-            let Some(to) = link.peer.or(link.remote) else { continue };
-            match sock.try_send_to(frame, to) {
-                Ok(_) => stats.frames_out += 1,
-                Err(e) => {
-                    tracing::debug!(vehicle = i, %to, error = %e, "send");
-                    stats.send_errors += 1;
-                }
-            }
+            return;
+        }
+    };
+    // Reply to the last sender, else the configured remote (PX4's behaviour on UDP).
+    let Some(to) = link.peer.or(link.remote) else { return };
+    match sock.try_send_to(frame, to) {
+        Ok(_) => stats.frames_out += 1,
+        Err(e) => {
+            tracing::debug!(vehicle = i, %to, error = %e, "send");
+            stats.send_errors += 1;
         }
     }
 }

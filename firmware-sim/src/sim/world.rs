@@ -120,7 +120,7 @@ impl World {
 
     /// A message for vehicle `i` received on `link` at the current time.
     pub fn handle(&mut self, i: usize, link: usize, header: &MavHeader, msg: &MavMessage, out: &mut Outbox) {
-        self.autopilots[i].handle(self.time, link, header, msg, out);
+        self.autopilots[i].receive(self.time, link, header, msg, out);
     }
 
     /// One physics tick for every vehicle.

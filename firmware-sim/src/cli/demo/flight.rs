@@ -103,7 +103,13 @@ fn sim_config(a: &Args, truth: &Path) -> Result<SimConfig> {
     cfg.endpoints.onboard_bind = "127.0.0.1".into();
     cfg.endpoints.onboard_port = 0;
     cfg.endpoints.onboard_remote_port = 0;
-    cfg.endpoints.gcs = false;
+    // The GCS links (`--gcs`) bind ephemeral loopback ports (printed at start) and stream to
+    // `--gcs-port` until a ground station speaks, then answer it.
+    cfg.endpoints.gcs = a.gcs;
+    cfg.endpoints.gcs_bind = "127.0.0.1".into();
+    cfg.endpoints.gcs_port = 0;
+    cfg.endpoints.gcs_remote = "127.0.0.1".into();
+    cfg.endpoints.gcs_remote_port = a.gcs_port;
     cfg.truth.path = Some(truth.to_path_buf());
     cfg.truth.rate_hz = 10.0;
     cfg.validate()?;
@@ -131,6 +137,11 @@ fn start_simulator(sim: &Path, out: &Path, n: usize, view: bool, children: &mut 
         .collect();
     if ports.len() != n {
         bail!("the simulator reported {} endpoints for {n} vehicles", ports.len());
+    }
+    let gcs: Vec<&str> = eps["endpoints"].as_array().context("endpoints")?.iter().filter_map(|e| e["gcs"].as_str()).collect();
+    if !gcs.is_empty() {
+        // `--gcs`: where a ground station can reach each vehicle's autopilot directly.
+        println!("GCS links (vehicle 1 … {n}): {}", gcs.join(" "));
     }
     Ok(ports)
 }

@@ -111,6 +111,15 @@ pub struct Args {
     /// Seed of the relay's loss and delay draws (the same seed, the same fates).
     #[arg(long, default_value_t = 1)]
     pub mesh_seed: u64,
+    /// Give every vehicle a GCS link (its autopilot's second MAVLink link, as PX4 SITL's)
+    /// streaming to 127.0.0.1:`--gcs-port`, so QGroundControl or MAVProxy on this host can
+    /// watch the demo, see every daemon (component 191, routed by the autopilots) and command
+    /// the swarm through an autopilot (configs/qgc/MavlinkActions.json; docs/deploy.md).
+    #[arg(long)]
+    pub gcs: bool,
+    /// Where the GCS links stream (QGroundControl and MAVProxy listen on 14550).
+    #[arg(long, default_value_t = 14550, requires = "gcs")]
+    pub gcs_port: u16,
 }
 
 /// `--mesh`.

@@ -1,0 +1,218 @@
+//! A ground station on the autopilots' links (issue 12, item 4): a real UDP socket speaking real
+//! MAVLink 2 (the `mavlink` crate) as system 255, component 190 — QGroundControl's and
+//! MAVProxy's identity — that talks **only** to the vehicles' GCS ports of `stencil-sim run`,
+//! never to the mesh. It sees every daemon's HEARTBEAT routed by the autopilots, sends "rigid"
+//! (a bare MAV_CMD_USER_1, as configs/qgc/MavlinkActions.json does) to vehicle 1's companion,
+//! gets the COMMAND_ACK back through the autopilot, and the whole swarm switches: every daemon's
+//! heartbeat, as the GCS sees it, reports rigid, and each daemon executed it once. Both
+//! autopilot flavours (ArduPilot routes by learned routes, PX4 SITL forwards with `-f`). Loopback,
+//! signed mesh, bounded in time.
+
+mod rig;
+
+use std::collections::BTreeMap;
+use std::net::{SocketAddr, UdpSocket};
+use std::time::{Duration, Instant};
+
+use mavlink::dialects::ardupilotmega as apm;
+use mavlink::MavHeader;
+use rig::{Flavour, Rig, N};
+
+/// The daemon's MAVLink component (MAV_COMP_ID_ONBOARD_COMPUTER).
+const COMPANION: u8 = 191;
+
+struct Gcs {
+    sock: UdpSocket,
+    seq: u8,
+}
+
+impl Gcs {
+    fn new() -> Self {
+        let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+        sock.set_read_timeout(Some(Duration::from_millis(100))).unwrap();
+        Self { sock, seq: 0 }
+    }
+
+    fn send(&mut self, to: SocketAddr, msg: &apm::MavMessage) {
+        let h = MavHeader { system_id: 255, component_id: 190, sequence: self.seq };
+        self.seq = self.seq.wrapping_add(1);
+        let mut frame = Vec::new();
+        mavlink::write_v2_msg(&mut frame, h, msg).unwrap();
+        self.sock.send_to(&frame, to).unwrap();
+    }
+
+    /// A GCS heartbeat to every vehicle (the autopilots learn where the GCS is).
+    fn beat(&mut self, to: &[SocketAddr]) {
+        let hb = apm::MavMessage::HEARTBEAT(apm::HEARTBEAT_DATA {
+            custom_mode: 0,
+            mavtype: apm::MavType::MAV_TYPE_GCS,
+            autopilot: apm::MavAutopilot::MAV_AUTOPILOT_INVALID,
+            base_mode: apm::MavModeFlag::empty(),
+            system_status: apm::MavState::MAV_STATE_ACTIVE,
+            mavlink_version: 3,
+        });
+        for &a in to {
+            self.send(a, &hb);
+        }
+    }
+
+    /// Every frame that arrives within `for_` (datagram source, header, message).
+    fn hear(&self, for_: Duration) -> Vec<(SocketAddr, MavHeader, apm::MavMessage)> {
+        let end = Instant::now() + for_;
+        let mut buf = [0u8; 2048];
+        let mut got = Vec::new();
+        while Instant::now() < end {
+            let Ok((n, from)) = self.sock.recv_from(&mut buf) else { continue };
+            let mut r = mavlink::MavlinkReader::new(&buf[..n]);
+            while let Ok((h, m)) = r.read_any_message::<apm::MavMessage>() {
+                got.push((from, h, m));
+            }
+        }
+        got
+    }
+}
+
+/// The companion heartbeats the GCS sees: system id → custom_mode (the daemon's status word,
+/// bit 0 = rigid), and from which GCS port it arrived.
+fn companion_beats(frames: &[(SocketAddr, MavHeader, apm::MavMessage)]) -> BTreeMap<u32, (u32, SocketAddr)> {
+    frames
+        .iter()
+        .filter_map(|(from, h, m)| match m {
+            apm::MavMessage::HEARTBEAT(hb)
+                if h.component_id == COMPANION && hb.mavtype == apm::MavType::MAV_TYPE_ONBOARD_CONTROLLER =>
+            {
+                Some((h.system_id, (hb.custom_mode, *from)))
+            }
+            _ => None,
+        })
+        .collect()
+}
+
+fn rigid_over_the_autopilot_link(name: &str, flavour: Flavour) {
+    let rig = Rig::start_with(name, true, flavour, true);
+    assert_eq!(rig.gcs.len(), N, "every vehicle has a GCS link");
+    let mut gcs = Gcs::new();
+
+    // 1. The daemons' heartbeats, routed by the autopilots to the GCS link.
+    let t0 = Instant::now();
+    let mut seen = BTreeMap::new();
+    while seen.len() < N {
+        assert!(t0.elapsed() < Duration::from_secs(30), "{flavour:?}: companions seen through the autopilots: {seen:?}");
+        gcs.beat(&rig.gcs);
+        seen.extend(companion_beats(&gcs.hear(Duration::from_millis(500))));
+    }
+    for (sysid, (mode, from)) in &seen {
+        assert_eq!(*from, rig.gcs[*sysid as usize - 1], "daemon {sysid}'s heartbeat came from its own vehicle's GCS port");
+        assert_eq!(mode & 1, 0, "daemon {sysid} starts floppy");
+    }
+
+    // 2. "Rigid" to vehicle 1's companion only, over its autopilot; the ack comes back that way.
+    let rigid = apm::MavMessage::COMMAND_LONG(apm::COMMAND_LONG_DATA {
+        command: apm::MavCmd::MAV_CMD_USER_1,
+        target_system: 1,
+        target_component: COMPANION,
+        param1: 1.0,
+        ..Default::default()
+    });
+    gcs.beat(&rig.gcs);
+    gcs.send(rig.gcs[0], &rigid);
+    let sent = Instant::now();
+    let mut ack = None;
+    let mut rigid_at: BTreeMap<u32, f64> = BTreeMap::new();
+    while rigid_at.len() < N {
+        assert!(
+            sent.elapsed() < Duration::from_secs(15),
+            "{flavour:?}: after 15 s, ack {ack:?}, rigid heartbeats from {:?}",
+            rigid_at.keys().collect::<Vec<_>>()
+        );
+        gcs.beat(&rig.gcs);
+        let frames = gcs.hear(Duration::from_millis(200));
+        for (from, h, m) in &frames {
+            if let apm::MavMessage::COMMAND_ACK(a) = m {
+                if h.component_id == COMPANION && a.command == apm::MavCmd::MAV_CMD_USER_1 {
+                    ack = Some((*from, h.system_id, a.result, a.target_system, a.target_component));
+                }
+            }
+        }
+        for (sysid, (mode, _)) in companion_beats(&frames) {
+            if mode & 1 == 1 {
+                rigid_at.entry(sysid).or_insert(sent.elapsed().as_secs_f64());
+            }
+        }
+    }
+    let ack = ack.expect("a COMMAND_ACK from the companion");
+    assert_eq!(
+        ack,
+        (rig.gcs[0], 1, apm::MavResult::MAV_RESULT_ACCEPTED, 255, 190),
+        "{flavour:?}: the ack came from vehicle 1's GCS port, from its companion, to the GCS"
+    );
+    eprintln!(
+        "{flavour:?}: every daemon's heartbeat reports rigid, last seen {:.2} s after the command",
+        rigid_at.values().fold(0.0f64, |m, t| m.max(*t))
+    );
+
+    // 3. Executed once per daemon, whichever way each copy came; only daemon 1 heard the GCS.
+    std::thread::sleep(Duration::from_millis(1500));
+    for i in 0..N {
+        let st = rig.stats(i);
+        assert_eq!(st["model"], "rigid", "{flavour:?} daemon {i}: {st}");
+        assert_eq!(st["commands_taken"], 1, "{flavour:?} daemon {i} executed it once: {st}");
+        assert_eq!(st["gcs_commands"], if i == 0 { 1 } else { 0 }, "{flavour:?} daemon {i}: {st}");
+    }
+}
+
+#[test]
+fn a_gcs_on_the_px4_gcs_links_switches_the_swarm_to_rigid() {
+    rigid_over_the_autopilot_link("gcs-px4", Flavour::Px4);
+}
+
+#[test]
+fn a_gcs_on_the_ardupilot_gcs_links_switches_the_swarm_to_rigid() {
+    rigid_over_the_autopilot_link("gcs-ardupilot", Flavour::Ardupilot);
+}
+
+/// The venv's python (made by `.ci/setup`). Missing is a failure, not a skip: README's test
+/// command runs `.ci/setup` first.
+fn venv_python() -> std::path::PathBuf {
+    let py = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
+    assert!(py.exists(), "{} is missing: run `.ci/setup` (README's test command does) to install pymavlink", py.display());
+    py
+}
+
+#[test]
+fn pymavlink_on_a_px4_gcs_link_switches_the_swarm_to_rigid() {
+    let py = venv_python();
+    let rig = Rig::start_with("gcs-pymavlink", true, Flavour::Px4, true);
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/pymavlink_gcs.py");
+    let port = rig.gcs[0].port().to_string();
+    let mut child = std::process::Command::new(&py)
+        .arg(&script)
+        .args([port.as_str(), "1"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = Instant::now();
+    while child.try_wait().unwrap().is_none() {
+        if t0.elapsed() > Duration::from_secs(60) {
+            let _ = child.kill();
+            panic!("pymavlink_gcs.py exceeded 60 s");
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    let o = child.wait_with_output().unwrap();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    let last = stdout.lines().last().unwrap_or_else(|| panic!("no output; stderr: {}", String::from_utf8_lossy(&o.stderr)));
+    let v: serde_json::Value = serde_json::from_str(last).unwrap_or_else(|_| panic!("{stdout}"));
+    assert!(v.get("error").is_none(), "pymavlink: {v}\nstderr: {}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(v["companion_type"], 18, "MAV_TYPE_ONBOARD_CONTROLLER: {v}");
+    assert_eq!((v["rigid_before"].as_u64(), v["rigid_after"].as_u64()), (Some(0), Some(1)), "{v}");
+    assert_eq!(v["ack_result"], 0, "MAV_RESULT_ACCEPTED: {v}");
+    assert_eq!(v["ack_from"], serde_json::json!([1, 191]), "{v}");
+    std::thread::sleep(Duration::from_millis(1500));
+    for i in 0..N {
+        let st = rig.stats(i);
+        assert_eq!(st["model"], "rigid", "daemon {i} switched: {st}");
+        assert_eq!(st["commands_taken"], 1, "daemon {i} executed it once: {st}");
+    }
+}

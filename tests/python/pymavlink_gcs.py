@@ -1,0 +1,67 @@
+"""pymavlink as a ground station on one vehicle's GCS link of `stencil-sim run` (never the mesh):
+sees the daemon (component 191) through the autopilot, sends "rigid" (MAV_CMD_USER_1, param1 1)
+to it, waits for its COMMAND_ACK and for its HEARTBEAT to report rigid (custom_mode bit 0).
+Prints one JSON line; the Rust test checks that the whole swarm switched."""
+import json
+import os
+import sys
+import time
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink import mavutil  # noqa: E402
+
+port = int(sys.argv[1])
+sysid = int(sys.argv[2])
+COMPANION = 191
+m = mavutil.mavlink_connection(f"udpout:127.0.0.1:{port}", source_system=255, source_component=190)
+out = {}
+
+
+def fail(msg):
+    print(json.dumps({"error": msg, **out}))
+    sys.exit(1)
+
+
+def beat():
+    m.mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_GCS, mavutil.mavlink.MAV_AUTOPILOT_INVALID, 0, 0, 0)
+
+
+def companion_beat(timeout):
+    end = time.time() + timeout
+    last = 0.0
+    while time.time() < end:
+        if time.time() - last > 0.5:
+            beat()
+            last = time.time()
+        hb = m.recv_match(type="HEARTBEAT", blocking=True, timeout=0.2)
+        if hb is not None and hb.get_srcSystem() == sysid and hb.get_srcComponent() == COMPANION:
+            return hb
+    return None
+
+
+hb = companion_beat(20)
+if hb is None:
+    fail("no HEARTBEAT from the companion through the autopilot")
+out["companion_type"] = hb.type
+out["rigid_before"] = hb.custom_mode & 1
+
+m.mav.command_long_send(sysid, COMPANION, mavutil.mavlink.MAV_CMD_USER_1, 0, 1, 0, 0, 0, 0, 0, 0)
+end = time.time() + 10
+while time.time() < end:
+    a = m.recv_match(type="COMMAND_ACK", blocking=True, timeout=0.2)
+    if a is not None and a.command == mavutil.mavlink.MAV_CMD_USER_1:
+        out["ack_result"] = a.result
+        out["ack_from"] = [a.get_srcSystem(), a.get_srcComponent()]
+        break
+else:
+    fail("no COMMAND_ACK for MAV_CMD_USER_1")
+
+end = time.time() + 10
+while time.time() < end:
+    hb = companion_beat(1)
+    if hb is not None and hb.custom_mode & 1:
+        out["rigid_after"] = 1
+        break
+else:
+    fail("the companion's HEARTBEAT never reported rigid")
+print(json.dumps(out))
