@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use mavlink::dialects::ardupilotmega as apm;
 use mavlink::MavHeader;
 
-const N: u32 = 4;
+const N: u32 = 5;
 
 fn gcs_heartbeat(to: SocketAddr, sock: &UdpSocket, seq: u8) {
     let hb = apm::MavMessage::HEARTBEAT(apm::HEARTBEAT_DATA {

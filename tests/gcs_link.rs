@@ -97,12 +97,19 @@ fn rigid_over_the_autopilot_link(name: &str, flavour: Flavour) {
     let t0 = Instant::now();
     let mut seen = BTreeMap::new();
     while seen.len() < N {
-        assert!(t0.elapsed() < Duration::from_secs(30), "{flavour:?}: companions seen through the autopilots: {seen:?}");
+        assert!(
+            t0.elapsed() < Duration::from_secs(30),
+            "{flavour:?}: companions seen through the autopilots: {seen:?}"
+        );
         gcs.beat(&rig.gcs);
         seen.extend(companion_beats(&gcs.hear(Duration::from_millis(500))));
     }
     for (sysid, (mode, from)) in &seen {
-        assert_eq!(*from, rig.gcs[*sysid as usize - 1], "daemon {sysid}'s heartbeat came from its own vehicle's GCS port");
+        assert_eq!(
+            *from,
+            rig.gcs[*sysid as usize - 1],
+            "daemon {sysid}'s heartbeat came from its own vehicle's GCS port"
+        );
         assert_eq!(mode & 1, 0, "daemon {sysid} starts floppy");
     }
 
@@ -175,7 +182,11 @@ fn a_gcs_on_the_ardupilot_gcs_links_switches_the_swarm_to_rigid() {
 /// command runs `.ci/setup` first.
 fn venv_python() -> std::path::PathBuf {
     let py = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
-    assert!(py.exists(), "{} is missing: run `.ci/setup` (README's test command does) to install pymavlink", py.display());
+    assert!(
+        py.exists(),
+        "{} is missing: run `.ci/setup` (README's test command does) to install pymavlink",
+        py.display()
+    );
     py
 }
 
@@ -202,7 +213,8 @@ fn pymavlink_on_a_px4_gcs_link_switches_the_swarm_to_rigid() {
     }
     let o = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
-    let last = stdout.lines().last().unwrap_or_else(|| panic!("no output; stderr: {}", String::from_utf8_lossy(&o.stderr)));
+    let last =
+        stdout.lines().last().unwrap_or_else(|| panic!("no output; stderr: {}", String::from_utf8_lossy(&o.stderr)));
     let v: serde_json::Value = serde_json::from_str(last).unwrap_or_else(|_| panic!("{stdout}"));
     assert!(v.get("error").is_none(), "pymavlink: {v}\nstderr: {}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(v["companion_type"], 18, "MAV_TYPE_ONBOARD_CONTROLLER: {v}");

@@ -128,7 +128,8 @@ mod tests {
     #[test]
     fn a_bare_rigid_for_this_system_or_broadcast_is_a_command_keyed_by_the_frame() {
         for target in [ME, 0] {
-            let v = judge_default(&gcs(41), &long(apm::MavCmd::MAV_CMD_USER_1, target, COMPONENT, [1.0, 0.0, 0.0, 0.0]));
+            let v =
+                judge_default(&gcs(41), &long(apm::MavCmd::MAV_CMD_USER_1, target, COMPONENT, [1.0, 0.0, 0.0, 0.0]));
             let Verdict::Command(c) = v else { panic!("{v:?}") };
             assert_eq!(c.key, CommandKey { origin: GROUND_SYSID, id: 42 });
             assert_eq!(c.order, Order::Model { seq: 0, model: Model::Rigid });
@@ -157,7 +158,10 @@ mod tests {
         let nan_id = long(apm::MavCmd::MAV_CMD_USER_2, ME, COMPONENT, [1.0, f32::NAN, 0.0, 0.0]);
         for c in [bad_model, bad_flight, nan_id] {
             let v = judge_default(&gcs(0), &c);
-            assert!(matches!(&v, Verdict::Refused { result: apm::MavResult::MAV_RESULT_DENIED, why } if !why.is_empty()), "{v:?}");
+            assert!(
+                matches!(&v, Verdict::Refused { result: apm::MavResult::MAV_RESULT_DENIED, why } if !why.is_empty()),
+                "{v:?}"
+            );
         }
         let rigid = long(apm::MavCmd::MAV_CMD_USER_1, ME, COMPONENT, [1.0, 0.0, 0.0, 0.0]);
         let other_gcs = MavHeader { system_id: 200, ..gcs(0) };

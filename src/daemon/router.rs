@@ -161,8 +161,7 @@ impl Daemon {
         if the_autopilot || self.autopilot.source() != Some(from) {
             return None;
         }
-        let verdict =
-            gcs::judge(h, c, self.s.sysid, self.s.accept_gcs_commands, &self.s.ground_ids);
+        let verdict = gcs::judge(h, c, self.s.sysid, self.s.accept_gcs_commands, &self.s.ground_ids);
         let mut out = Vec::new();
         let result = match verdict {
             gcs::Verdict::NotOurs => return None,
@@ -173,7 +172,12 @@ impl Daemon {
             }
             gcs::Verdict::Command(cmd) => {
                 self.stats.gcs_commands += 1;
-                tracing::info!(gcs_sysid = h.system_id, origin = cmd.key.origin, id = cmd.key.id, "ground station command over the autopilot link");
+                tracing::info!(
+                    gcs_sysid = h.system_id,
+                    origin = cmd.key.origin,
+                    id = cmd.key.id,
+                    "ground station command over the autopilot link"
+                );
                 gcs::result(self.take(now, cmd, &mut out))
             }
         };
@@ -478,6 +482,6 @@ impl Daemon {
 }
 
 #[cfg(test)]
-mod tests;
-#[cfg(test)]
 mod gcs_tests;
+#[cfg(test)]
+mod tests;

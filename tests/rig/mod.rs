@@ -70,11 +70,8 @@ pub fn sim_toml_with(truth: &Path, flavour: &Flavour, gcs: bool) -> String {
         Flavour::Px4 => ("px4", "COM_OF_LOSS_T = 1.0"),
         Flavour::Ardupilot => ("ardupilot", "GUID_TIMEOUT = 1.0"),
     };
-    let gcs = if gcs {
-        "gcs = true\ngcs_bind = \"127.0.0.1\"\ngcs_port = 0\ngcs_remote_port = 0\n"
-    } else {
-        "gcs = false\n"
-    };
+    let gcs =
+        if gcs { "gcs = true\ngcs_bind = \"127.0.0.1\"\ngcs_port = 0\ngcs_remote_port = 0\n" } else { "gcs = false\n" };
     format!(
         "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"{name}\"\nreadiness_delay = 1.0\n\
          [autopilot.params]\n{params}\n[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\

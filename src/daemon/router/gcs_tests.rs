@@ -93,11 +93,15 @@ fn a_gcs_command_over_the_autopilot_link_switches_the_swarm_once_and_is_acked_to
     // The same frame reaches slot 3 through its own autopilot too (a broadcast on a shared
     // radio): answered from memory, neither executed nor relayed again.
     let t = d[3].t;
+    let duplicates = d[3].daemon.stats().commands_duplicate;
     let (again, _) = d[3].daemon.on_fcu(t, fcu_addr(), &gcs(41), &long(apm::MavCmd::MAV_CMD_USER_1, 0, 1.0));
     assert_eq!(acks(&again)[0].result, apm::MavResult::MAV_RESULT_ACCEPTED);
     assert!(!again.iter().any(|o| matches!(o, Out::Mesh(_))), "{again:?}");
     let st = d[3].daemon.stats();
-    assert_eq!((st.model_seq, st.commands_duplicate, st.gcs_commands), (seqs[3], 1, 1));
+    assert_eq!(
+        (st.model_seq, st.commands_taken, st.commands_duplicate, st.gcs_commands),
+        (seqs[3], 3 + 1, duplicates + 1, 1)
+    );
     // Floppy again, from another frame: everyone follows.
     let (out, _) = d[0].daemon.on_fcu(t, fcu_addr(), &gcs(42), &long(apm::MavCmd::MAV_CMD_USER_1, 1, 0.0));
     deliver(&mut d, 0, &out);
@@ -253,8 +257,14 @@ fn every_action_of_the_shipped_qgc_file_is_a_command_the_daemon_takes() {
             confirmation: 0,
         });
         let t = f.t;
-        let (out, _) = f.daemon.on_fcu(t, fcu_addr(), &gcs(k as u8), &m);
-        assert_eq!(acks(&out).iter().map(|a| a.result).collect::<Vec<_>>(), [apm::MavResult::MAV_RESULT_ACCEPTED], "{}", a.label);
+        // Frame sequence 100 + k: ids 1–3 (sequence 0–2) are the harness's own commands.
+        let (out, _) = f.daemon.on_fcu(t, fcu_addr(), &gcs(100 + k as u8), &m);
+        assert_eq!(
+            acks(&out).iter().map(|a| a.result).collect::<Vec<_>>(),
+            [apm::MavResult::MAV_RESULT_ACCEPTED],
+            "{}",
+            a.label
+        );
         assert!(out.iter().any(|o| matches!(o, Out::Mesh(_))), "{}: relayed to the swarm", a.label);
         match a.label.as_str() {
             "Floppy" => assert_eq!(f.daemon.model(), Model::Floppy),

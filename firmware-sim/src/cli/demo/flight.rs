@@ -138,7 +138,8 @@ fn start_simulator(sim: &Path, out: &Path, n: usize, view: bool, children: &mut 
     if ports.len() != n {
         bail!("the simulator reported {} endpoints for {n} vehicles", ports.len());
     }
-    let gcs: Vec<&str> = eps["endpoints"].as_array().context("endpoints")?.iter().filter_map(|e| e["gcs"].as_str()).collect();
+    let gcs: Vec<&str> =
+        eps["endpoints"].as_array().context("endpoints")?.iter().filter_map(|e| e["gcs"].as_str()).collect();
     if !gcs.is_empty() {
         // `--gcs`: where a ground station can reach each vehicle's autopilot directly.
         println!("GCS links (vehicle 1 … {n}): {}", gcs.join(" "));
