@@ -281,3 +281,73 @@ fn px4_answers_mavlink_ftp_at_once_as_without_an_sd_card() {
     assert_eq!((r.payload[3], r.payload[12]), (129, 4));
     assert_eq!(reply(&mut w, &ftp(3, 2)).payload[3], 128);
 }
+
+/// Runs `seconds`; the last SYS_STATUS and BATTERY_STATUS streamed meanwhile.
+fn battery_reports(w: &mut World, seconds: f64) -> (SYS_STATUS_DATA, BATTERY_STATUS_DATA) {
+    let mut out = Outbox::default();
+    let (mut sys, mut bat) = (None, None);
+    for _ in 0..(seconds / w.dt()).round() as usize {
+        w.step();
+        w.emit(0, &mut out);
+        for (_, m) in out.msgs.drain(..) {
+            match m {
+                MavMessage::SYS_STATUS(s) => sys = Some(s),
+                MavMessage::BATTERY_STATUS(b) => bat = Some(b),
+                _ => {}
+            }
+        }
+    }
+    (sys.expect("SYS_STATUS streamed"), bat.expect("BATTERY_STATUS streamed"))
+}
+
+#[test]
+fn both_autopilots_report_a_battery_that_discharges_in_flight() {
+    for (flavour, per_cell) in [(Flavour::Ardupilot, false), (Flavour::Px4, true)] {
+        let mut w = world(flavour, &[]);
+        let (sys, bat) = battery_reports(&mut w, 3.0);
+        // A full 4S pack on the ground, disarmed: 16.8 V less the avionics' 0.4 A × 0.06 Ω.
+        assert!((16_750..=16_800).contains(&sys.voltage_battery), "{flavour:?}: {} mV", sys.voltage_battery);
+        assert_eq!((sys.current_battery, sys.battery_remaining), (40, 100), "{flavour:?}");
+        let cells: Vec<u16> = bat.voltages.iter().copied().filter(|&v| v != u16::MAX).collect();
+        assert_eq!(cells.len(), if per_cell { 4 } else { 1 }, "{flavour:?}: {:?}", bat.voltages);
+        let total: u32 = cells.iter().map(|&c| c as u32).sum();
+        assert!(total.abs_diff(sys.voltage_battery as u32) <= 2, "{flavour:?}: cells {total} mV");
+        if flavour == Flavour::Ardupilot {
+            send(&mut w, &cmd(MavCmd::MAV_CMD_DO_SET_MODE, GUIDED));
+        }
+        send(&mut w, &cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, ARM));
+        // ArduPilot: param7 above home; PX4: AMSL (home at 488 m).
+        let alt = if flavour == Flavour::Px4 { 493.0 } else { 5.0 };
+        let (ack, _) = send(&mut w, &cmd(MavCmd::MAV_CMD_NAV_TAKEOFF, [0., 0., 0., 0., 0., 0., alt]));
+        assert_eq!(ack, Some(MavResult::MAV_RESULT_ACCEPTED), "{flavour:?}");
+        // 60 s in the air at ≈ 14.4 A from 5 Ah: ≈ 5 % of the pack.
+        let (sys, bat) = battery_reports(&mut w, 60.0);
+        assert!(w.plant(0).state.pos.z < -4.0, "{flavour:?} is flying");
+        assert!((1_200..1_700).contains(&sys.current_battery), "{flavour:?}: {} cA in hover", sys.current_battery);
+        assert!((94..=96).contains(&sys.battery_remaining), "{flavour:?}: {} %", sys.battery_remaining);
+        assert!(sys.voltage_battery < 16_000, "{flavour:?}: {} mV under load", sys.voltage_battery);
+        assert!((50..=300).contains(&bat.current_consumed), "{flavour:?}: {} mAh", bat.current_consumed);
+        eprintln!(
+            "{flavour:?}: after 60 s of hover {} mV, {:.1} A, {} %, {} mAh",
+            sys.voltage_battery,
+            sys.current_battery as f64 / 100.0,
+            sys.battery_remaining,
+            bat.current_consumed
+        );
+    }
+}
+
+#[test]
+fn ardupilot_refuses_to_arm_below_batt_arm_volt_with_its_text() {
+    let mut w = world(Flavour::Ardupilot, &[("BATT_ARM_VOLT", 17.0)]);
+    run(&mut w, 1.0);
+    send(&mut w, &cmd(MavCmd::MAV_CMD_DO_SET_MODE, GUIDED));
+    let (ack, t) = send(&mut w, &cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, ARM));
+    assert_eq!(ack, Some(MavResult::MAV_RESULT_FAILED));
+    assert_eq!(t, vec!["Arm: Battery 1 below minimum arming voltage".to_string()]);
+    let mut ok = world(Flavour::Ardupilot, &[("BATT_ARM_VOLT", 16.5)]);
+    run(&mut ok, 1.0);
+    send(&mut ok, &cmd(MavCmd::MAV_CMD_DO_SET_MODE, GUIDED));
+    let (ack, _) = send(&mut ok, &cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, ARM));
+    assert_eq!(ack, Some(MavResult::MAV_RESULT_ACCEPTED), "a full pack is above 16.5 V");
+}

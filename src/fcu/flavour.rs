@@ -52,6 +52,14 @@ impl Flavour {
         }
     }
 
+    /// The firmware's name, as status reports say it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Flavour::Px4 => "px4",
+            Flavour::ArduPilot => "ardupilot",
+        }
+    }
+
     /// The mode a HEARTBEAT's custom_mode reports.
     pub fn mode(self, custom_mode: u32) -> FlightMode {
         match self {
@@ -88,6 +96,75 @@ impl Flavour {
             (Flavour::ArduPilot, FlightMode::Hold | FlightMode::Position) => Some([custom, COPTER_LOITER as f32, 0.0]),
             (Flavour::ArduPilot, FlightMode::Land) => Some([custom, COPTER_LAND as f32, 0.0]),
             (_, FlightMode::Other(_)) => None,
+        }
+    }
+}
+
+/// PX4's main modes (`px4_custom_mode.h`, `PX4_CUSTOM_MAIN_MODE_*`), from 1.
+const PX4_MAIN_NAMES: [&str; 10] =
+    ["MANUAL", "ALTCTL", "POSCTL", "AUTO", "ACRO", "OFFBOARD", "STABILIZED", "RATTITUDE", "SIMPLE", "TERMINATION"];
+/// PX4's AUTO sub modes (`PX4_CUSTOM_SUB_MODE_AUTO_*`), from 1.
+const PX4_AUTO_NAMES: [&str; 10] =
+    ["READY", "TAKEOFF", "LOITER", "MISSION", "RTL", "LAND", "RTGS", "FOLLOW_TARGET", "PRECLAND", "VTOL_TAKEOFF"];
+/// ArduCopter's mode numbers (`Mode::Number`, ArduCopter/mode.h), from 0; "" where unused.
+const COPTER_NAMES: [&str; 29] = [
+    "STABILIZE",
+    "ACRO",
+    "ALT_HOLD",
+    "AUTO",
+    "GUIDED",
+    "LOITER",
+    "RTL",
+    "CIRCLE",
+    "",
+    "LAND",
+    "",
+    "DRIFT",
+    "",
+    "SPORT",
+    "FLIP",
+    "AUTOTUNE",
+    "POSHOLD",
+    "BRAKE",
+    "THROW",
+    "AVOID_ADSB",
+    "GUIDED_NOGPS",
+    "SMART_RTL",
+    "FLOWHOLD",
+    "FOLLOW",
+    "ZIGZAG",
+    "SYSTEMID",
+    "AUTOROTATE",
+    "AUTO_RTL",
+    "TURTLE",
+];
+
+impl Flavour {
+    /// The name the firmware gives the mode of a HEARTBEAT's custom_mode: PX4 `MAIN` or
+    /// `MAIN.SUB` (`OFFBOARD`, `AUTO.LOITER`, `POSCTL.ORBIT`), ArduCopter's mode name (`GUIDED`,
+    /// `LAND`); an unknown number as `mode N` (PX4: the raw custom_mode in hex).
+    pub fn mode_name(self, custom_mode: u32) -> String {
+        match self {
+            Flavour::Px4 => {
+                let (main, sub) = ((custom_mode >> 16) & 0xFF, custom_mode >> 24);
+                let Some(m) = main.checked_sub(1).and_then(|i| PX4_MAIN_NAMES.get(i as usize)) else {
+                    return format!("mode 0x{custom_mode:08x}");
+                };
+                let sub_name = match main {
+                    PX4_MAIN_AUTO => sub.checked_sub(1).and_then(|i| PX4_AUTO_NAMES.get(i as usize)).copied(),
+                    PX4_MAIN_POSCTL => ["", "ORBIT", "SLOW"].get(sub as usize).copied(),
+                    _ => Some(""),
+                };
+                match sub_name {
+                    Some("") => m.to_string(),
+                    Some(s) => format!("{m}.{s}"),
+                    None => format!("{m}.{sub}"),
+                }
+            }
+            Flavour::ArduPilot => match COPTER_NAMES.get(custom_mode as usize) {
+                Some(n) if !n.is_empty() => n.to_string(),
+                _ => format!("mode {custom_mode}"),
+            },
         }
     }
 }
@@ -147,6 +224,20 @@ mod tests {
         assert_eq!(ap.mode(17), FlightMode::Other(17), "BRAKE");
         assert_eq!(ap.set_mode_params(FlightMode::Takeoff), Some([1.0, 4.0, 0.0]), "takes off in GUIDED");
         assert_eq!(Flavour::detect(&hb(MavAutopilot::MAV_AUTOPILOT_INVALID, 0, MavModeFlag::empty())), None);
+    }
+
+    #[test]
+    fn mode_names_are_the_firmwares_own() {
+        assert_eq!(Flavour::Px4.mode_name(6 << 16), "OFFBOARD");
+        assert_eq!(Flavour::Px4.mode_name((4 << 16) | (3 << 24)), "AUTO.LOITER");
+        assert_eq!(Flavour::Px4.mode_name((4 << 16) | (6 << 24)), "AUTO.LAND");
+        assert_eq!(Flavour::Px4.mode_name((3 << 16) | (1 << 24)), "POSCTL.ORBIT");
+        assert_eq!(Flavour::Px4.mode_name((4 << 16) | (42 << 24)), "AUTO.42");
+        assert_eq!(Flavour::Px4.mode_name(0), "mode 0x00000000");
+        assert_eq!(Flavour::ArduPilot.mode_name(4), "GUIDED");
+        assert_eq!(Flavour::ArduPilot.mode_name(17), "BRAKE");
+        assert_eq!(Flavour::ArduPilot.mode_name(8), "mode 8", "unused number");
+        assert_eq!(Flavour::ArduPilot.mode_name(1000), "mode 1000");
     }
 
     #[test]

@@ -1,6 +1,8 @@
 //! The link to the flight controller: which autopilot it is, how its modes are encoded, when
-//! its position estimate is usable ([`flavour`], pure), and the async link itself ([`link`]).
+//! its position estimate is usable ([`flavour`], pure), what it says of its battery ([`battery`],
+//! pure), and the async link itself ([`link`]).
 
+pub mod battery;
 pub mod endpoint;
 pub mod flavour;
 pub mod link;

@@ -100,6 +100,8 @@ pub fn default_params(sysid: u8) -> ParamTable {
             Param::int("LAND_ALT_LOW", 1000.0, MAV_PARAM_TYPE_INT16),
             Param::real("WPNAV_ACCEL_Z", 100.0),
             Param::int("DISARM_DELAY", 10.0, MAV_PARAM_TYPE_INT8),
+            // AP_BattMonitor_Params: arming refused below this pack voltage (V; 0 = no check).
+            Param::real("BATT_ARM_VOLT", 0.0),
             // ArduPilot 4.7 moved SYSID_THISMAV into the MAV_ namespace (GCS.cpp `MAV_SYSID`;
             // ArduCopter/Parameters.cpp converts a stored old value once, "Added: Mar-2025 for
             // ArduPilot-4.7"); the old name itself no longer exists.
@@ -126,6 +128,7 @@ pub const STREAMABLE: &[u32] = &[
     tm::GLOBAL_POSITION_INT,
     tm::VFR_HUD,
     tm::AUTOPILOT_VERSION,
+    tm::BATTERY_STATUS,
     tm::EKF_STATUS_REPORT,
     tm::HOME_POSITION,
     tm::EXTENDED_SYS_STATE,
@@ -158,7 +161,8 @@ fn sqrt_controller(error: f64, p: f64, lim: f64, dt: f64) -> f64 {
     }
 }
 
-/// Default stream rates (SRx_ groups), Hz: EXT_STAT 2, POSITION 3, EXTRA1 4, EXTRA2 4, EXTRA3 3.
+/// Default stream rates (SRx_ groups), Hz: EXT_STAT 2, POSITION 3, EXTRA1 4, EXTRA2 4, EXTRA3 3
+/// (EKF_STATUS_REPORT and BATTERY_STATUS are EXTRA3's, GCS_Common.cpp `STREAM_EXTRA3_msgs`).
 pub const RATES: &[(u32, f64)] = &[
     (tm::HEARTBEAT, 1.0),
     (tm::SYS_STATUS, 2.0),
@@ -168,6 +172,7 @@ pub const RATES: &[(u32, f64)] = &[
     (tm::ATTITUDE, 4.0),
     (tm::VFR_HUD, 4.0),
     (tm::EKF_STATUS_REPORT, 3.0),
+    (tm::BATTERY_STATUS, 3.0),
     (tm::EXTENDED_SYS_STATE, 3.0),
 ];
 
@@ -178,7 +183,7 @@ fn stream_group(id: u8) -> &'static [u32] {
         6 => &[tm::GLOBAL_POSITION_INT, tm::LOCAL_POSITION_NED],
         10 => &[tm::ATTITUDE],
         11 => &[tm::VFR_HUD],
-        12 => &[tm::EKF_STATUS_REPORT, tm::EXTENDED_SYS_STATE],
+        12 => &[tm::EKF_STATUS_REPORT, tm::BATTERY_STATUS, tm::EXTENDED_SYS_STATE],
         _ => &[],
     }
 }
@@ -548,6 +553,13 @@ impl Autopilot for ArduPilot {
                     } else if !self.core.ready && !force {
                         // AP_Arming_Copter: `check_failed(…, "Need Position Estimate")`, pre-arm.
                         self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, "PreArm: Need Position Estimate");
+                        MavResult::MAV_RESULT_FAILED
+                    } else if self.p("BATT_ARM_VOLT") > 0.0 && self.core.battery.voltage() < self.p("BATT_ARM_VOLT") && !force
+                    {
+                        // AP_Arming::battery_checks while arming ("Arm: " prefix), AP_BattMonitor's
+                        // "Battery %d below minimum arming voltage".
+                        let text = "Arm: Battery 1 below minimum arming voltage";
+                        self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, text);
                         MavResult::MAV_RESULT_FAILED
                     } else {
                         self.set_armed(now, true, "command");

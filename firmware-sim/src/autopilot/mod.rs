@@ -6,6 +6,7 @@
 #![allow(deprecated)]
 
 pub mod ardupilot;
+pub mod battery;
 pub mod control;
 pub mod params;
 pub mod px4;
@@ -44,6 +45,8 @@ pub struct AutopilotConfig {
     pub params: BTreeMap<String, f64>,
     /// Stream rate overrides in Hz for the onboard link (0 = off), by message name.
     pub rates: BTreeMap<String, f64>,
+    /// The flight battery (docs/firmware-sim.md, "Battery").
+    pub battery: battery::BatteryConfig,
 }
 
 /// Where a message goes.
@@ -192,6 +195,10 @@ pub struct Core {
     pub flown: bool,
     pub est: Estimate,
     pub ctl: control::Controller,
+    pub battery: battery::Battery,
+    /// BATTERY_STATUS with one voltage per cell (PX4) or the pack's in cell 0 (ArduPilot).
+    pub battery_per_cell: bool,
+    last_tick: Option<f64>,
     pub events: Vec<Event>,
     /// Message ids MAV_CMD_SET_MESSAGE_INTERVAL may set, with the STATUSTEXT a refusal prints
     /// (None: any id). ArduPilot denies ids it has no `ap_message` for; PX4 streams by name.
@@ -236,6 +243,7 @@ impl Core {
         if index >= 255 {
             return Err(format!("vehicle index {index}: MAVLink system ids end at 255"));
         }
+        cfg.battery.validate()?;
         for (name, &v) in &cfg.params {
             if cfg.flavour == Flavour::Ardupilot && ardupilot::RENAMED.contains(&name.as_str()) {
                 // As ArduPilot 4.7+ loading a defaults file: a name it no longer has is skipped.
@@ -269,6 +277,9 @@ impl Core {
             flown: false,
             est: Estimate { pos: origin, landed: true, ..Default::default() },
             ctl: control::Controller::default(),
+            battery: battery::Battery::new(cfg.battery),
+            battery_per_cell: false,
+            last_tick: None,
             events: Vec::new(),
             streamable: None,
             last_reject: None,
@@ -444,6 +455,8 @@ impl Core {
             origin: self.origin,
             flight_sw_version: sw,
             sysid: self.sysid,
+            battery: self.battery,
+            battery_per_cell: self.battery_per_cell,
         }
     }
 
@@ -462,6 +475,10 @@ impl Core {
     /// Readiness and landed bookkeeping at the start of a tick.
     pub fn tick(&mut self, now: f64, est: &Estimate) {
         self.est = *est;
+        let dt = self.last_tick.map_or(0.0, |t| now - t);
+        self.last_tick = Some(now);
+        let load = self.battery.load(self.armed, est);
+        self.battery.step(dt, load);
         if self.armed && !est.landed {
             self.flown = true;
         }

@@ -126,6 +126,7 @@ pub const ONBOARD_RATES: &[(u32, f64)] = &[
     (tm::HOME_POSITION, 0.5),
     (tm::ALTITUDE, 10.0),
     (tm::VFR_HUD, 10.0),
+    (tm::BATTERY_STATUS, 0.5),
 ];
 
 /// GCS-link default rates (PX4 `MAVLINK_MODE_NORMAL`), Hz.
@@ -140,6 +141,7 @@ pub const GCS_RATES: &[(u32, f64)] = &[
     (tm::HOME_POSITION, 0.5),
     (tm::ALTITUDE, 1.0),
     (tm::VFR_HUD, 4.0),
+    (tm::BATTERY_STATUS, 0.5),
 ];
 
 /// One emulated PX4.
@@ -157,7 +159,8 @@ pub struct Px4 {
 
 impl Px4 {
     pub fn new(cfg: &AutopilotConfig, index: usize, links: usize, origin: Vector3<f64>) -> Result<Self, String> {
-        let core = Core::new(cfg, index, default_params((index + 1) as u8), ONBOARD_RATES, GCS_RATES, links, origin)?;
+        let mut core = Core::new(cfg, index, default_params((index + 1) as u8), ONBOARD_RATES, GCS_RATES, links, origin)?;
+        core.battery_per_cell = true;
         let gains = gains(&core.params);
         Ok(Self {
             hold: Target::hold(origin),

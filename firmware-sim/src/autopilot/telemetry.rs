@@ -13,6 +13,7 @@ pub const LOCAL_POSITION_NED: u32 = 32;
 pub const GLOBAL_POSITION_INT: u32 = 33;
 pub const VFR_HUD: u32 = 74;
 pub const ALTITUDE: u32 = 141;
+pub const BATTERY_STATUS: u32 = 147;
 pub const AUTOPILOT_VERSION: u32 = 148;
 pub const EKF_STATUS_REPORT: u32 = 193;
 pub const HOME_POSITION: u32 = 242;
@@ -46,6 +47,7 @@ pub const NAMES: &[(&str, u32)] = &[
     ("GLOBAL_POSITION_INT", GLOBAL_POSITION_INT),
     ("VFR_HUD", VFR_HUD),
     ("ALTITUDE", ALTITUDE),
+    ("BATTERY_STATUS", BATTERY_STATUS),
     ("EKF_STATUS_REPORT", EKF_STATUS_REPORT),
     ("HOME_POSITION", HOME_POSITION),
     ("EXTENDED_SYS_STATE", EXTENDED_SYS_STATE),
@@ -103,6 +105,9 @@ pub struct Snapshot {
     pub origin: nalgebra::Vector3<f64>,
     pub flight_sw_version: u32,
     pub sysid: u8,
+    pub battery: super::battery::Battery,
+    /// BATTERY_STATUS with a voltage per cell (PX4) or the pack's in cell 0 (ArduPilot).
+    pub battery_per_cell: bool,
 }
 
 fn sensors(b: u32) -> MavSysStatusSensor {
@@ -131,16 +136,34 @@ pub fn build(id: u32, s: &Snapshot) -> Option<MavMessage> {
     let heading_deg = e.yaw.to_degrees().rem_euclid(360.0);
     Some(match id {
         HEARTBEAT => MavMessage::HEARTBEAT(s.heartbeat.clone()),
-        SYS_STATUS => MavMessage::SYS_STATUS(SYS_STATUS_DATA {
-            onboard_control_sensors_present: sensors(s.sensors.0),
-            onboard_control_sensors_enabled: sensors(s.sensors.1),
-            onboard_control_sensors_health: sensors(s.sensors.2),
-            load: 200,
-            voltage_battery: 16_200,
-            current_battery: -1,
-            battery_remaining: 100,
-            ..Default::default()
-        }),
+        SYS_STATUS => {
+            let (voltage_battery, current_battery, battery_remaining) = s.battery.sys_status_fields();
+            MavMessage::SYS_STATUS(SYS_STATUS_DATA {
+                onboard_control_sensors_present: sensors(s.sensors.0),
+                onboard_control_sensors_enabled: sensors(s.sensors.1),
+                onboard_control_sensors_health: sensors(s.sensors.2),
+                load: 200,
+                voltage_battery,
+                current_battery,
+                battery_remaining,
+                ..Default::default()
+            })
+        }
+        BATTERY_STATUS => {
+            let (_, current_battery, battery_remaining) = s.battery.sys_status_fields();
+            MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
+                current_consumed: (s.battery.consumed_ah * 1e3).round() as i32,
+                energy_consumed: -1,
+                temperature: i16::MAX,
+                voltages: s.battery.cell_voltages(s.battery_per_cell),
+                current_battery,
+                id: 0,
+                battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
+                mavtype: MavBatteryType::MAV_BATTERY_TYPE_LIPO,
+                battery_remaining,
+                ..Default::default()
+            })
+        }
         GPS_RAW_INT => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
             time_usec: (s.now * 1e6) as u64,
             lat: (lat * 1e7) as i32,
