@@ -370,10 +370,13 @@ fn swarm_wait(config: &std::path::Path, req: stencil::mesh::protocol::Request, t
             .drones
             .iter()
             .filter(|d| !d.reached)
-            .map(|d| match (&d.phase, d.accepted) {
-                (None, _) => format!("{} silent", d.sysid),
-                (Some(p), true) => format!("{} accepted but {p}", d.sysid),
-                (Some(p), false) => format!("{} refused ({p})", d.sysid),
+            .map(|d| {
+                let why = d.refusal.as_ref().map_or(String::new(), |t| format!(": the autopilot said \"{t}\""));
+                match (&d.phase, d.accepted) {
+                    (None, _) => format!("{} silent", d.sysid),
+                    (Some(p), true) => format!("{} accepted but {p}{why}", d.sysid),
+                    (Some(p), false) => format!("{} refused ({p}){why}", d.sysid),
+                }
             })
             .collect();
         anyhow::bail!(

@@ -15,6 +15,7 @@ use mavlink::MavHeader;
 use super::flight::{Action, FcuView};
 use super::frame::FrameOffset;
 use super::settings::Settings;
+use crate::fcu::battery::Battery;
 use crate::fcu::flavour::{self, Flavour, FlightMode};
 use crate::mesh::peers::Plausibility;
 
@@ -34,6 +35,10 @@ const MSG_SYS_STATUS: u32 = 1;
 const MSG_GPS_RAW_INT: u32 = 24;
 const MSG_LOCAL_POSITION_NED: u32 = 32;
 const MSG_EKF_STATUS_REPORT: u32 = 193;
+/// The battery (status reports to the ground): asked for with the readiness streams at
+/// [`BATTERY_RATE_HZ`]; an autopilot that denies it still reports battery 0 in SYS_STATUS.
+const MSG_BATTERY_STATUS: u32 = 147;
+const BATTERY_RATE_HZ: f64 = 1.0;
 const MSG_HOME_POSITION: u32 = 242;
 /// The autopilot's landed state, which the flight sequence decides take-off by: never turned
 /// off (even if `fcu.unused_streams` names it), asked for with the readiness streams.
@@ -91,6 +96,9 @@ pub struct Heard {
     pub position: bool,
     /// The link came up (first heartbeat or reconnect).
     pub link_up: bool,
+    /// The autopilot refused to arm: its STATUSTEXT explaining why (e.g. ArduPilot's
+    /// `PreArm: …`), or the result when it said nothing.
+    pub arm_refusal: Option<String>,
     pub out: Vec<apm::MavMessage>,
 }
 
@@ -112,6 +120,10 @@ pub struct Autopilot {
     last_heartbeat: f64,
     armed: bool,
     mode: Option<FlightMode>,
+    custom_mode: u32,
+    /// Battery 0 from SYS_STATUS and from BATTERY_STATUS (which knows more when both come).
+    battery_sys: Option<Battery>,
+    battery_status: Option<Battery>,
     px4_ready: bool,
     ekf: Option<apm::EKF_STATUS_REPORT_DATA>,
     gps_fix: Option<apm::GpsFixType>,
@@ -154,6 +166,9 @@ impl Autopilot {
             last_heartbeat: 0.0,
             armed: false,
             mode: None,
+            custom_mode: 0,
+            battery_sys: None,
+            battery_status: None,
             px4_ready: false,
             ekf: None,
             gps_fix: None,
@@ -222,7 +237,13 @@ impl Autopilot {
             apm::MavMessage::HEARTBEAT(hb) => heard.link_up = self.heartbeat(now, hb, &mut heard.out),
             apm::MavMessage::LOCAL_POSITION_NED(p) => heard.position = self.position(now, p),
             apm::MavMessage::HOME_POSITION(hp) => self.home(hp),
-            apm::MavMessage::SYS_STATUS(st) => self.px4_ready = flavour::px4_ready(st),
+            apm::MavMessage::SYS_STATUS(st) => {
+                self.px4_ready = flavour::px4_ready(st);
+                self.battery_sys = Battery::from_fields(&[st.voltage_battery], st.current_battery, st.battery_remaining);
+            }
+            apm::MavMessage::BATTERY_STATUS(b) if b.id == 0 => {
+                self.battery_status = Battery::from_fields(&b.voltages, b.current_battery, b.battery_remaining);
+            }
             apm::MavMessage::EKF_STATUS_REPORT(e) => self.ekf = Some(e.clone()),
             apm::MavMessage::GPS_RAW_INT(g) => self.gps_fix = Some(g.fix_type),
             apm::MavMessage::EXTENDED_SYS_STATE(e) => {
@@ -237,13 +258,14 @@ impl Autopilot {
                 tracing::info!(sysid = self.sysid, severity = ?t.severity, text = %text, "autopilot says");
                 self.last_text = Some((now, text));
             }
-            apm::MavMessage::COMMAND_ACK(a) => self.ack(now, a),
+            apm::MavMessage::COMMAND_ACK(a) => heard.arm_refusal = self.ack(now, a),
             _ => {}
         }
         heard
     }
 
-    fn ack(&mut self, now: f64, a: &apm::COMMAND_ACK_DATA) {
+    /// An autopilot's COMMAND_ACK; an arm refusal's explanation when it is one.
+    fn ack(&mut self, now: f64, a: &apm::COMMAND_ACK_DATA) -> Option<String> {
         use apm::MavResult::*;
         let refused = !matches!(a.result, MAV_RESULT_ACCEPTED | MAV_RESULT_IN_PROGRESS);
         if a.command == apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL {
@@ -266,13 +288,16 @@ impl Autopilot {
             }
         }
         let text = self.last_text.as_ref().filter(|(at, _)| now - at <= TEXT_EXPLAINS_S).map(|(_, t)| t.as_str());
+        tracing::debug!(command = ?a.command, result = ?a.result, "autopilot ack");
         if refused && a.command == apm::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM {
             self.arm_refused_at = Some(now);
             tracing::warn!(sysid = self.sysid, result = ?a.result, text = text.unwrap_or(""), "the autopilot refused to arm");
+            let said = text.map_or_else(|| format!("arm refused: {:?}", a.result), str::to_string);
+            return Some(said);
         } else if refused && a.command != apm::MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL {
             tracing::warn!(sysid = self.sysid, command = ?a.command, result = ?a.result, text = text.unwrap_or(""), "the autopilot refused a command");
         }
-        tracing::debug!(command = ?a.command, result = ?a.result, "autopilot ack");
+        None
     }
 
     /// A vehicle on the link that is not the roster's (e.g. every ArduPilot left at system id 1
@@ -315,6 +340,7 @@ impl Autopilot {
         self.last_heartbeat = now;
         self.armed = flavour::armed(hb);
         self.mode = Some(flavour.mode(hb.custom_mode));
+        self.custom_mode = hb.custom_mode;
         self.request_streams(now, out);
         came_up
     }
@@ -412,6 +438,8 @@ impl Autopilot {
             self.up = false;
             self.local = None;
             self.landed = None;
+            self.battery_sys = None;
+            self.battery_status = None;
             self.counters.link_losses += 1;
             tracing::warn!(sysid = self.sysid, "autopilot link lost: its own failsafe acts; reconnecting");
             return true;
@@ -436,8 +464,10 @@ impl Autopilot {
             } else {
                 &[]
             };
+            let battery = (self.readiness_rate > 0.0).then(|| set(MSG_BATTERY_STATUS, 1e6 / BATTERY_RATE_HZ));
             let batch: Vec<[f32; 7]> = std::iter::once(set(MSG_LOCAL_POSITION_NED, 1e6 / self.control_rate))
                 .chain(readiness.iter().map(|&id| set(id, 1e6 / self.readiness_rate)))
+                .chain(battery)
                 .chain(self.unused_streams.iter().map(|&id| set(id, -1.0)))
                 .collect();
             self.stream_batch = batch.len();
@@ -467,6 +497,18 @@ impl Autopilot {
         }
         let local = [0, 1, 2].map(|i| s.pos[i] + s.vel[i] * age);
         Ok(Own { pos: offset.to_swarm(local), vel: s.vel })
+    }
+
+    /// What the ground is told of the autopilot while the link is up: its flavour, its
+    /// HEARTBEAT custom_mode, and battery 0 if it reports one (BATTERY_STATUS, each field it
+    /// lacks from SYS_STATUS).
+    pub fn report(&self) -> Option<(Flavour, u32, Option<Battery>)> {
+        let flavour = self.flavour.filter(|_| self.up)?;
+        let battery = match (self.battery_status, self.battery_sys) {
+            (Some(b), sys) => Some(b.or(sys)),
+            (None, sys) => sys,
+        };
+        Some((flavour, self.custom_mode, battery))
     }
 
     /// The last trusted position in the swarm frame (where to hold after a fault).
@@ -769,13 +811,51 @@ mod tests {
         });
         a.on_frame(0.3, from(1), &me, &text);
         assert_eq!(a.last_text.as_ref().map(|(_, t)| t.as_str()), Some("PreArm: Need Position Estimate"));
-        a.on_frame(
+        let heard = a.on_frame(
             0.3,
             from(1),
             &me,
             &ack(apm::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, apm::MavResult::MAV_RESULT_FAILED),
         );
         assert_eq!(a.view(0.3).unwrap().arm_refused_at, Some(0.3));
+        assert_eq!(heard.arm_refusal.as_deref(), Some("PreArm: Need Position Estimate"), "the text explains it");
+        let silent = a.on_frame(
+            5.0,
+            from(1),
+            &me,
+            &ack(apm::MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, apm::MavResult::MAV_RESULT_DENIED),
+        );
+        assert_eq!(silent.arm_refusal.as_deref(), Some("arm refused: MAV_RESULT_DENIED"), "no text: the result");
+    }
+
+    #[test]
+    fn mode_and_battery_are_reported_from_sys_status_and_battery_status() {
+        let mut a = flying();
+        let me = hdr(3, 1);
+        let (flavour, _, battery) = a.report().unwrap();
+        assert_eq!((flavour, battery), (Flavour::Px4, None), "an autopilot that sends no battery");
+        let sys = apm::MavMessage::SYS_STATUS(apm::SYS_STATUS_DATA {
+            voltage_battery: 16_100,
+            current_battery: 1_230,
+            battery_remaining: 91,
+            ..Default::default()
+        });
+        a.on_frame(0.2, from(1), &me, &sys);
+        let b = a.report().unwrap().2.unwrap();
+        assert_eq!((b.voltage_v, b.current_a, b.remaining_pct), (Some(16.1), Some(12.3), Some(91)));
+        let mut cells = [u16::MAX; 10];
+        cells[..4].copy_from_slice(&[4000; 4]);
+        let status = apm::MavMessage::BATTERY_STATUS(apm::BATTERY_STATUS_DATA {
+            voltages: cells,
+            current_battery: -1,
+            battery_remaining: 90,
+            ..Default::default()
+        });
+        a.on_frame(0.3, from(1), &me, &status);
+        let b = a.report().unwrap().2.unwrap();
+        assert_eq!((b.voltage_v, b.current_a, b.remaining_pct), (Some(16.0), Some(12.3), Some(90)), "{b:?}");
+        assert!(a.tick(5.0, &mut Vec::new()), "link lost");
+        assert_eq!(a.report(), None, "nothing reported of an autopilot that is gone");
     }
 
     #[test]

@@ -25,6 +25,9 @@ use crate::mesh::protocol::{self, Beat, Command, Inbound, Order, COMPONENT};
 use crate::mesh::subscribers::{Subscribed, Subscribers};
 use crate::separation::Other;
 
+/// Seconds an autopilot's arm refusal is repeated to the subscribers (once a second).
+const REFUSAL_REPORT_S: f64 = 10.0;
+
 /// Where a message goes.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Out {
@@ -56,6 +59,11 @@ pub struct Daemon {
     recent: Recent,
     relays: Budget,
     subscribers: Subscribers,
+    /// When the autopilot's mode and battery last went to the subscribers.
+    last_autopilot_report: f64,
+    /// The autopilot's last arm refusal: when, its number (the STATUSTEXT id the ground
+    /// tells repeats apart by) and its text; repeated to subscribers for [`REFUSAL_REPORT_S`].
+    refusal: Option<(f64, u16, String)>,
     stats: Stats,
 }
 
@@ -87,6 +95,8 @@ impl Daemon {
             recent: Recent::default(),
             relays: Budget::relays(),
             subscribers: Subscribers::default(),
+            last_autopilot_report: f64::NEG_INFINITY,
+            refusal: None,
             stats,
             s,
         })
@@ -139,6 +149,10 @@ impl Daemon {
     /// A frame from the autopilot link; the bool says a trusted own position arrived.
     pub fn on_fcu(&mut self, now: f64, from: Source, h: &MavHeader, msg: &apm::MavMessage) -> (Vec<Out>, bool) {
         let heard = self.autopilot.on_frame(now, from, h, msg);
+        if let Some(text) = heard.arm_refusal {
+            let n = self.refusal.as_ref().map_or(1, |(_, n, _)| n.wrapping_add(1).max(1));
+            self.refusal = Some((now, n, text));
+        }
         let mut out: Vec<Out> = heard.out.into_iter().map(Out::Fcu).collect();
         if heard.trusted {
             self.advance_flight(now, &mut out);
@@ -417,6 +431,20 @@ impl Daemon {
                 x.unwrap_or(f64::NAN),
             );
             out.push(Out::Subscribers(f));
+            // The autopilot's mode and battery, once a second, last: a subscriber short of
+            // credit still gets the status above (docs/protocol.md).
+            if now - self.last_autopilot_report >= protocol::AUTOPILOT_REPORT_EVERY_S {
+                if let Some((flavour, custom_mode, battery)) = self.autopilot.report() {
+                    self.last_autopilot_report = now;
+                    out.push(Out::Subscribers(protocol::autopilot_mode((now * 1e3) as u32, flavour, custom_mode)));
+                    if let Some(b) = battery {
+                        out.push(Out::Subscribers(protocol::battery(&b)));
+                    }
+                }
+                if let Some((_, n, text)) = self.refusal.as_ref().filter(|(at, _, _)| now - at <= REFUSAL_REPORT_S) {
+                    out.push(Out::Subscribers(protocol::refusal(*n, text)));
+                }
+            }
         }
         out
     }

@@ -25,10 +25,14 @@ use crate::mesh::signing::{GuardState, DEFAULT_WINDOW_S};
 use crate::mesh::wire::Codec;
 
 /// Subscription heartbeats per second: each earns the daemon's reply budget its own size
-/// (docs/protocol.md), enough for status at 2 Hz.
-const SUBSCRIBE_EVERY: Duration = Duration::from_millis(100);
+/// (docs/protocol.md): 20 Hz pays for the status at 2 Hz and the autopilot's mode and battery
+/// at 1 Hz.
+const SUBSCRIBE_EVERY: Duration = Duration::from_millis(50);
 /// Commands are repeated this often until answered (copies are deduplicated by id).
 const RESEND_EVERY: Duration = Duration::from_millis(300);
+/// A waited command stops waiting for a drone never heard at all after this long (its daemon
+/// is gone: it has been asked every [`RESEND_EVERY`]); the others are still waited for.
+const SILENT_GIVE_UP: Duration = Duration::from_secs(10);
 
 /// One daemon as the ground sees it.
 #[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
@@ -49,6 +53,29 @@ pub struct Row {
     pub force: Option<f32>,
     pub chi: Option<f32>,
     pub x: Option<f32>,
+    /// Height above the swarm origin, m (−position down).
+    #[serde(default)]
+    pub altitude_m: Option<f32>,
+    /// The autopilot's firmware (`px4`, `ardupilot`) and its mode by the firmware's own name
+    /// (`OFFBOARD`, `AUTO.LOITER`, `GUIDED`, `LAND`).
+    #[serde(default)]
+    pub autopilot: Option<String>,
+    #[serde(default)]
+    pub autopilot_mode: Option<String>,
+    /// The autopilot's battery: pack voltage (V), current (A), remaining capacity (%).
+    #[serde(default)]
+    pub battery_v: Option<f32>,
+    #[serde(default)]
+    pub battery_a: Option<f32>,
+    #[serde(default)]
+    pub battery_pct: Option<u8>,
+    /// The autopilot's last arm refusal, in its own words (e.g. `PreArm: …`).
+    #[serde(default)]
+    pub refusal: Option<String>,
+    #[serde(skip)]
+    pub refusal_id: Option<u16>,
+    #[serde(skip)]
+    pub refusal_at: Option<Instant>,
 }
 
 /// What `stencil mode` found.
@@ -75,6 +102,10 @@ pub struct DroneOutcome {
     pub phase: Option<String>,
     /// It reached the command's goal phase.
     pub reached: bool,
+    /// Its autopilot's refusal heard while this command was asked (arm: e.g. ArduPilot's
+    /// `PreArm: Need Position Estimate`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub refusal: Option<String>,
 }
 
 /// What a waited `stencil swarm` command found: every drone's outcome.
@@ -218,7 +249,28 @@ impl Ground {
                     row.fcu_link = b.fcu_link;
                 }
             }
+            MavMessage::NAMED_VALUE_INT(v) => {
+                if let Some((flavour, custom_mode)) = protocol::decode_autopilot_mode(v) {
+                    row.autopilot = Some(flavour.name().into());
+                    row.autopilot_mode = Some(flavour.mode_name(custom_mode));
+                }
+            }
+            MavMessage::BATTERY_STATUS(b) => {
+                if let Some(b) = protocol::decode_battery(b) {
+                    (row.battery_v, row.battery_a, row.battery_pct) = (b.voltage_v, b.current_a, b.remaining_pct);
+                }
+            }
+            MavMessage::STATUSTEXT(t) => {
+                if let Some((n, text)) = protocol::decode_refusal(t) {
+                    if row.refusal_id != Some(n) {
+                        row.refusal_id = Some(n);
+                        row.refusal_at = Some(Instant::now());
+                    }
+                    row.refusal = Some(text);
+                }
+            }
             MavMessage::LOCAL_POSITION_NED(p) => {
+                row.altitude_m = Some(-p.z);
                 row.position = Some([p.x, p.y, p.z]);
                 row.velocity = Some([p.vx, p.vy, p.vz]);
                 row.position_at = Some(Instant::now());
@@ -314,17 +366,24 @@ impl Ground {
 impl Ground {
     /// Sends a flight command and waits until every roster member has reached its goal phase
     /// ([`goal_of`]) or `timeout`: members that refuse (an autopilot not ready yet, a phase
-    /// still in progress) are asked again each second with a fresh command id.
+    /// still in progress, an arm its autopilot refused — its text is kept for the outcome)
+    /// are asked again each second with a fresh command id; members never heard at all are
+    /// given up after [`SILENT_GIVE_UP`].
     pub fn flight_and_wait(&mut self, req: Request, timeout: Duration) -> WaitResult {
         let goal = goal_of(req).name();
         let t0 = Instant::now();
         let mut accepted: BTreeMap<u8, bool> = BTreeMap::new();
         let mut cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: random_u16() }, req).encode();
         let mut last_new_id = Instant::now();
+        let mut refusals: BTreeMap<u8, String> = BTreeMap::new();
         self.acks.clear();
         loop {
             let reached = |g: &Self, id: &u8| g.rows.get(id).is_some_and(|r| r.phase.as_deref() == Some(goal));
-            let done = self.roster.iter().all(|id| accepted.get(id) == Some(&true) && reached(self, id));
+            let gone = |g: &Self, id: &u8| {
+                t0.elapsed() > SILENT_GIVE_UP && !g.rows.contains_key(id) && !accepted.contains_key(id)
+            };
+            let done =
+                self.roster.iter().all(|id| (accepted.get(id) == Some(&true) && reached(self, id)) || gone(self, id));
             if done || t0.elapsed() > timeout {
                 let drones = self
                     .roster
@@ -334,6 +393,7 @@ impl Ground {
                         accepted: accepted.get(&id) == Some(&true),
                         phase: self.rows.get(&id).and_then(|r| r.phase.clone()),
                         reached: accepted.get(&id) == Some(&true) && reached(self, &id),
+                        refusal: refusals.get(&id).cloned(),
                     })
                     .collect();
                 let silent = self.roster.iter().copied().filter(|id| !accepted.contains_key(id)).collect();
@@ -344,6 +404,18 @@ impl Ground {
                     drones,
                     silent,
                 };
+            }
+            // An arm its daemon took but its autopilot refused (a refusal heard since this
+            // command id, the drone back to idle) is a refusal too: asked again, and named.
+            if req == Request::Arm {
+                for id in &self.roster {
+                    let Some(r) = self.rows.get(id) else { continue };
+                    if r.refusal_at.is_some_and(|t| t >= last_new_id) && r.phase.as_deref() == Some("idle") {
+                        refusals.insert(*id, r.refusal.clone().unwrap_or_default());
+                        accepted.insert(*id, false);
+                        self.acks.insert(*id, cm::MavResult::MAV_RESULT_DENIED);
+                    }
+                }
             }
             let refused = self.acks.values().any(|r| *r != cm::MavResult::MAV_RESULT_ACCEPTED);
             if refused && last_new_id.elapsed() >= Duration::from_secs(1) {
@@ -359,6 +431,11 @@ impl Ground {
                 let ok = *r == cm::MavResult::MAV_RESULT_ACCEPTED;
                 let e = accepted.entry(*id).or_insert(ok);
                 *e |= ok;
+            }
+            for id in &self.roster {
+                if reached(self, id) {
+                    refusals.remove(id);
+                }
             }
         }
     }

@@ -4,13 +4,16 @@
 //! values ↔ `mavlink` messages. docs/protocol.md is the same table in prose.
 
 use mavlink::dialects::common::{
-    MavAutopilot, MavCmd, MavMessage, MavModeFlag, MavResult, MavState, MavType, COMMAND_ACK_DATA, COMMAND_LONG_DATA,
-    DEBUG_VECT_DATA, HEARTBEAT_DATA, LOCAL_POSITION_NED_DATA,
+    MavAutopilot, MavBatteryFunction, MavBatteryType, MavCmd, MavMessage, MavModeFlag, MavResult, MavState, MavType,
+    MavSeverity, BATTERY_STATUS_DATA, COMMAND_ACK_DATA, COMMAND_LONG_DATA, DEBUG_VECT_DATA, HEARTBEAT_DATA,
+    LOCAL_POSITION_NED_DATA, NAMED_VALUE_INT_DATA, STATUSTEXT_DATA,
 };
 use mavlink::MavHeader;
 use serde::Serialize;
 use thiserror::Error;
 
+use crate::fcu::battery::Battery;
+use crate::fcu::flavour::Flavour;
 use crate::formation::{Model, Point};
 
 /// MAV_COMP_ID_ONBOARD_COMPUTER: the daemon is this component of its vehicle's system id.
@@ -36,6 +39,12 @@ const BEAT_LINK: u32 = 1 << 9;
 const BEAT_SEQ_SHIFT: u32 = 16;
 /// DEBUG_VECT name of a daemon's forces report.
 pub const FORCES_NAME: &str = "stencil";
+/// NAMED_VALUE_INT names of a daemon's report of its autopilot's mode (value: the autopilot's
+/// HEARTBEAT custom_mode, bit for bit), one per flavour: the name says how to read the value.
+pub const PX4_MODE_NAME: &str = "px4_mode";
+pub const APM_MODE_NAME: &str = "apm_mode";
+/// Seconds between a daemon's reports of its autopilot (mode, battery) to subscribers.
+pub const AUTOPILOT_REPORT_EVERY_S: f64 = 1.0;
 
 /// Where a drone is in the flight sequence (as its HEARTBEAT reports it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
@@ -316,6 +325,77 @@ pub fn forces(time_usec: u64, force: f64, chi: f64, x: f64) -> MavMessage {
     })
 }
 
+/// The autopilot's mode as a daemon reports it: NAMED_VALUE_INT `px4_mode` / `apm_mode` with the
+/// autopilot's own HEARTBEAT custom_mode.
+pub fn autopilot_mode(time_boot_ms: u32, flavour: Flavour, custom_mode: u32) -> MavMessage {
+    let name = match flavour {
+        Flavour::Px4 => PX4_MODE_NAME,
+        Flavour::ArduPilot => APM_MODE_NAME,
+    };
+    MavMessage::NAMED_VALUE_INT(NAMED_VALUE_INT_DATA {
+        time_boot_ms,
+        value: custom_mode as i32,
+        name: name.into(),
+    })
+}
+
+/// The (flavour, custom_mode) of an autopilot mode report (None: another NAMED_VALUE_INT).
+pub fn decode_autopilot_mode(m: &NAMED_VALUE_INT_DATA) -> Option<(Flavour, u32)> {
+    let flavour = match m.name.to_str().ok()? {
+        PX4_MODE_NAME => Flavour::Px4,
+        APM_MODE_NAME => Flavour::ArduPilot,
+        _ => return None,
+    };
+    Some((flavour, m.value as u32))
+}
+
+/// The autopilot's battery as a daemon reports it: BATTERY_STATUS id 0 with the pack voltage in
+/// cell 0 (the standard's form for a battery whose cells are not monitored).
+pub fn battery(b: &Battery) -> MavMessage {
+    let (voltages, current_battery, battery_remaining) = b.to_fields();
+    MavMessage::BATTERY_STATUS(BATTERY_STATUS_DATA {
+        current_consumed: -1,
+        energy_consumed: -1,
+        temperature: i16::MAX,
+        voltages,
+        current_battery,
+        id: 0,
+        battery_function: MavBatteryFunction::MAV_BATTERY_FUNCTION_ALL,
+        mavtype: MavBatteryType::MAV_BATTERY_TYPE_UNKNOWN,
+        battery_remaining,
+        ..Default::default()
+    })
+}
+
+/// What a BATTERY_STATUS says of battery 0 (None: another battery, or nothing known).
+pub fn decode_battery(m: &BATTERY_STATUS_DATA) -> Option<Battery> {
+    (m.id == 0).then(|| Battery::from_fields(&m.voltages, m.current_battery, m.battery_remaining))?
+}
+
+/// An autopilot's arm refusal as a daemon repeats it: STATUSTEXT (warning) with the autopilot's
+/// own text (at most 50 bytes), `id` = the refusal's number (1…65535), so that repeats of one
+/// refusal are told from the next; one chunk (`chunk_seq` 0).
+pub fn refusal(n: u16, text: &str) -> MavMessage {
+    let mut t = [0u8; 50];
+    let mut end = text.len().min(50);
+    while !text.is_char_boundary(end) {
+        end -= 1;
+    }
+    t[..end].copy_from_slice(&text.as_bytes()[..end]);
+    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+        severity: MavSeverity::MAV_SEVERITY_WARNING,
+        text: mavlink::types::CharArray::new(t),
+        id: n.max(1),
+        chunk_seq: 0,
+    })
+}
+
+/// A daemon's refusal report: (number, text); None for a STATUSTEXT without a number.
+pub fn decode_refusal(m: &STATUSTEXT_DATA) -> Option<(u16, String)> {
+    let text = m.text.to_str().ok()?.trim_end_matches('\0').to_string();
+    (m.id != 0 && m.chunk_seq == 0).then_some((m.id, text))
+}
+
 /// A position report in the swarm's local NED frame, extrapolated by the sender to the send time.
 pub fn state(time_boot_ms: u32, position_ned: [f64; 3], velocity_ned: [f64; 3]) -> MavMessage {
     let [x, y, z] = position_ned.map(|c| c as f32);
@@ -440,6 +520,26 @@ mod tests {
         assert_eq!(classify(&hdr(255, 0), &MavMessage::COMMAND_LONG(c.clone()), 4), Inbound::Other);
         c.target_system = 4;
         assert!(matches!(classify(&hdr(255, 0), &MavMessage::COMMAND_LONG(c), 4), Inbound::Command(_)));
+    }
+
+    #[test]
+    fn autopilot_reports_round_trip() {
+        let MavMessage::NAMED_VALUE_INT(m) = autopilot_mode(5, Flavour::Px4, (4 << 16) | (3 << 24)) else {
+            unreachable!()
+        };
+        assert_eq!(decode_autopilot_mode(&m), Some((Flavour::Px4, (4 << 16) | (3 << 24))));
+        let MavMessage::NAMED_VALUE_INT(m) = autopilot_mode(5, Flavour::ArduPilot, 4) else { unreachable!() };
+        assert_eq!(decode_autopilot_mode(&m), Some((Flavour::ArduPilot, 4)));
+        let other = NAMED_VALUE_INT_DATA { name: "rpm".into(), ..m };
+        assert_eq!(decode_autopilot_mode(&other), None);
+        let b = Battery { voltage_v: Some(15.8), current_a: None, remaining_pct: Some(64) };
+        let MavMessage::BATTERY_STATUS(s) = battery(&b) else { unreachable!() };
+        assert_eq!(decode_battery(&s), Some(b));
+        assert_eq!(decode_battery(&BATTERY_STATUS_DATA { id: 1, ..s }), None, "another battery");
+        let MavMessage::STATUSTEXT(t) = refusal(7, "PreArm: Battery 1 below minimum arming voltage") else {
+            unreachable!()
+        };
+        assert_eq!(decode_refusal(&t), Some((7, "PreArm: Battery 1 below minimum arming voltage".into())));
     }
 
     #[test]
