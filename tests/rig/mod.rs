@@ -50,12 +50,19 @@ pub fn swarm_toml(mesh: &[u16], signing: &str) -> String {
     )
 }
 
+/// The simulator's `[autopilot]` section of the PX4 rig.
+pub const PX4_AUTOPILOT: &str = "[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n[autopilot.params]\nCOM_OF_LOSS_T = 1.0\n";
+
 pub fn sim_toml(truth: &Path) -> String {
+    sim_toml_with(truth, PX4_AUTOPILOT)
+}
+
+/// The simulator's config with `autopilot` as its `[autopilot]` section (and subsections).
+pub fn sim_toml_with(truth: &Path, autopilot: &str) -> String {
     // Vehicles spawn 5 m apart, each with its own home and local frame: the daemons place their
     // local frames in the swarm frame from HOME_POSITION and the swarm origin.
     format!(
-        "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
-         [autopilot.params]\nCOM_OF_LOSS_T = 1.0\n[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
+        "vehicles = {N}\nspacing = 5.0\n{autopilot}[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
          [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"127.0.0.1\"\n\
          onboard_port = 0\nonboard_remote_port = 0\ngcs = false\n[truth]\npath = {:?}\nrate_hz = 10.0\n",
         truth
@@ -76,6 +83,11 @@ impl Rig {
     /// Starts the simulator and N daemons; `signed`: make a key with `stencil keygen` and fly
     /// a signed mesh (state in the rig's folder).
     pub fn start(name: &str, signed: bool) -> Self {
+        Self::start_with(name, signed, PX4_AUTOPILOT)
+    }
+
+    /// As [`Self::start`], with `autopilot` as the simulator's `[autopilot]` section.
+    pub fn start_with(name: &str, signed: bool, autopilot: &str) -> Self {
         let (stencil, sim) = bins();
         let dir = std::env::temp_dir().join(format!("stencil-e2e-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -93,7 +105,7 @@ impl Rig {
             String::new()
         };
         std::fs::write(&swarm, swarm_toml(&mesh, &signing)).unwrap();
-        std::fs::write(dir.join("sim.toml"), sim_toml(&dir.join("truth.jsonl"))).unwrap();
+        std::fs::write(dir.join("sim.toml"), sim_toml_with(&dir.join("truth.jsonl"), autopilot)).unwrap();
         let mut s = Command::new(&sim)
             .args(["run", "--duration", "170", "--config"])
             .arg(dir.join("sim.toml"))

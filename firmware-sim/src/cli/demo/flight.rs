@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use stencil::config::GeoPoint;
 
-use super::ground::{fly, new_key, swarm_cmd, swarm_cmd_without, wait_phase};
+use super::ground::{fly, new_key, swarm_cmd, swarm_cmd_without};
 use super::processes::{binaries, cpu_of, proc_report, reserve_ports, Children, ProcReport};
 use super::relay::{Impairment, Relay, RelayCounters};
 use super::swarm_file::{swarm_file, write, MeshPlan, Signing};
@@ -228,11 +228,10 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     }
     let _ground = super::probe::start_ground(&stencil, a.view, out, &mut children)?;
     println!("started {n} daemons; arming (waits for the autopilots' readiness)");
-    swarm_cmd(&stencil, &swarm_path, "arm", Duration::from_secs(30))?;
-    swarm_cmd(&stencil, &swarm_path, "takeoff", Duration::from_secs(10))?;
-    wait_phase(&stencil, &swarm_path, "hovering", n, Duration::from_secs(40))?;
-    swarm_cmd(&stencil, &swarm_path, "start", Duration::from_secs(10))?;
-    wait_phase(&stencil, &swarm_path, "formation", n, Duration::from_secs(90))?;
+    // As an operator's script flies it: each command once, each waits until every drone is there.
+    swarm_cmd(&stencil, &swarm_path, "arm", Duration::from_secs(60))?;
+    swarm_cmd(&stencil, &swarm_path, "takeoff", Duration::from_secs(60))?;
+    swarm_cmd(&stencil, &swarm_path, "start", Duration::from_secs(120))?;
     let t_floppy = truth_time(&truth);
     let (wall0, cpu0) = (Instant::now(), cpu_of(&children));
     println!("flying floppy (Model A) for {} s", a.duration);
@@ -274,8 +273,10 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     let t_end = truth_time(&truth);
     let procs = proc_report(&children, &cpu0, wall0.elapsed().as_secs_f64(), t_end - t_floppy);
     let gone: Vec<u8> = killed.iter().map(|s| *s as u8 + 1).collect();
-    swarm_cmd_without(&stencil, &swarm_path, "land", Duration::from_secs(10), &gone)?;
-    let landed = wait_phase(&stencil, &swarm_path, "idle", n - killed.len(), Duration::from_secs(60)).is_ok();
+    let landed = swarm_cmd_without(&stencil, &swarm_path, "land", Duration::from_secs(90), &gone).unwrap_or_else(|e| {
+        println!("  {e:#}");
+        false
+    });
     std::thread::sleep(Duration::from_millis(1500));
     drop(children);
     let relay = relay.map(Relay::finish);

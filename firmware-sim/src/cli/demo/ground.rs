@@ -36,53 +36,42 @@ pub fn new_key(stencil: &Path, path: &Path) -> Result<()> {
     Ok(())
 }
 
-/// Runs `stencil swarm CMD` until every daemon accepts (the autopilots may not be ready yet).
+/// Runs `stencil swarm CMD` once, as a script would: it waits until every drone is there
+/// (armed; hovering at altitude; in formation; landed and disarmed) and fails naming the drones
+/// that are not. No retries.
 pub fn swarm_cmd(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration) -> Result<()> {
-    swarm_cmd_without(stencil, swarm, cmd, timeout, &[])
-}
-
-/// As [`swarm_cmd`], but the daemons of `gone` (system ids, killed on purpose) are expected
-/// to be named silent, and every other daemon to accept.
-pub fn swarm_cmd_without(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration, gone: &[u8]) -> Result<()> {
-    let t0 = Instant::now();
-    loop {
-        let o = Command::new(stencil)
-            .args(["swarm", cmd, "--no-wait", "--timeout", "2", "--config"])
-            .arg(swarm)
-            .output()?;
-        let line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
-        let silent: Vec<u8> = serde_json::from_value(line["silent"].clone()).unwrap_or_default();
-        let refused = line["refused"].as_array().map_or(1, Vec::len);
-        let only_gone = !gone.is_empty() && refused == 0 && silent == gone;
-        if o.status.success() || only_gone {
-            println!("  stencil swarm {cmd}: {}", String::from_utf8_lossy(&o.stdout).trim());
-            return Ok(());
-        }
-        if t0.elapsed() > timeout {
-            bail!("stencil swarm {cmd} failed: {}", String::from_utf8_lossy(&o.stderr).trim());
-        }
-        std::thread::sleep(Duration::from_millis(500));
+    if swarm_cmd_without(stencil, swarm, cmd, timeout, &[])? {
+        Ok(())
+    } else {
+        bail!("stencil swarm {cmd}: not every drone got there")
     }
 }
 
-/// Waits until `n` daemons report `phase`.
-pub fn wait_phase(stencil: &Path, swarm: &Path, phase: &str, n: usize, timeout: Duration) -> Result<()> {
+/// As [`swarm_cmd`], but the daemons of `gone` (system ids, killed on purpose) are expected to
+/// be silent: true when every other drone reached the command's goal. An error when the tool
+/// failed otherwise (a drone that is not gone refused, or did not get there).
+pub fn swarm_cmd_without(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration, gone: &[u8]) -> Result<bool> {
     let t0 = Instant::now();
-    loop {
-        let rows = status(stencil, swarm);
-        let k = count_phase(&rows, phase);
-        println!(
-            "  [{:5.1} s] {k}/{n} {phase}   X (daemons' view) = {:.4} m²",
-            t0.elapsed().as_secs_f64(),
-            mean_x(&rows)
-        );
-        if k == n {
-            return Ok(());
-        }
-        if t0.elapsed() > timeout {
-            bail!("only {k} of {n} daemons reached {phase} in {timeout:?}");
-        }
+    let o = Command::new(stencil)
+        .args(["swarm", cmd, "--timeout", &format!("{}", timeout.as_secs_f64()), "--config"])
+        .arg(swarm)
+        .output()?;
+    let out = String::from_utf8_lossy(&o.stdout);
+    let r: serde_json::Value = serde_json::from_str(out.lines().last().unwrap_or("")).unwrap_or_default();
+    let missed: Vec<u8> = r["drones"]
+        .as_array()
+        .map(|d| d.iter().filter(|d| d["reached"] != true).filter_map(|d| d["sysid"].as_u64()).map(|s| s as u8).collect())
+        .unwrap_or_default();
+    println!("  stencil swarm {cmd}: {} in {:.1} s", r["goal"].as_str().unwrap_or("?"), t0.elapsed().as_secs_f64());
+    if o.status.success() {
+        return Ok(true);
     }
+    let only_gone = !gone.is_empty() && !missed.is_empty() && missed.iter().all(|s| gone.contains(s));
+    if only_gone {
+        println!("    (the killed daemons {missed:?} did not answer, as expected)");
+        return Ok(true);
+    }
+    bail!("stencil swarm {cmd} failed: {}", String::from_utf8_lossy(&o.stderr).trim())
 }
 
 /// Flies for `secs`, printing progress from the mesh every few seconds; `each` runs after
