@@ -239,7 +239,8 @@ impl Autopilot {
             apm::MavMessage::HOME_POSITION(hp) => self.home(hp),
             apm::MavMessage::SYS_STATUS(st) => {
                 self.px4_ready = flavour::px4_ready(st);
-                self.battery_sys = Battery::from_fields(&[st.voltage_battery], st.current_battery, st.battery_remaining);
+                self.battery_sys =
+                    Battery::from_fields(&[st.voltage_battery], st.current_battery, st.battery_remaining);
             }
             apm::MavMessage::BATTERY_STATUS(b) if b.id == 0 => {
                 self.battery_status = Battery::from_fields(&b.voltages, b.current_battery, b.battery_remaining);

@@ -61,8 +61,8 @@ pub struct Daemon {
     subscribers: Subscribers,
     /// When the autopilot's mode and battery last went to the subscribers.
     last_autopilot_report: f64,
-    /// The autopilot's last arm refusal: when, its number (the STATUSTEXT id the ground
-    /// tells repeats apart by) and its text; repeated to subscribers for [`REFUSAL_REPORT_S`].
+    /// The autopilot's last arm refusal: when, its number (the ground tells repeats apart by
+    /// it) and its text; repeated to subscribers for [`REFUSAL_REPORT_S`].
     refusal: Option<(f64, u16, String)>,
     stats: Stats,
 }
@@ -442,7 +442,9 @@ impl Daemon {
                     }
                 }
                 if let Some((_, n, text)) = self.refusal.as_ref().filter(|(at, _, _)| now - at <= REFUSAL_REPORT_S) {
-                    out.push(Out::Subscribers(protocol::refusal(*n, text)));
+                    for m in protocol::refusal((now * 1e3) as u32, *n, text) {
+                        out.push(Out::Subscribers(m));
+                    }
                 }
             }
         }

@@ -78,7 +78,10 @@ mod tests {
     fn fields_fill_in_from_another_report() {
         let status = Battery { voltage_v: Some(15.9), ..Default::default() };
         let sys = Battery { voltage_v: Some(16.0), current_a: Some(9.0), remaining_pct: Some(70) };
-        assert_eq!(status.or(Some(sys)), Battery { voltage_v: Some(15.9), current_a: Some(9.0), remaining_pct: Some(70) });
+        assert_eq!(
+            status.or(Some(sys)),
+            Battery { voltage_v: Some(15.9), current_a: Some(9.0), remaining_pct: Some(70) }
+        );
     }
 
     proptest! {

@@ -253,6 +253,11 @@ impl Ground {
                 if let Some((flavour, custom_mode)) = protocol::decode_autopilot_mode(v) {
                     row.autopilot = Some(flavour.name().into());
                     row.autopilot_mode = Some(flavour.mode_name(custom_mode));
+                } else if let Some(n) = protocol::decode_refusal_number(v) {
+                    if row.refusal_id != Some(n) {
+                        row.refusal_id = Some(n);
+                        row.refusal_at = Some(Instant::now());
+                    }
                 }
             }
             MavMessage::BATTERY_STATUS(b) => {
@@ -260,15 +265,8 @@ impl Ground {
                     (row.battery_v, row.battery_a, row.battery_pct) = (b.voltage_v, b.current_a, b.remaining_pct);
                 }
             }
-            MavMessage::STATUSTEXT(t) => {
-                if let Some((n, text)) = protocol::decode_refusal(t) {
-                    if row.refusal_id != Some(n) {
-                        row.refusal_id = Some(n);
-                        row.refusal_at = Some(Instant::now());
-                    }
-                    row.refusal = Some(text);
-                }
-            }
+            // A daemon's only STATUSTEXT: the text of its refusal report.
+            MavMessage::STATUSTEXT(t) => row.refusal = Some(protocol::decode_text(t)),
             MavMessage::LOCAL_POSITION_NED(p) => {
                 row.altitude_m = Some(-p.z);
                 row.position = Some([p.x, p.y, p.z]);

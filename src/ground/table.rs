@@ -99,7 +99,24 @@ mod tests {
         let cells: Vec<&str> = lines[1].split_whitespace().collect();
         assert_eq!(
             cells,
-            ["1", "12", "rigid", "3", "-", "down", "AUTO.LOITER", "1.50", "-2.25", "6.00", "-", "16.05", "93", "-", "-", "-"]
+            [
+                "1",
+                "12",
+                "rigid",
+                "3",
+                "-",
+                "down",
+                "AUTO.LOITER",
+                "1.50",
+                "-2.25",
+                "6.00",
+                "-",
+                "16.05",
+                "93",
+                "-",
+                "-",
+                "-"
+            ]
         );
         assert!(lines[2].starts_with("1 of 3 daemons heard") && lines[2].ends_with("; silent: 11, 13"), "{}", lines[2]);
     }

@@ -4,8 +4,8 @@
 //! values ↔ `mavlink` messages. docs/protocol.md is the same table in prose.
 
 use mavlink::dialects::common::{
-    MavAutopilot, MavBatteryFunction, MavBatteryType, MavCmd, MavMessage, MavModeFlag, MavResult, MavState, MavType,
-    MavSeverity, BATTERY_STATUS_DATA, COMMAND_ACK_DATA, COMMAND_LONG_DATA, DEBUG_VECT_DATA, HEARTBEAT_DATA,
+    MavAutopilot, MavBatteryFunction, MavBatteryType, MavCmd, MavMessage, MavModeFlag, MavResult, MavSeverity,
+    MavState, MavType, BATTERY_STATUS_DATA, COMMAND_ACK_DATA, COMMAND_LONG_DATA, DEBUG_VECT_DATA, HEARTBEAT_DATA,
     LOCAL_POSITION_NED_DATA, NAMED_VALUE_INT_DATA, STATUSTEXT_DATA,
 };
 use mavlink::MavHeader;
@@ -332,11 +332,7 @@ pub fn autopilot_mode(time_boot_ms: u32, flavour: Flavour, custom_mode: u32) -> 
         Flavour::Px4 => PX4_MODE_NAME,
         Flavour::ArduPilot => APM_MODE_NAME,
     };
-    MavMessage::NAMED_VALUE_INT(NAMED_VALUE_INT_DATA {
-        time_boot_ms,
-        value: custom_mode as i32,
-        name: name.into(),
-    })
+    MavMessage::NAMED_VALUE_INT(NAMED_VALUE_INT_DATA { time_boot_ms, value: custom_mode as i32, name: name.into() })
 }
 
 /// The (flavour, custom_mode) of an autopilot mode report (None: another NAMED_VALUE_INT).
@@ -372,28 +368,36 @@ pub fn decode_battery(m: &BATTERY_STATUS_DATA) -> Option<Battery> {
     (m.id == 0).then(|| Battery::from_fields(&m.voltages, m.current_battery, m.battery_remaining))?
 }
 
-/// An autopilot's arm refusal as a daemon repeats it: STATUSTEXT (warning) with the autopilot's
-/// own text (at most 50 bytes), `id` = the refusal's number (1…65535), so that repeats of one
-/// refusal are told from the next; one chunk (`chunk_seq` 0).
-pub fn refusal(n: u16, text: &str) -> MavMessage {
-    let mut t = [0u8; 50];
+/// NAMED_VALUE_INT name of a daemon's arm-refusal number (the STATUSTEXT after it is the text).
+pub const REFUSAL_NAME: &str = "arm_refuse";
+
+/// An autopilot's arm refusal as a daemon repeats it: NAMED_VALUE_INT `arm_refuse` with the
+/// refusal's number `n` (so repeats of one refusal are told from the next), then STATUSTEXT
+/// (warning) with the autopilot's own text (at most 50 bytes). (STATUSTEXT's own `id` is a
+/// MAVLink 2 extension the lean daemon build does not have.)
+pub fn refusal(time_boot_ms: u32, n: u16, text: &str) -> [MavMessage; 2] {
     let mut end = text.len().min(50);
     while !text.is_char_boundary(end) {
         end -= 1;
     }
-    t[..end].copy_from_slice(&text.as_bytes()[..end]);
-    MavMessage::STATUSTEXT(STATUSTEXT_DATA {
-        severity: MavSeverity::MAV_SEVERITY_WARNING,
-        text: mavlink::types::CharArray::new(t),
-        id: n.max(1),
-        chunk_seq: 0,
-    })
+    [
+        MavMessage::NAMED_VALUE_INT(NAMED_VALUE_INT_DATA { time_boot_ms, value: n as i32, name: REFUSAL_NAME.into() }),
+        MavMessage::STATUSTEXT(STATUSTEXT_DATA {
+            severity: MavSeverity::MAV_SEVERITY_WARNING,
+            text: text[..end].into(),
+            ..Default::default()
+        }),
+    ]
 }
 
-/// A daemon's refusal report: (number, text); None for a STATUSTEXT without a number.
-pub fn decode_refusal(m: &STATUSTEXT_DATA) -> Option<(u16, String)> {
-    let text = m.text.to_str().ok()?.trim_end_matches('\0').to_string();
-    (m.id != 0 && m.chunk_seq == 0).then_some((m.id, text))
+/// The number of a refusal report (None: another NAMED_VALUE_INT).
+pub fn decode_refusal_number(m: &NAMED_VALUE_INT_DATA) -> Option<u16> {
+    m.name.to_str().ok().filter(|n| *n == REFUSAL_NAME).map(|_| m.value as u16)
+}
+
+/// A daemon's STATUSTEXT: the text of its last refusal report.
+pub fn decode_text(m: &STATUSTEXT_DATA) -> String {
+    m.text.to_str().unwrap_or("").trim_end_matches('\0').to_string()
 }
 
 /// A position report in the swarm's local NED frame, extrapolated by the sender to the send time.
@@ -536,10 +540,14 @@ mod tests {
         let MavMessage::BATTERY_STATUS(s) = battery(&b) else { unreachable!() };
         assert_eq!(decode_battery(&s), Some(b));
         assert_eq!(decode_battery(&BATTERY_STATUS_DATA { id: 1, ..s }), None, "another battery");
-        let MavMessage::STATUSTEXT(t) = refusal(7, "PreArm: Battery 1 below minimum arming voltage") else {
+        let [MavMessage::NAMED_VALUE_INT(n), MavMessage::STATUSTEXT(t)] =
+            refusal(9, 7, "Arm: Battery 1 below minimum arming voltage")
+        else {
             unreachable!()
         };
-        assert_eq!(decode_refusal(&t), Some((7, "PreArm: Battery 1 below minimum arming voltage".into())));
+        assert_eq!(decode_refusal_number(&n), Some(7));
+        assert_eq!(decode_autopilot_mode(&n), None);
+        assert_eq!(decode_text(&t), "Arm: Battery 1 below minimum arming voltage");
     }
 
     #[test]

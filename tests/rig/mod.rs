@@ -51,7 +51,8 @@ pub fn swarm_toml(mesh: &[u16], signing: &str) -> String {
 }
 
 /// The simulator's `[autopilot]` section of the PX4 rig.
-pub const PX4_AUTOPILOT: &str = "[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n[autopilot.params]\nCOM_OF_LOSS_T = 1.0\n";
+pub const PX4_AUTOPILOT: &str =
+    "[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n[autopilot.params]\nCOM_OF_LOSS_T = 1.0\n";
 
 pub fn sim_toml(truth: &Path) -> String {
     sim_toml_with(truth, PX4_AUTOPILOT)

@@ -554,7 +554,9 @@ impl Autopilot for ArduPilot {
                         // AP_Arming_Copter: `check_failed(…, "Need Position Estimate")`, pre-arm.
                         self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, "PreArm: Need Position Estimate");
                         MavResult::MAV_RESULT_FAILED
-                    } else if self.p("BATT_ARM_VOLT") > 0.0 && self.core.battery.voltage() < self.p("BATT_ARM_VOLT") && !force
+                    } else if self.p("BATT_ARM_VOLT") > 0.0
+                        && self.core.battery.voltage() < self.p("BATT_ARM_VOLT")
+                        && !force
                     {
                         // AP_Arming::battery_checks while arming ("Arm: " prefix), AP_BattMonitor's
                         // "Battery %d below minimum arming voltage".

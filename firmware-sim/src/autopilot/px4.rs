@@ -159,7 +159,8 @@ pub struct Px4 {
 
 impl Px4 {
     pub fn new(cfg: &AutopilotConfig, index: usize, links: usize, origin: Vector3<f64>) -> Result<Self, String> {
-        let mut core = Core::new(cfg, index, default_params((index + 1) as u8), ONBOARD_RATES, GCS_RATES, links, origin)?;
+        let mut core =
+            Core::new(cfg, index, default_params((index + 1) as u8), ONBOARD_RATES, GCS_RATES, links, origin)?;
         core.battery_per_cell = true;
         let gains = gains(&core.params);
         Ok(Self {

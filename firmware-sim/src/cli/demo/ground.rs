@@ -60,7 +60,9 @@ pub fn swarm_cmd_without(stencil: &Path, swarm: &Path, cmd: &str, timeout: Durat
     let r: serde_json::Value = serde_json::from_str(out.lines().last().unwrap_or("")).unwrap_or_default();
     let missed: Vec<u8> = r["drones"]
         .as_array()
-        .map(|d| d.iter().filter(|d| d["reached"] != true).filter_map(|d| d["sysid"].as_u64()).map(|s| s as u8).collect())
+        .map(|d| {
+            d.iter().filter(|d| d["reached"] != true).filter_map(|d| d["sysid"].as_u64()).map(|s| s as u8).collect()
+        })
         .unwrap_or_default();
     println!("  stencil swarm {cmd}: {} in {:.1} s", r["goal"].as_str().unwrap_or("?"), t0.elapsed().as_secs_f64());
     if o.status.success() {
