@@ -89,7 +89,7 @@ fn companion_beats(frames: &[(SocketAddr, MavHeader, apm::MavMessage)]) -> BTree
 }
 
 fn rigid_over_the_autopilot_link(name: &str, flavour: Flavour) {
-    let rig = Rig::start_with(name, true, flavour, true);
+    let rig = Rig::start_with(name, true, flavour.section(), true);
     assert_eq!(rig.gcs.len(), N, "every vehicle has a GCS link");
     let mut gcs = Gcs::new();
 
@@ -193,7 +193,7 @@ fn venv_python() -> std::path::PathBuf {
 #[test]
 fn pymavlink_on_a_px4_gcs_link_switches_the_swarm_to_rigid() {
     let py = venv_python();
-    let rig = Rig::start_with("gcs-pymavlink", true, Flavour::Px4, true);
+    let rig = Rig::start_with("gcs-pymavlink", true, Flavour::Px4.section(), true);
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/pymavlink_gcs.py");
     let port = rig.gcs[0].port().to_string();
     let mut child = std::process::Command::new(&py)
