@@ -6,6 +6,7 @@
 pub mod autopilot;
 pub mod cli;
 pub mod experiments;
+pub mod inproc;
 pub mod json_physics;
 pub mod multicopter;
 pub mod plant;

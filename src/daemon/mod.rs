@@ -6,7 +6,7 @@
 //! [`autopilot`] (the autopilot session: trust, heartbeat, streams, readiness, frame, own
 //! position, what is sent), [`control`] (positions in → setpoint out), [`flight`] (the flight
 //! sequence), [`settings`], [`stats`]; the mesh protocol is [`crate::mesh`]. Also pure:
-//! [`frame`] (local ↔ swarm frame), [`latency`]. The shell: [`run`] (sockets, timers, the
+//! [`frame`] (local ↔ swarm frame), [`latency`], [`pace`] (when the shell ticks, on any clock). The shell: [`run`] (sockets, timers, the
 //! clock, the state directory).
 
 pub mod autopilot;
@@ -15,6 +15,7 @@ pub mod flight;
 pub mod frame;
 pub mod harness;
 pub mod latency;
+pub mod pace;
 pub mod router;
 pub mod run;
 pub mod settings;

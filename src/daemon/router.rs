@@ -23,6 +23,7 @@ use crate::mesh::mode::{ModeAgreement, Outcome};
 use crate::mesh::peers::{Peers, Report};
 use crate::mesh::protocol::{self, Beat, Command, Inbound, Order, COMPONENT};
 use crate::mesh::subscribers::{Subscribed, Subscribers};
+use crate::mesh::wire::{Codec, WireError};
 use crate::separation::Other;
 
 /// Where a message goes.
@@ -204,6 +205,23 @@ impl Daemon {
             _ => {}
         }
         out
+    }
+
+    /// A datagram heard on the mesh from `from`, dated `now`: decoded and checked by `codec`
+    /// (signature and replay guard at the wall time `unix`), then [`Self::on_mesh`]; a frame
+    /// the codec refuses is counted and dropped.
+    pub fn on_datagram(&mut self, now: f64, unix: f64, codec: &mut Codec, from: SocketAddr, bytes: &[u8]) -> Vec<Out> {
+        match codec.decode(unix, bytes) {
+            Ok((h, m)) => self.on_mesh(now, from, bytes.len(), &h, &m),
+            Err(e) => {
+                match e {
+                    WireError::Malformed(_) => self.stats.mesh_malformed += 1,
+                    _ => self.stats.mesh_signature_refused += 1,
+                }
+                tracing::debug!(%from, error = %e, "mesh frame dropped");
+                Vec::new()
+            }
+        }
     }
 
     /// A command, first copy or not. Only ground ids issue commands; members relay them.

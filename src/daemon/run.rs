@@ -13,6 +13,7 @@ use thiserror::Error;
 use tokio::time::{interval, Instant, MissedTickBehavior};
 
 use super::latency::Latency;
+use super::pace::{Pace, STATS_HZ, STATUS_HZ, WATCHDOG_HZ};
 use super::router::{Daemon, Out};
 use super::settings::Settings;
 use crate::config::SwarmFile;
@@ -170,18 +171,14 @@ pub async fn run(
     };
     // Control runs when the own position arrives (the autopilot streams it at the control
     // rate), so a setpoint is never older than the measurement it uses; the watchdog only keeps
-    // the setpoint stream alive when positions stop.
-    let period = 1.0 / control_rate;
-    // The watchdog runs at 5 Hz and is never reset: tokio wakes for a reset timer's old
-    // deadline anyway, which at 50 resets a second doubled the daemon's wake-ups.
-    let (mut watchdog, mut status, mut stats_tick) = (tick(5.0), tick(2.0), tick(1.0));
-    // The mesh report goes out on the position that just arrived, every 1/rate (to within a
-    // control period): no timer of its own, no extra wake-up.
-    let publish_every = 1.0 / mesh_cfg.rate_hz - 0.5 * period;
-    let mut last_publish = f64::NEG_INFINITY;
-    let mut last_control = f64::NEG_INFINITY;
+    // the setpoint stream alive when positions stop. When is [`Pace`]'s (the in-process
+    // flight paces the daemon with it too).
+    let mut pace = Pace::new(control_rate, mesh_cfg.rate_hz);
+    // The watchdog is never reset: tokio wakes for a reset timer's old deadline anyway, which
+    // at 50 resets a second doubled the daemon's wake-ups.
+    let (mut watchdog, mut status, mut stats_tick) = (tick(WATCHDOG_HZ), tick(STATUS_HZ), tick(STATS_HZ));
     let mut latency = Latency::default();
-    let mut mesh_in = MeshIn { last_drain: 0.0, max_reads: max_reads(bots), buf: vec![0u8; 2048] };
+    let mut mesh_in = MeshIn { max_reads: max_reads(bots), buf: vec![0u8; 2048] };
     let mut fcu_seq = 0u8;
     let (mut tick_sum, mut ticks) = (0.0f64, 0u64);
     let deadline = opts.duration;
@@ -201,37 +198,32 @@ pub async fn run(
                     position |= p;
                 }
                 link.set_peer(daemon.fcu_source().flatten());
-                // At most one tick per half period, if positions come faster than asked.
-                if position && t - last_control >= 0.5 * period {
-                    last_control = t;
-                    let drained = mesh_in.drain(&mesh, &mut codec, &mut daemon, &clock, t);
-                    // The setpoint goes out first; the latency is taken when it has been written.
-                    let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
-                    if !o.is_empty() {
-                        sensed = Some(read);
+                match position.then(|| pace.on_position(t)).flatten() {
+                    Some(tick) => {
+                        let drained = mesh_in.drain(&mesh, &mut codec, &mut daemon, &clock, pace.drained_at(t));
+                        // The setpoint goes out first; the latency is taken when it has been written.
+                        let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
+                        if !o.is_empty() {
+                            sensed = Some(read);
+                        }
+                        o.extend(handled);
+                        o.extend(drained);
+                        if tick.publish {
+                            o.extend(daemon.publish(t));
+                        }
+                        o
                     }
-                    o.extend(handled);
-                    o.extend(drained);
-                    if t - last_publish >= publish_every {
-                        last_publish = t;
-                        o.extend(daemon.publish(t));
-                    }
-                    o
-                } else {
-                    handled
+                    None => handled,
                 }
             }
             _ = watchdog.tick() => {
-                // No position for 1.5 periods: tick anyway (the daemon holds or stops streaming;
-                // PX4 leaves OFFBOARD below 2 Hz of setpoints).
                 let t = clock.now();
-                if t - last_control < 1.5 * period {
-                    Vec::new()
-                } else {
-                    last_control = t;
+                if pace.on_watchdog(t) {
                     let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
-                    o.extend(mesh_in.drain(&mesh, &mut codec, &mut daemon, &clock, t));
+                    o.extend(mesh_in.drain(&mesh, &mut codec, &mut daemon, &clock, pace.drained_at(t)));
                     o
+                } else {
+                    Vec::new()
                 }
             }
             _ = status.tick() => daemon.status(clock.now()),
@@ -280,41 +272,26 @@ pub async fn run(
 
 /// The mesh socket's side of the loop.
 struct MeshIn {
-    last_drain: f64,
     max_reads: usize,
     buf: Vec<u8>,
 }
 
 impl MeshIn {
-    /// What waits on the mesh socket (at most `max_reads` datagrams), handed to the daemon. A
-    /// datagram arrived somewhere since the last drain: it is dated at the middle of that
-    /// interval (error ≤ half a control period, ≤ 10 ms at 50 Hz, against the velocity
-    /// extrapolation of docs/physics.md).
+    /// What waits on the mesh socket (at most `max_reads` datagrams), handed to the daemon as
+    /// heard at `arrived` ([`Pace::drained_at`]).
     fn drain(
         &mut self,
         mesh: &MeshSocket,
         codec: &mut Codec,
         daemon: &mut Daemon,
         clock: &impl Clock,
-        t: f64,
+        arrived: f64,
     ) -> Vec<Out> {
-        let arrived = (0.5 * (self.last_drain + t)).max(t - 0.05);
-        self.last_drain = t;
         let unix = clock.unix();
         let mut out = Vec::new();
         for _ in 0..self.max_reads {
             let Some((n, from)) = mesh.try_recv(&mut self.buf) else { return out };
-            match codec.decode(unix, &self.buf[..n]) {
-                Ok((h, m)) => out.extend(daemon.on_mesh(arrived, from, n, &h, &m)),
-                Err(e) => {
-                    let st = daemon.counters_mut();
-                    match e {
-                        crate::mesh::wire::WireError::Malformed(_) => st.mesh_malformed += 1,
-                        _ => st.mesh_signature_refused += 1,
-                    }
-                    tracing::debug!(%from, error = %e, "mesh frame dropped");
-                }
-            }
+            out.extend(daemon.on_datagram(arrived, unix, codec, from, &self.buf[..n]));
         }
         daemon.counters_mut().mesh_reads_deferred += 1;
         out

@@ -27,7 +27,8 @@ pub struct Flown {
     pub mode_line: serde_json::Value,
     pub unix_switch: f64,
     pub landed: bool,
-    pub procs: ProcReport,
+    /// The processes' CPU and memory (a flight over sockets; None in-process).
+    pub procs: Option<ProcReport>,
     pub cfg: SimConfig,
     /// Slots whose daemons were killed (`--kill-daemons`), and when (simulator time).
     pub killed: Vec<usize>,
@@ -36,6 +37,16 @@ pub struct Flown {
     pub health: Vec<Health>,
     /// The mesh relay's counters (`--mesh-loss`, `--mesh-delay`).
     pub relay: Option<RelayCounters>,
+    /// How fast an in-process flight went (None over sockets: real time).
+    pub speed: Option<Speed>,
+}
+
+/// Simulated seconds flown, the wall seconds they took, and their ratio.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Speed {
+    pub sim_s: f64,
+    pub wall_s: f64,
+    pub factor: f64,
 }
 
 /// One sample of the daemons' health in flight.
@@ -91,7 +102,7 @@ impl MeshPlan {
 
 /// The simulator configuration of a flight: `--sim-config` or the demo's wind, with the
 /// demo's vehicles, autopilot flavour, loopback endpoints and ground-truth file.
-fn sim_config(a: &Args, truth: &Path) -> Result<SimConfig> {
+pub fn sim_config(a: &Args, truth: &Path) -> Result<SimConfig> {
     let mut cfg = match &a.sim_config {
         Some(p) => SimConfig::from_file(p)?,
         None => SimConfig { wind: super::wind::demo_wind(a.speed, a.radius, a.wind_seed), ..Default::default() },
@@ -293,11 +304,12 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
         mode_line,
         unix_switch,
         landed,
-        procs,
+        procs: Some(procs),
         cfg,
         killed,
         t_kill,
         health: samples_h,
         relay,
+        speed: None,
     })
 }

@@ -6,6 +6,7 @@
 
 mod flight;
 mod ground;
+pub mod in_process;
 mod judge;
 mod plots;
 mod probe;
@@ -111,6 +112,11 @@ pub struct Args {
     /// Seed of the relay's loss and delay draws (the same seed, the same fates).
     #[arg(long, default_value_t = 1)]
     pub mesh_seed: u64,
+    /// Fly in this process on the simulator's clock, as fast as the machine goes: the real
+    /// daemon cores and autopilot emulation joined by in-memory links (signed mesh frames),
+    /// the ground's commands scripted (docs/firmware-sim.md, "In-process flights").
+    #[arg(long)]
+    pub in_process: bool,
 }
 
 /// `--mesh`.
@@ -149,6 +155,15 @@ impl From<Law> for ControlLaw {
     }
 }
 
+/// One flight of `law`: over sockets (child processes) or `--in-process`.
+fn fly(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown> {
+    if a.in_process {
+        in_process::fly_in_process(a, law, out, until)
+    } else {
+        fly_swarm(a, law, out, until)
+    }
+}
+
 /// Start of the settled rigid window: 10 s after the switch, or half the rigid phase if shorter.
 fn settle_from(f: &Flown) -> f64 {
     f.t_switch + (0.5 * (f.t_end - f.t_switch)).min(10.0)
@@ -171,6 +186,9 @@ pub fn main(a: Args) -> Result<()> {
     if impairment.is_some() && a.mesh != MeshKind::Fanout {
         bail!("--mesh-loss and --mesh-delay relay a fan-out mesh: use them with --mesh fanout");
     }
+    if a.in_process && (a.view.is_some() || a.kill_daemons > 0 || impairment.is_some() || a.mesh != MeshKind::Fanout) {
+        bail!("--in-process flies the plain demo: no --view, --kill-daemons, --mesh-loss/--mesh-delay or --mesh multicast");
+    }
     processes::end_children_on_signals()?;
     if !(a.spacing.is_finite() && a.spacing >= 0.0) {
         bail!("--spacing must be ≥ 0 m");
@@ -182,7 +200,7 @@ pub fn main(a: Args) -> Result<()> {
         "stencil-sim demo: {n} vehicles ({:?}), {:.2} m/s r.m.s. wind, R_s = {} m, h_X floppy {} rigid {} s⁻², law {:?}",
         a.autopilot, a.speed, a.radius, a.h_floppy, a.h_rigid, a.law
     );
-    let f = fly_swarm(&a, a.law, &out, None)?;
+    let f = fly(&a, a.law, &out, None)?;
     let (_, any) = SwarmFile::open(&out.join("swarm.toml"))?;
     let AnySwarm::D2(swarm) = any else { bail!("the demo flies a 2-D ring") };
     let slot_pts = slots(&swarm, grid_centre(n, a.spacing));
@@ -324,20 +342,31 @@ pub fn main(a: Args) -> Result<()> {
         );
     }
     let l = &summary["sense_to_setpoint"];
-    println!(
+    if let Some(p) = &f.procs {
+        println!(
         "sense-to-setpoint: p50 {:.0} µs (median daemon), p99 {:.0} µs (worst daemon); CPU per daemon {:.2} % mean, {:.2} % max; RSS {:.1} MiB max; simulator real-time factor {:.4}",
         l["p50_us_median_daemon"].as_f64().unwrap_or(f64::NAN),
         l["p99_us_worst_daemon"].as_f64().unwrap_or(f64::NAN),
-        f.procs.daemon_cpu_percent_mean,
-        f.procs.daemon_cpu_percent_max,
-        f.procs.daemon_rss_mib_max,
-        f.procs.sim_realtime_factor
+        p.daemon_cpu_percent_mean,
+        p.daemon_cpu_percent_max,
+        p.daemon_rss_mib_max,
+        p.sim_realtime_factor
     );
+    }
+    if let Some(s) = &f.speed {
+        println!(
+            "in-process: {:.1} simulated s in {:.2} wall s, {:.1}× real time (speed.json)",
+            s.sim_s, s.wall_s, s.factor
+        );
+        std::fs::write(out.join("speed.json"), serde_json::to_string_pretty(s)?)?;
+    }
     println!(
         "files: summary.json trajectories.svg/.png ring.svg/.png x_t.svg/.png flight.jsonl probe/ truth.jsonl daemon-*.log in {}",
         out.display()
     );
-    probe::analyze_flight(&out, &f, settle_from(&f));
+    if !a.in_process {
+        probe::analyze_flight(&out, &f, settle_from(&f));
+    }
     let mut ok_all = ok;
     if a.compare {
         ok_all &= compare(&a, &out, &swarm, &slot_pts, &f, [&floppy, &rigid, &settled])?;
@@ -360,7 +389,7 @@ fn compare(
     stencil_phases: [&judge::PhaseStats; 3],
 ) -> Result<bool> {
     println!("\n---- the same swarm in the same wind with per-drone position hold");
-    let h = fly_swarm(a, Law::PositionHold, &out.join("position-hold"), Some(f.t_end))?;
+    let h = fly(a, Law::PositionHold, &out.join("position-hold"), Some(f.t_end))?;
     let hold_formation = h.t_floppy;
     let w0 = f.t_floppy.max(hold_formation);
     let (hf, _) = judge::phase(swarm, Model::Floppy, slot_pts, &h.samples, w0, f.t_switch);

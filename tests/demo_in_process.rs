@@ -1,0 +1,72 @@
+//! The in-process flight flies as the real one does (issue 14, item 1): the 16-drone demo
+//! over sockets in real time (16 `stencil daemon` processes, `stencil-sim run`, the ground
+//! tools) and `stencil-sim demo --in-process` (the same daemon core and autopilot emulation in
+//! one process on the simulator's clock) in the same wind seed give the same pattern error X
+//! and thrust effort to within the spread of two real-time flights of that seed. Both flights
+//! take /tmp/flight.lock (`flock`), so no other flight or benchmark shares their cores.
+//!
+//! The tolerances are from measured spreads (docs/firmware-sim.md, "In-process flights"): two
+//! real-time flights of this seed differ by up to TOL_X in X and TOL_EFFORT in effort
+//! (relative); the in-process flight must be as close to the real-time one.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// Seconds flown in each model, and the wind seed.
+const DURATION: &str = "20";
+const SEED: &str = "2026";
+/// Largest relative difference allowed, |a − b| / mean(a, b) (docs/firmware-sim.md).
+const TOL_X: f64 = 0.5;
+const TOL_EFFORT: f64 = 0.15;
+
+fn demo(sim: &Path, dir: &Path, extra: &[&str]) -> serde_json::Value {
+    let _ = std::fs::remove_dir_all(dir);
+    let log = dir.with_extension("log");
+    let status = Command::new("flock")
+        .arg("/tmp/flight.lock")
+        .arg(sim)
+        .args(["demo", "--vehicles", "16", "--duration", DURATION, "--wind-seed", SEED, "--out"])
+        .arg(dir)
+        .args(extra)
+        .stdout(std::fs::File::create(&log).unwrap())
+        .stderr(std::process::Stdio::null())
+        .status()
+        .expect("flock (util-linux) runs the demo");
+    let out = std::fs::read_to_string(&log).unwrap_or_default();
+    assert!(status.success(), "demo {extra:?} failed:\n{out}");
+    let s = std::fs::read_to_string(dir.join("summary.json")).expect("summary.json");
+    serde_json::from_str(&s).unwrap()
+}
+
+fn rel(a: f64, b: f64) -> f64 {
+    (a - b).abs() / (0.5 * (a + b)).max(1e-12)
+}
+
+#[test]
+fn in_process_flight_gives_the_real_time_x_and_effort() {
+    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
+    let sim = stencil.with_file_name("stencil-sim");
+    assert!(sim.exists(), "{} is missing: run `cargo test --workspace --release`", sim.display());
+    let base = std::env::temp_dir().join(format!("stencil-inproc-eq-{}", std::process::id()));
+    let real = demo(&sim, &base.with_extension("real"), &[]);
+    let inproc = demo(&sim, &base.with_extension("inproc"), &["--in-process"]);
+    for s in [&real, &inproc] {
+        assert_eq!(s["tangles"], 0, "{s}");
+        assert_eq!(s["landed"], true, "{s}");
+    }
+    let mut report = Vec::new();
+    for phase in ["floppy", "rigid", "rigid_settled"] {
+        let (r, i) = (&real["phases"][phase], &inproc["phases"][phase]);
+        for (k, tol) in [("x_mean", TOL_X), ("accel_mean", TOL_EFFORT), ("accel_sq_mean", 2.0 * TOL_EFFORT)] {
+            let (a, b) = (r[k].as_f64().unwrap(), i[k].as_f64().unwrap());
+            report.push(format!("{phase}.{k}: real {a:.5} in-process {b:.5} ({:.1} %)", 100.0 * rel(a, b)));
+            assert!(rel(a, b) <= tol, "{phase} {k}: real time {a}, in-process {b} (tolerance {tol})\n{report:#?}");
+        }
+    }
+    eprintln!("{}", report.join("\n"));
+    for d in ["real", "inproc"] {
+        let dir = base.with_extension(d);
+        let _ = std::fs::remove_file(dir.with_extension("log"));
+        let _ = std::fs::remove_dir_all(dir);
+    }
+}
