@@ -2,12 +2,13 @@
 //! over sockets in real time (16 `stencil daemon` processes, `stencil-sim run`, the ground
 //! tools) and `stencil-sim demo --in-process` (the same daemon core and autopilot emulation in
 //! one process on the simulator's clock) in the same wind seed give the same pattern error X
-//! and thrust effort to within the spread of two real-time flights of that seed. Both flights
+//! (floppy, settled rigid) and thrust effort (mean |a|, |a|², every phase) to within measured
+//! tolerances. Both flights
 //! take /tmp/flight.lock (`flock`), so no other flight or benchmark shares their cores.
 //!
-//! The tolerances are from measured spreads (docs/firmware-sim.md, "In-process flights"): two
-//! real-time flights of this seed differ by up to TOL_X in X and TOL_EFFORT in effort
-//! (relative); the in-process flight must be as close to the real-time one.
+//! The tolerances are from measured spreads (docs/firmware-sim.md, "In-process against real
+//! time"): X of the steady phases within 2× the measured real-time spread, effort within 10 %
+//! (mean |a|) and 20 % (|a|²).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -15,9 +16,11 @@ use std::process::Command;
 /// Seconds flown in each model, and the wind seed.
 const DURATION: &str = "20";
 const SEED: &str = "2026";
-/// Largest relative difference allowed, |a − b| / mean(a, b) (docs/firmware-sim.md).
-const TOL_X: f64 = 0.5;
-const TOL_EFFORT: f64 = 0.15;
+/// Largest relative difference allowed, |a − b| / mean(a, b) (docs/firmware-sim.md, measured:
+/// two real-time flights differ by 15 % in floppy X; the in-process flight by 16 % and 13 % in
+/// floppy and settled rigid X, ≤ 6 % in mean |a|, ≤ 14 % in |a|²).
+const TOL_X: f64 = 0.3;
+const TOL_EFFORT: f64 = 0.1;
 
 fn demo(sim: &Path, dir: &Path, extra: &[&str]) -> serde_json::Value {
     let _ = std::fs::remove_dir_all(dir);
@@ -55,9 +58,12 @@ fn in_process_flight_gives_the_real_time_x_and_effort() {
         assert_eq!(s["landed"], true, "{s}");
     }
     let mut report = Vec::new();
+    // X over the whole rigid phase is the switch transient's, set by the wind at the switch
+    // instant (one sample of the realisation): only its effort is compared.
     for phase in ["floppy", "rigid", "rigid_settled"] {
         let (r, i) = (&real["phases"][phase], &inproc["phases"][phase]);
-        for (k, tol) in [("x_mean", TOL_X), ("accel_mean", TOL_EFFORT), ("accel_sq_mean", 2.0 * TOL_EFFORT)] {
+        let x = (phase != "rigid").then_some(("x_mean", TOL_X));
+        for (k, tol) in x.into_iter().chain([("accel_mean", TOL_EFFORT), ("accel_sq_mean", 2.0 * TOL_EFFORT)]) {
             let (a, b) = (r[k].as_f64().unwrap(), i[k].as_f64().unwrap());
             report.push(format!("{phase}.{k}: real {a:.5} in-process {b:.5} ({:.1} %)", 100.0 * rel(a, b)));
             assert!(rel(a, b) <= tol, "{phase} {k}: real time {a}, in-process {b} (tolerance {tol})\n{report:#?}");

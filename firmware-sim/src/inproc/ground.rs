@@ -38,6 +38,9 @@ pub struct Script {
     pub rigid_s: f64,
     /// Keep flying after the rigid phase until this simulator time (`--compare`).
     pub until: Option<f64>,
+    /// Simulator seconds before the first command (the real-time demo's tools start later:
+    /// its formation is reached about 3 s later than in-process).
+    pub start_after_s: f64,
 }
 
 /// The demo's timeouts for each step, s (as `stencil-sim demo` waits on the wall clock).
@@ -203,6 +206,12 @@ impl Ground {
         if t - self.last_subscribe >= SUBSCRIBE_S - 1e-9 {
             self.last_subscribe = t;
             out.push(self.codec.encode(unix, &protocol::ground_heartbeat()));
+        }
+        if t < self.script.start_after_s {
+            return out;
+        }
+        if self.step == Step::Command(Request::Arm) && self.step_from < self.script.start_after_s {
+            self.next(t, self.step);
         }
         let n = self.roster.len();
         match self.step {

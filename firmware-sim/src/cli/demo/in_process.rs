@@ -39,7 +39,12 @@ pub fn prepare(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<(In
     write(&swarm_file(a, law, &mesh, signing.as_ref(), origin, grid_centre(n, a.spacing)), &swarm_path)?;
     let (file, _) = SwarmFile::open(&swarm_path)?;
     let key = file.mesh_key()?;
-    let script = Script { floppy_s: a.duration, rigid_s: a.rigid_duration.unwrap_or(a.duration), until };
+    let script = Script {
+        floppy_s: a.duration,
+        rigid_s: a.rigid_duration.unwrap_or(a.duration),
+        until,
+        start_after_s: a.start_after,
+    };
     Ok((InProcess::new(&cfg, &file, key, script)?, cfg))
 }
 

@@ -117,6 +117,10 @@ pub struct Args {
     /// the ground's commands scripted (docs/firmware-sim.md, "In-process flights").
     #[arg(long)]
     pub in_process: bool,
+    /// With --in-process: simulator seconds before the ground's first command (to line the
+    /// flight's phases up in time with a real-time one, whose tools start later).
+    #[arg(long, default_value_t = 0.0)]
+    pub start_after: f64,
 }
 
 /// `--mesh`.
