@@ -1,6 +1,7 @@
 //! In-process flights repeat exactly (issue 14, item 1): the demo's 16-drone flight in one
 //! process on the simulator's clock, flown twice with the same seeds, writes the same
-//! summary.json and the same ground truth, byte for byte (different swarm keys: the key
+//! summary.json and the same ground truth (every line after the start line, which names the
+//! output folder), byte for byte (different swarm keys: the key
 //! signs frames, it decides nothing).
 
 use std::path::{Path, PathBuf};
@@ -16,7 +17,10 @@ fn fly(dir: &Path) -> (Vec<u8>, Vec<u8>) {
     let text = String::from_utf8_lossy(&o.stdout);
     assert!(o.status.success(), "in-process demo failed:\n{text}\n{}", String::from_utf8_lossy(&o.stderr));
     assert!(text.contains("VERDICT: PASS"), "{text}");
-    (std::fs::read(dir.join("summary.json")).unwrap(), std::fs::read(dir.join("truth.jsonl")).unwrap())
+    let truth = std::fs::read_to_string(dir.join("truth.jsonl")).unwrap();
+    // The start line names the configuration, with the output path in it; the rest is the flight.
+    let flight = truth.split_once('\n').expect("a start line").1.as_bytes().to_vec();
+    (std::fs::read(dir.join("summary.json")).unwrap(), flight)
 }
 
 #[test]
