@@ -5,8 +5,9 @@
 //! [`router::Daemon`] is a pure router over parts it owns, each pure and unit-tested:
 //! [`autopilot`] (the autopilot session: trust, heartbeat, streams, readiness, frame, own
 //! position, what is sent), [`control`] (positions in → setpoint out), [`flight`] (the flight
-//! sequence), [`gcs`] (ground stations behind the autopilot), [`settings`], [`stats`]; the mesh protocol is [`crate::mesh`]. Also pure:
-//! [`frame`] (local ↔ swarm frame), [`latency`]. The shell: [`run`] (sockets, timers, the
+//! sequence), [`gcs`] (ground stations behind the autopilot), [`settings`], [`stats`]; the mesh
+//! protocol is [`crate::mesh`]. Also pure: [`frame`] (local ↔ swarm frame), [`latency`], [`pace`]
+//! (when the shell ticks, on any clock). The shell: [`run`] (sockets, timers, the
 //! clock, the state directory).
 
 pub mod autopilot;
@@ -16,6 +17,7 @@ pub mod frame;
 pub mod gcs;
 pub mod harness;
 pub mod latency;
+pub mod pace;
 pub mod router;
 pub mod run;
 pub mod settings;
