@@ -100,7 +100,7 @@ pub fn result(accepted: bool) -> apm::MavResult {
 mod tests {
     use super::*;
     use crate::formation::Model;
-    use crate::mesh::protocol::{CommandKey, Order, Request, GROUND_COMPONENT, GROUND_SYSID};
+    use crate::mesh::protocol::{CommandKey, Order, Request, FRAME_IDS, GROUND_COMPONENT, GROUND_SYSID};
 
     const ME: u8 = 3;
 
@@ -131,7 +131,7 @@ mod tests {
             let v =
                 judge_default(&gcs(41), &long(apm::MavCmd::MAV_CMD_USER_1, target, COMPONENT, [1.0, 0.0, 0.0, 0.0]));
             let Verdict::Command(c) = v else { panic!("{v:?}") };
-            assert_eq!(c.key, CommandKey { origin: GROUND_SYSID, id: 42 });
+            assert_eq!(c.key, CommandKey { origin: GROUND_SYSID, id: FRAME_IDS | 41 });
             assert_eq!(c.order, Order::Model { seq: 0, model: Model::Rigid });
         }
         let v = judge_default(&gcs(0), &long(apm::MavCmd::MAV_CMD_USER_2, ME, COMPONENT, [4.0, 9.0, 0.0, 0.0]));

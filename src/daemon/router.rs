@@ -297,7 +297,7 @@ impl Daemon {
     /// A command from a ground id, however it came: the answer given to its key before, or
     /// executed (and relayed to the mesh once, as far as the relay budget goes) now.
     fn take(&mut self, now: f64, c: Command, out: &mut Vec<Out>) -> bool {
-        match self.recent.answer(&c.key) {
+        match self.recent.answer(&c.key, now) {
             Some(answer) => {
                 self.stats.commands_duplicate += 1;
                 answer
@@ -311,7 +311,7 @@ impl Daemon {
                     self.stats.relay_budget_spent += 1;
                 }
                 let accepted = self.execute(now, &c, out);
-                self.recent.remember(c.key, accepted);
+                self.recent.remember(c.key, accepted, now);
                 accepted
             }
         }

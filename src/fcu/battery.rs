@@ -25,8 +25,10 @@ impl Battery {
     /// sum), current (cA, −1 unknown), remaining (%, −1 unknown). `None` when nothing is known.
     pub fn from_fields(cells_mv: &[u16], current_ca: i16, remaining: i8) -> Option<Self> {
         let cells: Vec<u16> = cells_mv.iter().copied().filter(|&c| c != NO_VOLTAGE && c != 0).collect();
-        let voltage_v = (!cells.is_empty()).then(|| cells.iter().map(|&c| c as f32).sum::<f32>() * 1e-3);
-        let current_a = (current_ca != -1).then_some(current_ca as f32 * 1e-2);
+        let voltage_v = (!cells.is_empty()).then(|| cells.iter().map(|&c| c as f32).sum::<f32>() / 1e3);
+        // Divided, not multiplied by 1e-3: a correctly rounded quotient of exact integers is the
+        // f32 nearest the true value (15 800 mV × 1e-3 would give 15.800001 V).
+        let current_a = (current_ca != -1).then_some(current_ca as f32 / 1e2);
         let remaining_pct = (0..=100).contains(&remaining).then_some(remaining as u8);
         let b = Self { voltage_v, current_a, remaining_pct };
         (b != Self::default()).then_some(b)

@@ -18,8 +18,8 @@ use crate::mesh::protocol::Phase;
 use crate::formation::Model;
 use crate::mesh::mode::newer;
 use crate::mesh::protocol::{
-    self, Beat, Command, CommandKey, Request, CMD_FLIGHT, CMD_SET_MODEL, COMPONENT, FORCES_NAME, GROUND_COMPONENT,
-    GROUND_SYSID, SEQ_NEXT,
+    self, Beat, Command, CommandKey, Request, CMD_FLIGHT, CMD_SET_MODEL, COMPONENT, FORCES_NAME, FRAME_IDS,
+    GROUND_COMPONENT, GROUND_SYSID, SEQ_NEXT,
 };
 use crate::mesh::signing::{GuardState, DEFAULT_WINDOW_S};
 use crate::mesh::wire::Codec;
@@ -163,7 +163,12 @@ fn unix_now() -> f64 {
     std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0.0, |d| d.as_secs_f64())
 }
 
-/// A random non-zero 16-bit value (command ids, the signing link id).
+/// A random command id, below the frame-derived ones ([`FRAME_IDS`]: those are forgotten soon).
+pub fn command_id() -> u16 {
+    random_u16() % (FRAME_IDS - 1) + 1
+}
+
+/// A random non-zero 16-bit value (the signing link id).
 pub fn random_u16() -> u16 {
     let mut b = [0u8; 2];
     if getrandom::fill(&mut b).is_err() {
@@ -303,7 +308,7 @@ impl Ground {
     pub fn mode(&mut self, model: Model, to: Option<SocketAddr>, timeout: Duration) -> ModeResult {
         self.listen(Duration::from_millis(700));
         let before: BTreeMap<u8, u16> = self.rows.iter().filter_map(|(id, r)| Some((*id, r.model_seq?))).collect();
-        let id = random_u16();
+        let id = command_id();
         let cmd = Command::model(CommandKey { origin: GROUND_SYSID, id }, SEQ_NEXT, model).encode();
         self.acks.clear();
         let t0 = Instant::now();
@@ -344,7 +349,7 @@ impl Ground {
     /// Sends a flight command to every daemon (repeated, one id) until every roster member
     /// answered or `timeout`.
     pub fn flight(&mut self, req: Request, timeout: Duration) -> FlightResult {
-        let cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: random_u16() }, req).encode();
+        let cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: command_id() }, req).encode();
         self.acks.clear();
         let t0 = Instant::now();
         while t0.elapsed() < timeout && self.acks.len() < self.roster.len() {
@@ -371,7 +376,7 @@ impl Ground {
         let goal = goal_of(req).name();
         let t0 = Instant::now();
         let mut accepted: BTreeMap<u8, bool> = BTreeMap::new();
-        let mut cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: random_u16() }, req).encode();
+        let mut cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: command_id() }, req).encode();
         let mut last_new_id = Instant::now();
         let mut refusals: BTreeMap<u8, String> = BTreeMap::new();
         self.acks.clear();
@@ -417,7 +422,7 @@ impl Ground {
             }
             let refused = self.acks.values().any(|r| *r != cm::MavResult::MAV_RESULT_ACCEPTED);
             if refused && last_new_id.elapsed() >= Duration::from_secs(1) {
-                cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: random_u16() }, req).encode();
+                cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: command_id() }, req).encode();
                 last_new_id = Instant::now();
                 self.acks.retain(|_, r| *r == cm::MavResult::MAV_RESULT_ACCEPTED);
             }

@@ -3,12 +3,18 @@
 //! the same answer and is neither executed nor relayed again, however many daemons pass it on
 //! and in whatever order — a command crosses each mesh link at most twice, so no set of
 //! commands can circulate. A token bucket bounds how many new commands a daemon relays per
-//! second, so a flood of distinct ids is not multiplied by the swarm's size. Pure: `now` is
-//! passed in.
+//! second, so a flood of distinct ids is not multiplied by the swarm's size. Ids a daemon
+//! derived from a bare command's frame sequence byte ([`FRAME_IDS`]…) come back whenever that
+//! byte wraps (every 256 frames of the sender's), so they are remembered for
+//! [`FRAME_ID_MEMORY_S`] only: long enough for every relay and retry of one click, short
+//! enough that the next click with the same byte is a new command. Pure: `now` is passed in.
 
 use std::collections::{HashMap, VecDeque};
 
-use super::protocol::CommandKey;
+use super::protocol::{CommandKey, FRAME_IDS};
+
+/// Seconds a frame-derived command id is remembered.
+pub const FRAME_ID_MEMORY_S: f64 = 10.0;
 
 /// Commands remembered (≈ 10 minutes of a ground station retrying every 300 ms).
 pub const CAPACITY: usize = 2048;
@@ -20,18 +26,21 @@ pub const RELAY_BURST: f64 = 20.0;
 #[derive(Clone, Debug, Default)]
 pub struct Recent {
     order: VecDeque<CommandKey>,
-    answers: HashMap<CommandKey, bool>,
+    /// The answer given and when the command was taken.
+    answers: HashMap<CommandKey, (bool, f64)>,
 }
 
 impl Recent {
-    /// The answer given to this command, if it was taken before.
-    pub fn answer(&self, key: &CommandKey) -> Option<bool> {
-        self.answers.get(key).copied()
+    /// The answer given to this command, if it was taken before (a frame-derived id: within
+    /// the last [`FRAME_ID_MEMORY_S`]).
+    pub fn answer(&self, key: &CommandKey, now: f64) -> Option<bool> {
+        let &(answer, at) = self.answers.get(key)?;
+        (key.id < FRAME_IDS || now - at <= FRAME_ID_MEMORY_S).then_some(answer)
     }
 
-    /// Remembers a command taken now; the oldest is forgotten beyond [`CAPACITY`].
-    pub fn remember(&mut self, key: CommandKey, accepted: bool) {
-        if self.answers.insert(key, accepted).is_none() {
+    /// Remembers a command taken at `now`; the oldest is forgotten beyond [`CAPACITY`].
+    pub fn remember(&mut self, key: CommandKey, accepted: bool, now: f64) {
+        if self.answers.insert(key, (accepted, now)).is_none() {
             self.order.push_back(key);
         }
         while self.order.len() > CAPACITY {
@@ -92,19 +101,36 @@ mod tests {
     #[test]
     fn a_command_is_answered_the_same_way_every_time_and_the_set_is_bounded() {
         let mut r = Recent::default();
-        r.remember(key(255, 1), true);
-        r.remember(key(255, 2), false);
-        r.remember(key(255, 1), true);
+        r.remember(key(255, 1), true, 0.0);
+        r.remember(key(255, 2), false, 0.0);
+        r.remember(key(255, 1), true, 0.0);
         assert_eq!(
-            (r.answer(&key(255, 1)), r.answer(&key(255, 2)), r.answer(&key(254, 1))),
+            (r.answer(&key(255, 1), 1e6), r.answer(&key(255, 2), 1e6), r.answer(&key(254, 1), 0.0)),
             (Some(true), Some(false), None)
         );
         for id in 0..(CAPACITY as u16 + 100) {
-            r.remember(key(7, id), true);
+            r.remember(key(7, id), true, 0.0);
         }
         assert_eq!(r.len(), CAPACITY);
-        assert_eq!(r.answer(&key(255, 1)), None, "the oldest are forgotten first");
-        assert_eq!(r.answer(&key(7, CAPACITY as u16 + 99)), Some(true));
+        assert_eq!(r.answer(&key(255, 1), 0.0), None, "the oldest are forgotten first");
+        assert_eq!(r.answer(&key(7, CAPACITY as u16 + 99), 0.0), Some(true));
+    }
+
+    /// A GCS's bare clicks take their id from the frame's sequence byte, which wraps: the same
+    /// id seconds later is a retry or a relay, minutes later it is a new click.
+    #[test]
+    fn frame_derived_ids_are_remembered_for_a_while_only() {
+        let mut r = Recent::default();
+        let click = key(255, FRAME_IDS | 7);
+        r.remember(click, true, 100.0);
+        assert_eq!(r.answer(&click, 100.0 + FRAME_ID_MEMORY_S), Some(true), "a relay or retry of the click");
+        assert_eq!(r.answer(&click, 100.0 + FRAME_ID_MEMORY_S + 0.1), None, "the next click with that byte");
+        r.remember(click, false, 400.0);
+        assert_eq!(r.answer(&click, 401.0), Some(false), "remembered again from the new click");
+        assert_eq!(r.len(), 1);
+        let explicit = key(255, FRAME_IDS - 1);
+        r.remember(explicit, true, 0.0);
+        assert_eq!(r.answer(&explicit, 1e6), Some(true), "explicit ids are remembered for good");
     }
 
     #[test]

@@ -26,6 +26,9 @@ pub const GROUND_COMPONENT: u8 = 190;
 pub const CMD_SET_MODEL: MavCmd = MavCmd::MAV_CMD_USER_1;
 /// The flight sequence (MAV_CMD_USER_2).
 pub const CMD_FLIGHT: MavCmd = MavCmd::MAV_CMD_USER_2;
+/// Command ids from here up are a bare command's own (`FRAME_IDS | sequence byte`, for
+/// senders that give no id); ground tools draw their ids below ([`crate::mesh::commands`]).
+pub const FRAME_IDS: u16 = 0xFF00;
 /// A model command's sequence number 0: "the next one after whatever you hold" (the stateless
 /// form for ground stations that do not track the swarm's sequence).
 pub const SEQ_NEXT: u16 = 0;
@@ -146,7 +149,7 @@ pub enum Order {
 /// - flight: param1 request (1–4), param2 id, param3 origin.
 ///
 /// Origin 0 means "the sender" (the header's system id); id 0 means "this frame" (one derived
-/// from the frame's sequence byte), so MAVProxy's `long USER_1 1` still works.
+/// from the frame's sequence byte, [`FRAME_IDS`]), so MAVProxy's `long USER_1 1` still works.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Command {
     pub key: CommandKey,
@@ -213,7 +216,7 @@ impl Command {
             o => o,
         };
         // A frame's own identity, for senders that give no id: each frame is its own command.
-        let frame_id = h.sequence as u16 + 1;
+        let frame_id = FRAME_IDS | h.sequence as u16;
         let order = if c.command == CMD_SET_MODEL {
             let model = if c.param1 == 0.0 {
                 Model::Floppy
@@ -500,7 +503,7 @@ mod tests {
         let bare =
             MavMessage::COMMAND_LONG(COMMAND_LONG_DATA { param1: 1.0, command: CMD_SET_MODEL, ..Default::default() });
         let a = decode(&hdr(255, 9), &bare).unwrap();
-        assert_eq!(a.key, CommandKey { origin: 255, id: 10 });
+        assert_eq!(a.key, CommandKey { origin: 255, id: FRAME_IDS | 9 });
         assert_eq!(a.order, Order::Model { seq: SEQ_NEXT, model: Model::Rigid });
         assert_ne!(decode(&hdr(255, 10), &bare).unwrap().key, a.key, "another frame, another command");
     }
