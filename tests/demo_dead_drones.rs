@@ -46,7 +46,11 @@ fn survivors_reslot_keep_clear_of_the_dead_and_land() {
     assert!(closest >= 2.0, "two vehicles came within {closest} m");
     assert_eq!(s["tangles"], 0);
     assert_eq!(s["landed"], true);
-    assert!(out.contains("\"silent\":[2,3]"), "`stencil swarm land` named the dead drones:\n{out}");
+    // The waiting `stencil swarm land` names the drones that did not land: exactly the dead.
+    assert!(
+        out.contains("the killed daemons [2, 3] did not answer"),
+        "`stencil swarm land` named the dead drones:\n{out}"
+    );
     eprintln!("re-slotted in {reslot:.1} s, closest approach {closest:.2} m");
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -247,9 +247,13 @@ impl Daemon {
                 let o = self.agreement.gossip(b.seq, b.model);
                 self.adopted(now, o);
             }
-            Inbound::Subscribe if ground && self.subscribers.hear(now, from, bytes) == Subscribed::Full => {
-                self.stats.subscribers_refused += 1;
-            }
+            Inbound::Subscribe if ground => match self.subscribers.hear(now, from, bytes) {
+                Subscribed::Full => self.stats.subscribers_refused += 1,
+                // A new subscriber (`stencil status --once` listens 1 s) gets the autopilot's
+                // mode and battery at the next status tick, not up to a second later.
+                Subscribed::New => self.last_autopilot_report = f64::NEG_INFINITY,
+                Subscribed::Renewed => {}
+            },
             Inbound::Command(c) => self.command(now, from, ground, c, &mut out),
             Inbound::BadCommand(why) => {
                 self.stats.commands_malformed += 1;
