@@ -19,12 +19,15 @@ fn rows(rig: &Rig) -> Vec<serde_json::Value> {
     serde_json::from_str(out.trim()).unwrap_or_default()
 }
 
-/// Status rows once every drone reports its autopilot's mode and battery (or the deadline).
+/// Status rows once every drone reports its position, its autopilot's mode and battery (or the
+/// deadline).
 fn rows_with_autopilot(rig: &Rig, deadline: Duration) -> Vec<serde_json::Value> {
     let t0 = Instant::now();
     loop {
         let r = rows(rig);
-        let complete = r.len() == N && r.iter().all(|r| r["autopilot_mode"].is_string() && r["battery_v"].is_number());
+        let complete = r.len() == N
+            && r.iter()
+                .all(|r| r["autopilot_mode"].is_string() && r["battery_v"].is_number() && r["altitude_m"].is_number());
         if complete || t0.elapsed() > deadline {
             return r;
         }

@@ -249,10 +249,7 @@ impl Daemon {
             }
             Inbound::Subscribe if ground => match self.subscribers.hear(now, from, bytes) {
                 Subscribed::Full => self.stats.subscribers_refused += 1,
-                // A new subscriber (`stencil status --once` listens 1 s) gets the autopilot's
-                // mode and battery at the next status tick, not up to a second later.
-                Subscribed::New => self.last_autopilot_report = f64::NEG_INFINITY,
-                Subscribed::Renewed => {}
+                Subscribed::New | Subscribed::Renewed => {}
             },
             Inbound::Command(c) => self.command(now, from, ground, c, &mut out),
             Inbound::BadCommand(why) => {
@@ -497,17 +494,20 @@ impl Daemon {
             // The autopilot's mode and battery, once a second, last: a subscriber short of
             // credit still gets the status above (docs/protocol.md).
             if now - self.last_autopilot_report >= protocol::AUTOPILOT_REPORT_EVERY_S {
-                if let Some((flavour, custom_mode, battery)) = self.autopilot.report() {
+                // Mode, then a recent refusal, then the battery: what a ground tool waiting on
+                // an arm needs comes first while the credit lasts.
+                let report = self.autopilot.report();
+                if let Some((flavour, custom_mode, _)) = report {
                     self.last_autopilot_report = now;
                     out.push(Out::Subscribers(protocol::autopilot_mode((now * 1e3) as u32, flavour, custom_mode)));
-                    if let Some(b) = battery {
-                        out.push(Out::Subscribers(protocol::battery(&b)));
-                    }
                 }
                 if let Some((_, n, text)) = self.refusal.as_ref().filter(|(at, _, _)| now - at <= REFUSAL_REPORT_S) {
                     for m in protocol::refusal((now * 1e3) as u32, *n, text) {
                         out.push(Out::Subscribers(m));
                     }
+                }
+                if let Some((_, _, Some(b))) = report {
+                    out.push(Out::Subscribers(protocol::battery(&b)));
                 }
             }
         }

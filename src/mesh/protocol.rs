@@ -46,8 +46,9 @@ pub const FORCES_NAME: &str = "stencil";
 /// HEARTBEAT custom_mode, bit for bit), one per flavour: the name says how to read the value.
 pub const PX4_MODE_NAME: &str = "px4_mode";
 pub const APM_MODE_NAME: &str = "apm_mode";
-/// Seconds between a daemon's reports of its autopilot (mode, battery) to subscribers.
-pub const AUTOPILOT_REPORT_EVERY_S: f64 = 1.0;
+/// Seconds between a daemon's reports of its autopilot (mode, battery) to subscribers: every
+/// status tick (2 Hz; below 0.5 s so that timer jitter cannot skip a tick).
+pub const AUTOPILOT_REPORT_EVERY_S: f64 = 0.4;
 
 /// Where a drone is in the flight sequence (as its HEARTBEAT reports it).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize)]
