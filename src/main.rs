@@ -344,8 +344,11 @@ fn mode(
 
 fn status(config: &std::path::Path, once: bool, json: bool) -> Result<()> {
     let (mut g, roster) = ground(config)?;
+    // A new subscription's first status tick may find it short of credit for the autopilot's
+    // mode, battery and refusal (docs/protocol.md): a single table listens for three ticks.
+    let window = std::time::Duration::from_millis(if once { 1500 } else { 1000 });
     loop {
-        g.listen(std::time::Duration::from_secs(1));
+        g.listen(window);
         let rows = g.table();
         if json {
             println!("{}", serde_json::to_string(&rows)?);
