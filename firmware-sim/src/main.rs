@@ -16,6 +16,8 @@ enum Command {
     Demo(cli::demo::Args),
     /// Run one of the paper's batch experiments.
     Experiment(cli::experiment::Args),
+    /// The regime map: Stencil against per-drone position hold over wind, length, lag, noise….
+    Regime(cli::regime::Args),
     /// Combine the shard files of a sharded experiment into its summary and figures.
     Merge(cli::merge::Args),
     /// Simulate N autopilots (PX4/ArduPilot flavour) behind MAVLink endpoints.
@@ -27,12 +29,17 @@ enum Command {
 }
 
 fn main() -> std::process::ExitCode {
-    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| "info".into());
+    let command = Cli::parse().command;
+    // A regime sweep flies hundreds of daemon cores in this process: their flight-phase news is
+    // noise there, their warnings are not.
+    let default = if matches!(command, Command::Regime(_)) { "info,stencil=warn" } else { "info" };
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| default.into());
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
     tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_env_filter(filter).init();
-    let result = match Cli::parse().command {
+    let result = match command {
         Command::Experiment(a) => cli::experiment::main(a),
         Command::Merge(a) => cli::merge::main(a),
+        Command::Regime(a) => cli::regime::main(a),
         Command::Run(a) => cli::run::main(a),
         Command::Demo(a) => cli::demo::main(a),
         Command::Dns(a) => cli::dns::main(a),

@@ -146,7 +146,8 @@ mod tests {
         let mut plant = Plant::new(PlantConfig::default(), Vector2::zeros());
         plant.state.landed = false;
         plant.state.pos.z = -5.0;
-        let mut est = Estimator::new(EstimateConfig { latency: 0.0, sigma_pos: 0.0, sigma_vel: 0.0 }, 0);
+        let mut est =
+            Estimator::new(EstimateConfig { latency: 0.0, sigma_pos: 0.0, sigma_vel: 0.0, pos_noise_tau: 0.0 }, 0);
         let mut ctl = Controller::default();
         let target = Target::hold(Vector3::new(0.0, 0.0, -5.0));
         let dt = 0.004;

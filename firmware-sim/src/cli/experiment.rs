@@ -233,7 +233,7 @@ fn metered<T>(
 
 /// The whole experiment, or with `shard` only that shard's jobs, written as a shard file.
 #[allow(clippy::too_many_arguments)]
-fn go<B: Batch>(
+pub(crate) fn go<B: Batch>(
     name: &str,
     out: &Path,
     runs: u64,

@@ -126,6 +126,11 @@ pub fn main(a: Args) -> anyhow::Result<()> {
                 structure::plot,
             )
         }
+        "regime" => {
+            let c: crate::regime::Config = config(first)?;
+            let sweep = super::regime::Sweep(c);
+            finish::<super::regime::Sweep>(&name, &out, files, |o| sweep.summarise(o), crate::regime::plot::write)
+        }
         other => anyhow::bail!("{}: unknown experiment {other:?}", shard_file_name(first.shard)),
     }
 }

@@ -6,4 +6,5 @@ pub mod experiment;
 pub mod json_physics;
 pub mod merge;
 pub mod procstat;
+pub mod regime;
 pub mod run;

@@ -239,6 +239,103 @@ pub fn chart(stem: &Path, c: &Chart) -> Result<(), ExperimentError> {
     })
 }
 
+/// A grid of cells coloured by value on a log scale (blue low, red high), each cell labelled
+/// with its value: `values[row][col]` at (`x_ticks[col]`, `y_ticks[row]`); NaN cells are grey.
+#[derive(Clone, Debug, Default)]
+pub struct Heatmap {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub x_ticks: Vec<String>,
+    pub y_ticks: Vec<String>,
+    pub values: Vec<Vec<f64>>,
+}
+
+fn heat_colour(v: f64, lo: f64, hi: f64) -> RGBColor {
+    if !v.is_finite() || v <= 0.0 {
+        return RGBColor(200, 200, 200);
+    }
+    let t = if hi > lo { ((v.ln() - lo) / (hi - lo)).clamp(0.0, 1.0) } else { 0.5 };
+    // From a light blue through white-ish to a strong red.
+    if t < 0.5 {
+        let t2 = t * 2.0;
+        let m = |a: f64, b: f64| (a + (b - a) * t2).round() as u8;
+        RGBColor(m(49.0, 247.0), m(130.0, 247.0), m(189.0, 247.0))
+    } else {
+        let t2 = (t - 0.5) * 2.0;
+        let m = |a: f64, b: f64| (a + (b - a) * t2).round() as u8;
+        RGBColor(m(247.0, 202.0), m(247.0, 0.0), m(247.0, 32.0))
+    }
+}
+
+fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatmap, text: bool) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    root.fill(&WHITE)?;
+    let (nx, ny) = (h.x_ticks.len().max(1), h.y_ticks.len().max(1));
+    let logs: Vec<f64> = h.values.iter().flatten().filter(|v| v.is_finite() && **v > 0.0).map(|v| v.ln()).collect();
+    let lo = logs.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut b = ChartBuilder::on(&root);
+    b.margin(15);
+    if text {
+        b.caption(&h.title, ("sans-serif", 18)).x_label_area_size(45).y_label_area_size(70);
+    }
+    let mut chart = b.build_cartesian_2d(0.0..nx as f64, 0.0..ny as f64)?;
+    if text {
+        let (xt, yt) = (h.x_ticks.clone(), h.y_ticks.clone());
+        chart
+            .configure_mesh()
+            .disable_mesh()
+            .x_desc(&h.x_label)
+            .y_desc(&h.y_label)
+            .x_labels(nx * 2 + 1)
+            .y_labels(ny * 2 + 1)
+            .x_label_formatter(&move |v| cell_tick(*v, &xt))
+            .y_label_formatter(&move |v| cell_tick(*v, &yt))
+            .draw()?;
+    }
+    for (r, row) in h.values.iter().enumerate() {
+        for (c, &v) in row.iter().enumerate() {
+            let (x0, y0) = (c as f64, r as f64);
+            chart.draw_series(std::iter::once(Rectangle::new(
+                [(x0, y0), (x0 + 1.0, y0 + 1.0)],
+                heat_colour(v, lo, hi).filled(),
+            )))?;
+            if text {
+                let label = if v.is_finite() { format!("{}", (v * 100.0).round() / 100.0) } else { "–".into() };
+                chart.draw_series(std::iter::once(Text::new(
+                    label,
+                    (x0 + 0.3, y0 + 0.6),
+                    ("sans-serif", 15).into_font().color(&BLACK),
+                )))?;
+            }
+        }
+    }
+    root.present()?;
+    Ok(())
+}
+
+/// The tick label at a cell's centre, nothing elsewhere.
+fn cell_tick(v: f64, ticks: &[String]) -> String {
+    let i = (v - 0.5).round();
+    if (v - 0.5 - i).abs() < 1e-6 && i >= 0.0 {
+        ticks.get(i as usize).cloned().unwrap_or_default()
+    } else {
+        String::new()
+    }
+}
+
+/// Writes `stem.svg` and `stem.png` for a heat map.
+pub fn heatmap(stem: &Path, h: &Heatmap) -> Result<(), ExperimentError> {
+    write(stem, (820, 620), |svg, png, text| match (svg, png) {
+        (Some(a), _) => draw_heatmap(a, h, text),
+        (_, Some(b)) => draw_heatmap(b, h, text),
+        _ => Ok(()),
+    })
+}
+
 /// Writes `stem.svg` and `stem.png` for snapshot panels.
 pub fn snapshots(stem: &Path, panels: &[Panel]) -> Result<(), ExperimentError> {
     let cols = panels.len().clamp(1, 3) as u32;

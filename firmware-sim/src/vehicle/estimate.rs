@@ -1,5 +1,7 @@
 //! The autopilot's state estimate as a companion computer sees it: the true state delayed by a
-//! fixed latency, with seeded Gaussian noise on position and velocity. Pure.
+//! fixed latency, with seeded Gaussian noise on position and velocity. Position noise is white
+//! by default, or a first-order Gauss–Markov process (`pos_noise_tau`), as a GNSS receiver's
+//! error wanders over seconds rather than jumping every tick. Pure.
 
 use super::PlantState;
 use nalgebra::Vector3;
@@ -19,11 +21,15 @@ pub struct EstimateConfig {
     pub sigma_pos: f64,
     /// Standard deviation of the velocity noise, m/s.
     pub sigma_vel: f64,
+    /// Correlation time of the position noise, s: 0 draws it afresh every tick (white); T > 0
+    /// makes it a Gauss–Markov process e ← e·exp(−dt/T) + σ√(1 − exp(−2dt/T))·N(0, 1),
+    /// stationary std `sigma_pos`, autocorrelation exp(−|Δt|/T).
+    pub pos_noise_tau: f64,
 }
 
 impl Default for EstimateConfig {
     fn default() -> Self {
-        Self { latency: 0.02, sigma_pos: 0.02, sigma_vel: 0.02 }
+        Self { latency: 0.02, sigma_pos: 0.02, sigma_vel: 0.02, pos_noise_tau: 0.0 }
     }
 }
 
@@ -46,6 +52,8 @@ pub struct Estimator {
     rng: ChaCha8Rng,
     pos_noise: Normal<f64>,
     vel_noise: Normal<f64>,
+    /// The Gauss–Markov position error and the time it was last advanced (`pos_noise_tau` > 0).
+    wander: Option<(f64, Vector3<f64>)>,
 }
 
 impl Estimator {
@@ -59,6 +67,7 @@ impl Estimator {
             rng: ChaCha8Rng::seed_from_u64(seed),
             pos_noise,
             vel_noise,
+            wander: None,
         }
     }
 
@@ -66,9 +75,7 @@ impl Estimator {
     pub fn update(&mut self, now: f64, truth: &PlantState) {
         let mut e = Estimate { pos: truth.pos, vel: truth.vel, acc: truth.acc, yaw: truth.yaw, landed: truth.landed };
         if self.config.sigma_pos > 0.0 {
-            for i in 0..3 {
-                e.pos[i] += self.pos_noise.sample(&mut self.rng);
-            }
+            e.pos += self.position_error(now);
         }
         if self.config.sigma_vel > 0.0 && !truth.landed {
             for i in 0..3 {
@@ -81,6 +88,25 @@ impl Estimator {
             self.history.pop_front();
         }
         self.current = self.history[0].1;
+    }
+
+    /// The position error at `now`: a fresh draw (white), or the Gauss–Markov error advanced
+    /// from its last time (exact discretisation, so the tick length does not change its law).
+    fn position_error(&mut self, now: f64) -> Vector3<f64> {
+        let mut draw = || Vector3::from_fn(|_, _| self.pos_noise.sample(&mut self.rng));
+        let tau = self.config.pos_noise_tau;
+        if tau <= 0.0 {
+            return draw();
+        }
+        let e = match self.wander {
+            None => draw(),
+            Some((t, e)) => {
+                let rho = (-(now - t).max(0.0) / tau).exp();
+                e * rho + draw() * (1.0 - rho * rho).sqrt()
+            }
+        };
+        self.wander = Some((now, e));
+        e
     }
 
     /// The latest estimate.
@@ -97,7 +123,8 @@ mod tests {
 
     #[test]
     fn estimate_is_the_truth_latency_ago() {
-        let mut est = Estimator::new(EstimateConfig { latency: 0.1, sigma_pos: 0.0, sigma_vel: 0.0 }, 1);
+        let mut est =
+            Estimator::new(EstimateConfig { latency: 0.1, sigma_pos: 0.0, sigma_vel: 0.0, pos_noise_tau: 0.0 }, 1);
         let mut p = Plant::new(PlantConfig::default(), Vector2::zeros());
         let dt = 0.004;
         for k in 0..100 {
@@ -110,7 +137,7 @@ mod tests {
 
     #[test]
     fn noise_is_seeded_and_has_the_configured_spread() {
-        let cfg = EstimateConfig { latency: 0.0, sigma_pos: 0.5, sigma_vel: 0.0 };
+        let cfg = EstimateConfig { latency: 0.0, sigma_pos: 0.5, sigma_vel: 0.0, pos_noise_tau: 0.0 };
         let run = |seed| {
             let mut est = Estimator::new(cfg.clone(), seed);
             let p = Plant::new(PlantConfig::default(), Vector2::zeros());
@@ -126,5 +153,27 @@ mod tests {
         assert_ne!(a, run(8));
         let var = a.iter().map(|x| x * x).sum::<f64>() / a.len() as f64;
         assert!((var.sqrt() - 0.5).abs() < 0.03, "{}", var.sqrt());
+    }
+
+    #[test]
+    fn gauss_markov_noise_keeps_its_spread_and_is_correlated_over_its_time() {
+        let (tau, dt) = (0.5, 0.004);
+        let cfg = EstimateConfig { latency: 0.0, sigma_pos: 0.3, sigma_vel: 0.0, pos_noise_tau: tau };
+        let mut est = Estimator::new(cfg, 3);
+        let p = Plant::new(PlantConfig::default(), Vector2::zeros());
+        let e: Vec<f64> = (0..250_000)
+            .map(|k| {
+                est.update(k as f64 * dt, &p.state);
+                est.estimate().pos.y
+            })
+            .collect();
+        let var = e.iter().map(|x| x * x).sum::<f64>() / e.len() as f64;
+        assert!((var.sqrt() - 0.3).abs() < 0.03, "std {}", var.sqrt());
+        let lag = (tau / dt) as usize;
+        let cov = e.iter().zip(&e[lag..]).map(|(a, b)| a * b).sum::<f64>() / (e.len() - lag) as f64;
+        let rho = cov / var;
+        assert!((rho - (-1.0f64).exp()).abs() < 0.08, "autocorrelation at lag τ: {rho}");
+        let next = e.iter().zip(&e[1..]).map(|(a, b)| a * b).sum::<f64>() / (e.len() - 1) as f64 / var;
+        assert!(next > 0.98, "neighbouring ticks are nearly equal: {next}");
     }
 }

@@ -23,6 +23,19 @@ use crate::sim::truth::Line;
 pub fn prepare(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<(InProcess, SimConfig)> {
     std::fs::create_dir_all(out)?;
     let cfg = sim_config(a, &out.join("truth.jsonl"))?;
+    prepare_with(a, law, out, until, cfg)
+}
+
+/// [`prepare`] with the simulator configuration `cfg` (its wind, plant and estimate) instead
+/// of the one the demo's arguments make.
+pub fn prepare_with(
+    a: &Args,
+    law: Law,
+    out: &Path,
+    until: Option<f64>,
+    cfg: SimConfig,
+) -> Result<(InProcess, SimConfig)> {
+    std::fs::create_dir_all(out)?;
     std::fs::write(out.join("sim.toml"), toml::to_string(&cfg)?)?;
     let n = a.vehicles;
     // The mesh addresses only name the in-memory queues; nothing is bound.

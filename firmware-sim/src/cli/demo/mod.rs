@@ -4,10 +4,10 @@
 //! floppy, then rigid, then land. Judged from the simulator's ground truth; writes
 //! `summary.json` and SVG pictures to `--out`.
 
-mod flight;
+pub(crate) mod flight;
 mod ground;
 pub mod in_process;
-mod judge;
+pub(crate) mod judge;
 mod plots;
 mod probe;
 mod processes;

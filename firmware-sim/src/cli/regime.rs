@@ -1,0 +1,329 @@
+//! `stencil-sim regime`: the regime map (docs/results.md, "Where Stencil beats position hold").
+//! Every job flies one wind realisation of one point twice, in-process on the simulator's clock
+//! (the real daemon cores and autopilot emulation, [`crate::inproc`]): Stencil (Model A, then
+//! Model B after `stencil mode rigid`), and per-drone position hold with the autopilot's own
+//! gains in the same wind over the same windows. Sharded like the experiments (`--shard I/N`,
+//! `stencil-sim merge`).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context as _, Result};
+use clap::Parser;
+use stencil::config::{AnySwarm, SwarmFile};
+use stencil::formation::{Model, Point, Swarm};
+
+use super::demo::in_process::prepare_with;
+use super::demo::{flight, judge, Args as DemoArgs, Law};
+use super::experiment::go;
+use crate::experiments::batch::{Batch, Shard};
+use crate::experiments::{Context, ExperimentError};
+use crate::regime::{self, share, Axis, Conditions, Config, Judged, Metrics, Outcome, Summary};
+use crate::sim::world::wind_field;
+
+const G: f64 = 9.80665;
+
+/// Arguments of `stencil-sim regime`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The small map (3 × 3 points, 2 realisations, 20 s phases; a few minutes).
+    #[arg(long)]
+    pub quick: bool,
+    /// Wind realisations per point.
+    #[arg(long)]
+    pub realisations: Option<usize>,
+    /// Seconds flown in each mode.
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// The map's axes and values, e.g. `--x length=0.5,1,2,5 --y wind=0.5,2,5`.
+    #[arg(long, value_parser = parse_axis)]
+    pub x: Option<(Axis, Vec<f64>)>,
+    #[arg(long, value_parser = parse_axis)]
+    pub y: Option<(Axis, Vec<f64>)>,
+    /// Lines through the base point (repeatable), e.g. `--line tau=0.05,0.5`; `--no-lines` for none.
+    #[arg(long, value_parser = parse_axis)]
+    pub line: Vec<(Axis, Vec<f64>)>,
+    #[arg(long)]
+    pub no_lines: bool,
+    /// Correlation time of the position noise, s (0: white).
+    #[arg(long)]
+    pub noise_tau: Option<f64>,
+    /// Seed of the first realisation's wind (realisation r: seed + r).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    #[arg(long, value_enum)]
+    pub autopilot: Option<crate::autopilot::Flavour>,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Output directory (default: results/regime).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Run only shard I of N and write `shard-I-of-N.cbor` (merge with `stencil-sim merge`).
+    #[arg(long)]
+    pub shard: Option<Shard>,
+}
+
+/// `AXIS=v1,v2,…`.
+fn parse_axis(s: &str) -> Result<(Axis, Vec<f64>), String> {
+    let (name, values) = s.split_once('=').ok_or_else(|| format!("{s:?}: expected AXIS=v1,v2,…"))?;
+    let axis = <Axis as clap::ValueEnum>::from_str(name.trim(), true)
+        .map_err(|_| format!("{name:?}: axes are wind, length, radius, vehicles, tau, sigma, gain, damping, affine"))?;
+    let values = values
+        .split(',')
+        .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
+        .collect::<Result<Vec<_>, _>>()?;
+    if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
+        return Err(format!("{s:?}: finite values needed"));
+    }
+    Ok((axis, values))
+}
+
+/// The sweep the arguments ask for.
+pub fn config(a: &Args) -> Result<Config> {
+    let mut c = if a.quick { Config::quick() } else { Config::full() };
+    if let Some(r) = a.realisations {
+        c.realisations = r;
+    }
+    if let Some(d) = a.duration {
+        (c.floppy_s, c.rigid_s) = (d, d);
+    }
+    if let Some(x) = &a.x {
+        c.map[0] = x.clone();
+    }
+    if let Some(y) = &a.y {
+        c.map[1] = y.clone();
+    }
+    if a.no_lines {
+        c.lines.clear();
+    }
+    if !a.line.is_empty() {
+        c.lines = a.line.clone();
+    }
+    if let Some(t) = a.noise_tau {
+        c.noise_tau_s = t;
+    }
+    if let Some(s) = a.seed {
+        c.seed = s;
+    }
+    if let Some(f) = a.autopilot {
+        c.autopilot = f;
+    }
+    if c.map[0].0 == c.map[1].0 {
+        bail!("the map's two axes must differ");
+    }
+    c.validate().map_err(anyhow::Error::msg)?;
+    Ok(c)
+}
+
+/// The sweep as a batch of jobs.
+pub struct Sweep(pub Config);
+
+impl Batch for Sweep {
+    type Outcome = Outcome;
+    type Summary = Summary;
+
+    fn jobs(&self) -> usize {
+        self.0.jobs()
+    }
+
+    fn job(&self, index: usize, ctx: &Context<'_>) -> Result<Outcome, ExperimentError> {
+        let (point, seed) = self.0.job(index);
+        let dir = std::env::temp_dir().join(format!("stencil-regime-{}-{index}", std::process::id()));
+        let outcome = fly_job(&self.0, &point, seed, &dir).unwrap_or_else(|e| Outcome {
+            failure: Some(format!("{e:#}")),
+            stencil: Judged { floppy: nan(), rigid: nan(), clamped: f64::NAN },
+            hold: Judged { floppy: nan(), rigid: nan(), clamped: f64::NAN },
+            share_floppy: f64::NAN,
+            share_rigid: f64::NAN,
+            wind_at_ring: f64::NAN,
+        });
+        let _ = std::fs::remove_dir_all(&dir);
+        if let Some(why) = &outcome.failure {
+            tracing::warn!(job = index, ?point, seed, %why, "regime point not flown");
+        }
+        (ctx.progress)(1);
+        Ok(outcome)
+    }
+
+    fn summarise(&self, outcomes: Vec<Outcome>) -> Result<Summary, ExperimentError> {
+        Ok(self.0.summarise(outcomes))
+    }
+}
+
+fn nan() -> Metrics {
+    Metrics {
+        x_m2: f64::NAN,
+        slot_rms_m: f64::NAN,
+        accel_mean: f64::NAN,
+        accel_sq_mean: f64::NAN,
+        thrust_above_hover: f64::NAN,
+        tangles: 0,
+    }
+}
+
+/// The demo's arguments for one point.
+fn demo_args(c: &Config, p: &Conditions, seed: u64) -> DemoArgs {
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        demo: DemoArgs,
+    }
+    let s = |v: f64| v.to_string();
+    let autopilot = match c.autopilot {
+        crate::autopilot::Flavour::Px4 => "px4",
+        crate::autopilot::Flavour::Ardupilot => "ardupilot",
+    };
+    let argv = [
+        "regime".to_string(),
+        "--vehicles".into(),
+        p.vehicles.to_string(),
+        "--radius".into(),
+        s(p.radius_m),
+        "--speed".into(),
+        s(p.wind_rms_m_s),
+        "--wind-seed".into(),
+        seed.to_string(),
+        "--duration".into(),
+        s(c.floppy_s),
+        "--rigid-duration".into(),
+        s(c.rigid_s),
+        "--h-floppy".into(),
+        s(-0.5 * p.gain),
+        "--h-rigid".into(),
+        s(-0.3 * p.gain),
+        "--damping-floppy".into(),
+        s(p.damping_per_s),
+        "--damping-rigid".into(),
+        s(p.damping_per_s),
+        "--affine-c".into(),
+        s(p.affine_damping_per_s),
+        "--autopilot".into(),
+        autopilot.into(),
+        "--in-process".into(),
+        "--unsigned".into(),
+    ];
+    Cli::parse_from(argv).demo
+}
+
+/// One flight of `law` in-process; its samples, milestones and clamped share.
+struct Flight {
+    samples: Vec<judge::Sample>,
+    t_floppy: f64,
+    t_switch: f64,
+    t_end: f64,
+    clamped: f64,
+}
+
+fn fly(a: &DemoArgs, law: Law, dir: &Path, until: Option<f64>, cfg: &crate::sim::config::SimConfig) -> Result<Flight> {
+    let (mut f, _) = prepare_with(a, law, dir, until, cfg.clone())?;
+    let limit = 400.0 + a.duration + a.rigid_duration.unwrap_or(a.duration) + until.unwrap_or(0.0);
+    f.run(limit);
+    if let Some(why) = f.ground().failure() {
+        bail!("{law:?}: {why}");
+    }
+    let m = f.ground().milestones.clone();
+    let (Some(t_floppy), Some(t_switch), Some(t_end)) = (m.t_floppy, m.t_switch, m.t_end) else {
+        bail!("{law:?}: the sequence did not finish by t = {:.1} s", f.time());
+    };
+    let stats = f.stats();
+    let sum = |k: &str| stats.iter().filter_map(|s| s[k].as_f64()).sum::<f64>();
+    let clamped = sum("setpoints_clamped") / sum("setpoints_sent").max(1.0);
+    let samples = f
+        .truth()
+        .0
+        .iter()
+        .map(|s| {
+            let (pos, vel, acc) = crate::inproc::flight::horizontal(s);
+            judge::Sample { t: s.t, pos, vel, acc }
+        })
+        .collect();
+    Ok(Flight { samples, t_floppy, t_switch, t_end, clamped })
+}
+
+/// The judged numbers over one window.
+fn metrics(swarm: &Swarm<2>, model: Model, slots: &[Point<2>], f: &Flight, t0: f64, t1: f64) -> Metrics {
+    let (p, _) = judge::phase(swarm, model, slots, &f.samples, t0, t1);
+    let (mut sum, mut n) = (0.0, 0usize);
+    for s in f.samples.iter().filter(|s| s.t >= t0 && s.t <= t1) {
+        for a in &s.acc {
+            sum += (G * G + a.norm_squared()).sqrt() - G;
+            n += 1;
+        }
+    }
+    Metrics {
+        x_m2: p.x_mean,
+        slot_rms_m: p.slot_rms,
+        accel_mean: p.accel_mean,
+        accel_sq_mean: p.accel_sq_mean,
+        thrust_above_hover: sum / n.max(1) as f64,
+        tangles: p.tangles,
+    }
+}
+
+/// The shares of the wind at the fixed slots over `[t0, t1]`, sampled every 0.25 s.
+fn shares(cfg: &crate::sim::config::SimConfig, slots: &[Point<2>], t0: f64, t1: f64) -> Result<share::Instant> {
+    let mut w = wind_field(&cfg.wind).map_err(anyhow::Error::msg)?;
+    let dt = 0.05;
+    let mut u = vec![Point::<2>::zeros(); slots.len()];
+    let mut out = Vec::new();
+    let mut next = t0;
+    while w.time() < t1 {
+        if w.time() + 1e-9 >= next {
+            w.velocity(slots, &mut u);
+            out.push(share::at(slots, &u));
+            next += 0.25;
+        }
+        w.advance(dt);
+    }
+    Ok(share::mean(&out))
+}
+
+fn fly_job(c: &Config, p: &Conditions, seed: u64, dir: &Path) -> Result<Outcome> {
+    let a = demo_args(c, p, seed);
+    let mut cfg = flight::sim_config(&a, &dir.join("truth.jsonl"))?;
+    cfg.truth.path = None;
+    cfg.wind = regime::wind::field(p.wind_rms_m_s, p.l_over_r * p.radius_m, p.radius_m, seed);
+    cfg.plant.tau = p.tau_s;
+    cfg.estimate.sigma_pos = p.sigma_m;
+    cfg.estimate.pos_noise_tau = c.noise_tau_s;
+    cfg.seed = seed;
+    cfg.validate()?;
+    let st = fly(&a, Law::Stencil, &dir.join("stencil"), None, &cfg)?;
+    let hold = fly(&a, Law::PositionHold, &dir.join("hold"), Some(st.t_end), &cfg)?;
+    let (_, any) = SwarmFile::open(&dir.join("stencil").join("swarm.toml"))?;
+    let AnySwarm::D2(swarm) = any else { bail!("a 2-D ring") };
+    let centre = flight::grid_centre(p.vehicles, a.spacing);
+    let centre = Point::<2>::new(centre[0], centre[1]);
+    let slots: Vec<Point<2>> = swarm.formation(Model::Floppy).reference().iter().map(|r| r + centre).collect();
+    // Windows: A from the later formation to the switch; B settled, 10 s after the switch (or
+    // half the rigid phase) to the end — the demo's own windows.
+    let a0 = st.t_floppy.max(hold.t_floppy);
+    let b0 = st.t_switch + (0.5 * (st.t_end - st.t_switch)).min(10.0);
+    let judged = |f: &Flight| Judged {
+        floppy: metrics(&swarm, Model::Floppy, &slots, f, a0, st.t_switch),
+        rigid: metrics(&swarm, Model::Rigid, &slots, f, b0, st.t_end),
+        clamped: f.clamped,
+    };
+    let sa = shares(&cfg, &slots, a0, st.t_switch)?;
+    let sb = shares(&cfg, &slots, b0, st.t_end)?;
+    Ok(Outcome {
+        stencil: judged(&st),
+        hold: judged(&hold),
+        share_floppy: sa.floppy,
+        share_rigid: sb.rigid,
+        wind_at_ring: ((sa.total + sb.total) / (2 * slots.len()) as f64).sqrt(),
+        failure: None,
+    })
+}
+
+pub fn main(a: Args) -> Result<()> {
+    let c = config(&a)?;
+    let threads = a.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build()?;
+    let out = a.out.clone().unwrap_or_else(|| PathBuf::from("results/regime"));
+    let points = c.points().len();
+    tracing::info!(points, realisations = c.realisations, jobs = c.jobs(), threads, "regime map");
+    let sweep = Sweep(c.clone());
+    let config = serde_json::to_value(&c).context("the sweep's configuration")?;
+    pool.install(|| go("regime", &out, c.jobs() as u64, threads, a.shard, config, &sweep, regime::plot::write))
+}
