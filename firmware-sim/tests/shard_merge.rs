@@ -29,12 +29,17 @@ fn summary(dir: &Path) -> serde_json::Value {
 
 /// Runs `args` whole and as 3 shards, merges, and compares result and figures byte for byte.
 fn check(name: &str, args: &[&str]) {
+    check_command("experiment", name, args)
+}
+
+/// [`check`] for the batch subcommand `sub` (`experiment` or `regime`).
+fn check_command(sub: &str, name: &str, args: &[&str]) {
     let dir = scratch(name);
     let whole = dir.join("whole");
-    run(sim().arg("experiment").args(args).arg("--out").arg(&whole));
+    run(sim().arg(sub).args(args).arg("--out").arg(&whole));
     let shards = dir.join("shards");
     for i in 0..3 {
-        run(sim().arg("experiment").args(args).args(["--shard", &format!("{i}/3"), "--out"]).arg(&shards));
+        run(sim().arg(sub).args(args).args(["--shard", &format!("{i}/3"), "--out"]).arg(&shards));
     }
     assert!(!shards.join("summary.json").exists(), "{name}: a shard writes no summary");
     let merged = dir.join("merged");
@@ -69,6 +74,16 @@ fn with(name: &str, extra: &[&str]) -> Vec<String> {
 fn check_with(name: &str, extra: &[&str]) {
     let args = with(name, extra);
     check(name, &args.iter().map(String::as_str).collect::<Vec<_>>());
+}
+
+/// The regime map: 4 jobs (2 points × 2 realisations), each two in-process flights.
+#[test]
+fn regime_shards_merge_to_the_whole_run() {
+    check_command(
+        "regime",
+        "regime",
+        &["--x", "length=2,10", "--y", "wind=1", "--no-lines", "--realisations", "2", "--duration", "6", "--threads", "2"],
+    );
 }
 
 #[test]

@@ -141,6 +141,7 @@ impl Config {
             base: Conditions::default(),
             map: [(Axis::Length, vec![0.5, 1.0, 2.0, 5.0, 10.0, 20.0]), (Axis::Wind, vec![0.5, 1.0, 2.0, 3.5, 5.0])],
             lines: vec![
+                (Axis::Length, vec![50.0, 100.0, 200.0]),
                 (Axis::Tau, vec![0.05, 0.3, 0.5]),
                 (Axis::Sigma, vec![0.1, 0.3, 1.0]),
                 (Axis::Radius, vec![4.0, 16.0]),
@@ -149,7 +150,7 @@ impl Config {
                 (Axis::Damping, vec![0.0, 1.5]),
                 (Axis::Affine, vec![0.0, 0.1, 1.0]),
             ],
-            realisations: 4,
+            realisations: 6,
             floppy_s: 30.0,
             rigid_s: 30.0,
             seed: 2026,
