@@ -33,11 +33,8 @@ fn main() -> std::process::ExitCode {
     // A regime sweep flies hundreds of daemon cores in this process, and the scripted ground's
     // retries make their routine refusals ("not ready yet") thousands of lines a minute; a
     // flight that fails is reported by the sweep itself.
-    let default = if matches!(command, Command::Regime(_)) {
-        "info,stencil::daemon=error,stencil::mesh=error"
-    } else {
-        "info"
-    };
+    let default =
+        if matches!(command, Command::Regime(_)) { "info,stencil::daemon=error,stencil::mesh=error" } else { "info" };
     let filter = tracing_subscriber::EnvFilter::try_from_default_env().unwrap_or_else(|_| default.into());
     let ansi = std::io::IsTerminal::is_terminal(&std::io::stderr());
     tracing_subscriber::fmt().with_writer(std::io::stderr).with_ansi(ansi).with_env_filter(filter).init();

@@ -82,7 +82,19 @@ fn regime_shards_merge_to_the_whole_run() {
     check_command(
         "regime",
         "regime",
-        &["--x", "length=2,10", "--y", "wind=1", "--no-lines", "--realisations", "2", "--duration", "6", "--threads", "2"],
+        &[
+            "--x",
+            "length=2,10",
+            "--y",
+            "wind=1",
+            "--no-lines",
+            "--realisations",
+            "2",
+            "--duration",
+            "6",
+            "--threads",
+            "2",
+        ],
     );
 }
 

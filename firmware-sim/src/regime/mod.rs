@@ -14,6 +14,9 @@ use serde::{Deserialize, Serialize};
 
 use stats::Ci;
 
+/// The demo's limits keep vehicles 2 m apart and need slots 1.5× that apart.
+pub const MIN_SLOT_SPACING_M: f64 = 3.0;
+
 /// One point of the map, SI units.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Conditions {
@@ -144,8 +147,10 @@ impl Config {
                 (Axis::Length, vec![50.0, 100.0, 200.0]),
                 (Axis::Tau, vec![0.05, 0.3, 0.5]),
                 (Axis::Sigma, vec![0.1, 0.3, 1.0]),
-                (Axis::Radius, vec![4.0, 16.0]),
-                (Axis::Vehicles, vec![8.0, 32.0]),
+                // 16 slots need R ≥ 7.7 m for the limits' 3 m slot spacing (1.5 × the 2 m
+                // minimum separation); so does N ≤ 16 at R = 8 m.
+                (Axis::Radius, vec![12.0, 16.0, 32.0]),
+                (Axis::Vehicles, vec![8.0, 12.0]),
                 (Axis::Gain, vec![0.5, 2.0, 4.0]),
                 (Axis::Damping, vec![0.0, 1.5]),
                 (Axis::Affine, vec![0.0, 0.1, 1.0]),
@@ -218,6 +223,13 @@ impl Config {
                 && c.affine_damping_per_s >= 0.0;
             if !ok {
                 return Err(format!("a point outside what can be flown: {c:?}"));
+            }
+            let spacing = 2.0 * c.radius_m * (std::f64::consts::PI / c.vehicles as f64).sin();
+            if spacing < MIN_SLOT_SPACING_M {
+                return Err(format!(
+                    "{} vehicles on a ring of {} m are {spacing:.2} m apart; the limits need ≥ {MIN_SLOT_SPACING_M} m (a larger radius or fewer vehicles)",
+                    c.vehicles, c.radius_m
+                ));
             }
         }
         Ok(())
@@ -431,6 +443,10 @@ mod tests {
         let mut bad = c.clone();
         bad.lines.push((Axis::Vehicles, vec![3.0]));
         assert!(bad.validate().is_err());
+        let mut dense = c.clone();
+        dense.lines.push((Axis::Radius, vec![4.0]));
+        assert!(dense.validate().unwrap_err().contains("apart"));
+        assert!(Config::full().validate().is_ok());
     }
 
     #[test]
