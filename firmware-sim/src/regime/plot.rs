@@ -39,6 +39,13 @@ fn lines_at_base(s: &Summary, p: &super::PointSummary) -> bool {
     c == p.conditions
 }
 
+/// Whether a point lies on the line through the base along `axis`.
+fn on_line(s: &Summary, p: &super::PointSummary, axis: super::Axis) -> bool {
+    let mut c = s.config.base;
+    axis.set(&mut c, axis.get(&p.conditions));
+    c == p.conditions
+}
+
 /// Writes every picture into `out`; their paths.
 pub fn write(s: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
     let [(ax, xs), (ay, ys)] = &s.config.map;
@@ -74,16 +81,32 @@ pub fn write(s: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
             let y = ys[row];
             let measured = grid(s, model, |v| v.saving_sq.mean);
             let predicted = grid(s, model, |v| v.predicted_saving_sq);
-            let pts = |g: &Vec<Vec<f64>>| xs.iter().zip(&g[row]).map(|(&x, &v)| (x, v)).collect::<Vec<_>>();
+            // The base row also takes the points of a line along the map's x axis.
+            let extra = |pick: fn(&Versus) -> f64| -> Vec<(f64, f64)> {
+                if row != base_row {
+                    return Vec::new();
+                }
+                s.points
+                    .iter()
+                    .filter(|p| !xs.contains(&ax.get(&p.conditions)) && on_line(s, p, *ax))
+                    .map(|p| (ax.get(&p.conditions), pick(model(p))))
+                    .collect()
+            };
+            let pts = |g: &Vec<Vec<f64>>, pick: fn(&Versus) -> f64| {
+                let mut v: Vec<(f64, f64)> = xs.iter().zip(&g[row]).map(|(&x, &v)| (x, v)).collect();
+                v.extend(extra(pick));
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+                v
+            };
             let short = &name[..7];
             series.push(Series {
                 label: format!("{short}, {y}: measured"),
-                points: pts(&measured),
+                points: pts(&measured, |v| v.saving_sq.mean),
                 style: Style::LineAndPoints,
             });
             series.push(Series {
                 label: format!("{short}, {y}: 1/share"),
-                points: pts(&predicted),
+                points: pts(&predicted, |v| v.predicted_saving_sq),
                 style: Style::Line,
             });
         }
