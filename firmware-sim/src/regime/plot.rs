@@ -9,6 +9,11 @@ use crate::experiments::ExperimentError;
 
 use super::{Summary, Versus};
 
+/// Which model's comparison of a point.
+type ModelOf = fn(&super::PointSummary) -> &Versus;
+/// One number of a comparison.
+type Pick = fn(&Versus) -> f64;
+
 fn ticks(v: &[f64]) -> Vec<String> {
     v.iter().map(|x| format!("{x}")).collect()
 }
@@ -49,11 +54,11 @@ fn on_line(s: &Summary, p: &super::PointSummary, axis: super::Axis) -> bool {
 /// Writes every picture into `out`; their paths.
 pub fn write(s: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
     let [(ax, xs), (ay, ys)] = &s.config.map;
-    let models: [(&str, &str, fn(&super::PointSummary) -> &Versus); 2] =
+    let models: [(&str, &str, ModelOf); 2] =
         [("floppy", "Model A (floppy)", |p| &p.floppy), ("rigid", "Model B (rigid, settled)", |p| &p.rigid)];
     let mut files = Vec::new();
     for (stem, name, model) in models {
-        let maps: [(&str, String, fn(&Versus) -> f64); 2] = [
+        let maps: [(&str, String, Pick); 2] = [
             ("saving", format!("{name}: thrust saved, hold mean |a| / Stencil mean |a|"), |v| v.saving.mean),
             ("x_ratio", format!("{name}: pattern error, Stencil X / hold X"), |v| v.x_ratio.mean),
         ];
