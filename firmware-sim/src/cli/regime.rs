@@ -52,6 +52,10 @@ pub struct Args {
     pub seed: Option<u64>,
     #[arg(long, value_enum)]
     pub autopilot: Option<crate::autopilot::Flavour>,
+    /// An autopilot parameter for every vehicle, NAME=VALUE (repeatable), e.g.
+    /// `--param GUID_OPTIONS=32` (ArduPilot: acceleration targets as pure feed-forward).
+    #[arg(long, value_parser = parse_param)]
+    pub param: Vec<(String, f64)>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
@@ -61,6 +65,16 @@ pub struct Args {
     /// Run only shard I of N and write `shard-I-of-N.cbor` (merge with `stencil-sim merge`).
     #[arg(long)]
     pub shard: Option<Shard>,
+}
+
+/// `NAME=VALUE`.
+fn parse_param(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s.split_once('=').ok_or_else(|| format!("{s:?}: expected NAME=VALUE"))?;
+    let v: f64 = value.trim().parse().map_err(|e| format!("{value:?}: {e}"))?;
+    if name.trim().is_empty() || !v.is_finite() {
+        return Err(format!("{s:?}: a name and a finite value"));
+    }
+    Ok((name.trim().to_string(), v))
 }
 
 /// `AXIS=v1,v2,…`.
@@ -108,6 +122,7 @@ pub fn config(a: &Args) -> Result<Config> {
     if let Some(f) = a.autopilot {
         c.autopilot = f;
     }
+    c.autopilot_params.extend(a.param.iter().cloned());
     if c.map[0].0 == c.map[1].0 {
         bail!("the map's two axes must differ");
     }
@@ -287,6 +302,7 @@ fn fly_job(c: &Config, p: &Conditions, seed: u64, dir: &Path) -> Result<Outcome>
     cfg.estimate.sigma_pos = p.sigma_m;
     cfg.estimate.pos_noise_tau = c.noise_tau_s;
     cfg.seed = seed;
+    cfg.autopilot.params.extend(c.autopilot_params.clone());
     cfg.validate()?;
     let st = fly(&a, Law::Stencil, &dir.join("stencil"), None, &cfg)?;
     let hold = fly(&a, Law::PositionHold, &dir.join("hold"), Some(st.t_end), &cfg)?;
@@ -326,4 +342,22 @@ pub fn main(a: Args) -> Result<()> {
     let sweep = Sweep(c.clone());
     let config = serde_json::to_value(&c).context("the sweep's configuration")?;
     pool.install(|| go("regime", &out, c.jobs() as u64, threads, a.shard, config, &sweep, regime::plot::write))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn axes_and_params_parse_and_bad_ones_are_refused() {
+        assert_eq!(parse_axis("length=0.5,2").unwrap(), (Axis::Length, vec![0.5, 2.0]));
+        assert_eq!(parse_axis("Wind=1").unwrap(), (Axis::Wind, vec![1.0]));
+        for bad in ["length", "speed=1", "tau=", "tau=1,x", "tau=inf"] {
+            assert!(parse_axis(bad).is_err(), "{bad}");
+        }
+        assert_eq!(parse_param("GUID_OPTIONS=32").unwrap(), ("GUID_OPTIONS".into(), 32.0));
+        for bad in ["GUID_OPTIONS", "=3", "X=nan"] {
+            assert!(parse_param(bad).is_err(), "{bad}");
+        }
+    }
 }

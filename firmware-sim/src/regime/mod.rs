@@ -135,6 +135,9 @@ pub struct Config {
     /// Correlation time of the position noise, s (0: white; GNSS error wanders over seconds).
     pub noise_tau_s: f64,
     pub autopilot: crate::autopilot::Flavour,
+    /// Autopilot parameters set on every vehicle (e.g. ArduPilot's GUID_OPTIONS).
+    #[serde(default)]
+    pub autopilot_params: std::collections::BTreeMap<String, f64>,
 }
 
 impl Config {
@@ -161,6 +164,7 @@ impl Config {
             seed: 2026,
             noise_tau_s: 1.0,
             autopilot: crate::autopilot::Flavour::Px4,
+            autopilot_params: Default::default(),
         }
     }
 
