@@ -53,7 +53,7 @@ fn check(out: &[Out], limits: &Limits, tx: &mut Codec, unix: f64, what: &str) {
                 let mut frame = Vec::new();
                 assert!(mavlink::write_v2_msg(&mut frame, h, m).is_ok(), "an autopilot frame encodes");
             }
-            Out::Mesh(m) | Out::Reply(_, m) | Out::Subscribers(m) => {
+            Out::Mesh(m) | Out::Peers(_, m) | Out::Reply(_, m) | Out::Subscribers(m) => {
                 assert!(!tx.encode(unix, m).is_empty(), "a mesh frame encodes");
             }
         }

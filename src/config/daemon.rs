@@ -80,6 +80,109 @@ pub struct MeshConfig {
     /// Only with multicast or broadcast `send_to` (unicast would reach just one of them).
     #[serde(default)]
     pub shared_port: bool,
+    /// Report at a lower rate to the peers that do not need every report (large swarms on a
+    /// fan-out mesh; docs/protocol.md, "Report rates"). Absent: every peer gets every report.
+    #[serde(default)]
+    pub far: Option<FarRate>,
+}
+
+/// `mesh.far`: every daemon asks the peers it needs (its force's stencil support in either model,
+/// and any vehicle near enough to matter for separation) for the full `mesh.rate_hz`; the others
+/// hear it at `rate_hz`. Each peer's staleness follows the rate it is sent at.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FarRate {
+    /// Reports per second to a peer that has not asked for the full rate, Hz; `mesh.rate_hz`
+    /// must be a whole multiple of it.
+    #[serde(default = "default_far_rate")]
+    pub rate_hz: f64,
+    /// A peer this daemon does not need at the full rate is stale after this, s (a needed one
+    /// after `mesh.stale_after_s`, as without `far`).
+    #[serde(default = "default_far_stale")]
+    pub stale_after_s: f64,
+    /// A peer closer than this, or closing to it within the horizon (a far period plus
+    /// `mesh.stale_after_s`), is asked for the full rate, m.
+    #[serde(default = "default_near")]
+    pub near_m: f64,
+    /// A request for the full rate holds this long; the asking daemon renews it every quarter
+    /// of it while it needs the peer, s.
+    #[serde(default = "default_lease")]
+    pub lease_s: f64,
+}
+
+impl Default for FarRate {
+    fn default() -> Self {
+        Self {
+            rate_hz: default_far_rate(),
+            stale_after_s: default_far_stale(),
+            near_m: default_near(),
+            lease_s: default_lease(),
+        }
+    }
+}
+
+fn default_far_rate() -> f64 {
+    2.0
+}
+fn default_far_stale() -> f64 {
+    2.0
+}
+fn default_near() -> f64 {
+    10.0
+}
+fn default_lease() -> f64 {
+    2.0
+}
+
+impl FarRate {
+    /// Every how many reports a far peer gets one.
+    pub fn every(&self, mesh_rate_hz: f64) -> u32 {
+        (mesh_rate_hz / self.rate_hz).round().max(1.0) as u32
+    }
+
+    /// How far ahead a peer's approach is judged: it may have reported a far period ago, and a
+    /// new request takes up to `mesh.stale_after_s` before the peer's staleness tightens.
+    pub fn horizon(&self, near_stale_s: f64) -> f64 {
+        1.0 / self.rate_hz + near_stale_s
+    }
+
+    /// The closest `near_m` that keeps a far peer out of the separation filter's range until its
+    /// full-rate reports arrive: the filter's safety distance plus what two vehicles at the
+    /// acceleration limit close in the horizon (a_max H², each a_max H²/2).
+    pub fn min_near(&self, near_stale_s: f64, min_separation: f64, max_accel: f64) -> f64 {
+        let h = self.horizon(near_stale_s);
+        crate::separation::safety_distance(min_separation) + max_accel * h * h
+    }
+
+    fn validate(&self, mesh: &MeshConfig) -> Result<(), (&'static str, String)> {
+        rate("mesh.far.rate_hz", self.rate_hz, 0.1, mesh.rate_hz / 2.0)?;
+        let ratio = mesh.rate_hz / self.rate_hz;
+        if (ratio - ratio.round()).abs() > 1e-6 {
+            return Err((
+                "mesh.far.rate_hz",
+                format!("mesh.rate_hz ({}) must be a whole multiple of it, got {}", mesh.rate_hz, self.rate_hz),
+            ));
+        }
+        let two_periods = 2.0 / self.rate_hz;
+        rate("mesh.far.stale_after_s", self.stale_after_s, two_periods.max(mesh.stale_after_s), 60.0)?;
+        rate("mesh.far.near_m", self.near_m, 0.0, 10_000.0)?;
+        rate("mesh.far.lease_s", self.lease_s, 4.0 / mesh.rate_hz, 60.0)?;
+        if mesh.shared_port || mesh.send_to.iter().any(is_group) {
+            return Err((
+                "mesh.far",
+                "needs a fan-out mesh (one unicast address per slot in mesh.send_to): on a multicast or broadcast mesh every daemon hears every report anyway".into(),
+            ));
+        }
+        let mut seen = mesh.send_to.clone();
+        seen.sort_unstable();
+        if let Some(w) = seen.windows(2).find(|w| w[0] == w[1]) {
+            return Err((
+                "mesh.far",
+                format!("mesh.send_to lists {} twice: it must list each slot's address once", w[0]),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// A multicast or (directed or limited) broadcast IPv4 address.
@@ -123,6 +226,7 @@ impl MeshConfig {
             state_dir: default_state_dir(),
             ground_ids: default_ground_ids(),
             shared_port: false,
+            far: None,
         }
     }
 
@@ -147,6 +251,9 @@ impl MeshConfig {
         }
         if self.key_hex.is_some() && self.key_file.is_some() {
             return Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into()));
+        }
+        if let Some(far) = &self.far {
+            far.validate(self)?;
         }
         Ok(())
     }

@@ -12,7 +12,7 @@ use crate::setpoint::Limits;
 
 pub mod daemon;
 
-pub use daemon::{ControlConfig, ControlLaw, Damping, FcuConfig, GeoPoint, MeshConfig, Roster};
+pub use daemon::{ControlConfig, ControlLaw, Damping, FarRate, FcuConfig, GeoPoint, MeshConfig, Roster};
 
 /// Largest |h_X| a swarm file may give, s⁻² per unit mass (kg s⁻²).
 pub const MAX_ABS_H_X: f64 = 1e6;
@@ -164,6 +164,7 @@ impl SwarmFile {
         let swarm = self.build_swarm()?;
         self.validate_daemon_sections(swarm.len())?;
         self.validate_separation(&swarm)?;
+        self.validate_far(swarm.len())?;
         Ok(swarm)
     }
 
@@ -225,6 +226,35 @@ impl SwarmFile {
                     l.min_separation
                 ),
             ));
+        }
+        Ok(())
+    }
+
+    /// `mesh.far` sends each slot's reports to its own address, and must ask for the full rate
+    /// before a far vehicle can reach the separation filter's range.
+    fn validate_far(&self, bots: usize) -> Result<(), ConfigError> {
+        let Some((mesh, far)) = self.mesh.as_ref().and_then(|m| m.far.map(|f| (m, f))) else { return Ok(()) };
+        if mesh.send_to.len() != bots {
+            return Err(self.field(
+                "mesh.far",
+                format!(
+                    "needs mesh.send_to to list one address per slot, in slot order ({bots}), got {}",
+                    mesh.send_to.len()
+                ),
+            ));
+        }
+        if let Some(l) = &self.limits {
+            let min = far.min_near(mesh.stale_after_s, l.min_separation, l.max_horizontal_accel);
+            if far.near_m < min {
+                return Err(self.field(
+                    "mesh.far.near_m",
+                    format!(
+                        "{} m is too close: a far vehicle could reach the separation filter's range before its full-rate reports arrive; at least {min:.2} m (1.5 × limits.min_separation + limits.max_horizontal_accel × ({} s + mesh.stale_after_s)²)",
+                        far.near_m,
+                        1.0 / far.rate_hz
+                    ),
+                ));
+            }
         }
         Ok(())
     }
@@ -387,6 +417,34 @@ mod tests {
             let e = error_of("", (from, to));
             assert!(e.contains(field), "{from} → {to}: {e}");
         }
+    }
+
+    #[test]
+    fn the_far_rate_is_checked_against_the_mesh_and_the_limits() {
+        let eight: Vec<String> = (0..8).map(|i| format!("\"127.0.0.1:{}\"", 15000 + i)).collect();
+        let fan_out = ("send_to = [\"127.0.0.1:15001\"]", format!("send_to = [{}]", eight.join(", ")));
+        let far = |extra: &str| format!("{BASE}{DAEMON}[mesh.far]\n{extra}").replace(fan_out.0, &fan_out.1);
+        let f = SwarmFile::parse(&far(""), Path::new("t")).unwrap();
+        f.build().unwrap();
+        assert_eq!(f.mesh.as_ref().unwrap().far, Some(FarRate::default()));
+        let cases = [
+            ("rate_hz = 3.0", "mesh.far.rate_hz"),
+            ("rate_hz = 15.0", "mesh.far.rate_hz"),
+            ("stale_after_s = 0.5", "mesh.far.stale_after_s"),
+            ("near_m = 5.0", "mesh.far.near_m"),
+            ("lease_s = 0.1", "mesh.far.lease_s"),
+            ("rate = 2.0", "rate"),
+        ];
+        for (extra, field) in cases {
+            let e = build(&far(extra)).unwrap_err().to_string();
+            assert!(e.contains(field), "{extra}: {e}");
+        }
+        let one = format!("{BASE}{DAEMON}[mesh.far]\n");
+        assert!(build(&one).unwrap_err().to_string().contains("one address per slot"));
+        let twice = far("").replace("\"127.0.0.1:15007\"", "\"127.0.0.1:15006\"");
+        assert!(build(&twice).unwrap_err().to_string().contains("twice"));
+        let multicast = far("").replace("127.0.0.1:15003", "239.255.42.1:15003");
+        assert!(build(&multicast).unwrap_err().to_string().contains("fan-out"));
     }
 
     #[test]

@@ -57,6 +57,8 @@ pub struct FormationControl {
     flying: Vec<usize>,
     /// This slot's index in `flying`.
     local: usize,
+    /// The slots whose positions this slot's force needs in either model (its stencil support).
+    support: Vec<usize>,
     full: Pattern<2>,
     specs: (FloppySpec, RigidSpec),
     /// Each slot's fixed place in the swarm frame (forming up, position hold).
@@ -83,9 +85,11 @@ impl FormationControl {
             Some(Ok(p)) => p,
             _ => Pattern::from_points(reference.clone(), None).expect("the swarm's own reference is a valid pattern"),
         };
+        let flying: Vec<usize> = (0..n).collect();
         Self {
             slot: s.slot,
-            flying: (0..n).collect(),
+            support: support_of(&swarm, &flying, s.slot),
+            flying,
             local: s.slot,
             full,
             specs: (s.floppy.clone(), s.rigid.clone()),
@@ -125,6 +129,12 @@ impl FormationControl {
     /// The slots flying the formation now (all, or the survivors after a re-slot).
     pub fn flying(&self) -> &[usize] {
         &self.flying
+    }
+
+    /// The slots this slot's force needs in either model, ascending: the members of its Ω and of
+    /// the Ω of every bot whose Ω contains it (`Formation::support`). Model A on a ring: i±1 … i±4.
+    pub fn support(&self) -> &[usize] {
+        &self.support
     }
 
     /// Switches the model; unknown positions are taken at their slots.
@@ -172,6 +182,7 @@ impl FormationControl {
         self.swarm = swarm;
         self.local = rank(&flying, self.slot).expect("this slot flies");
         self.flying = flying;
+        self.support = support_of(&self.swarm, &self.flying, self.local);
         self.caches = [ReducedCache::new(), ReducedCache::new()];
         let fill = self.filled(positions);
         self.swarm.switch(model, &fill);
@@ -327,6 +338,18 @@ impl FormationControl {
             .damping_on_partial(self.local, &vel, c, cache)
             .unwrap_or_else(|_| Point::<2>::zeros())
     }
+}
+
+/// The slots (through `flying`) of the support of the flying swarm's bot `local`, both models.
+fn support_of(swarm: &Swarm<2>, flying: &[usize], local: usize) -> Vec<usize> {
+    let mut s: Vec<usize> = [Model::Floppy, Model::Rigid]
+        .iter()
+        .flat_map(|&m| swarm.formation(m).support(local))
+        .map(|j| flying[j])
+        .collect();
+    s.sort_unstable();
+    s.dedup();
+    s
 }
 
 #[cfg(test)]

@@ -134,8 +134,20 @@ impl Flying {
 
 /// Slot `slot` of an `n`-ring in `model`, armed, airborne, in OFFBOARD and formation flight.
 pub fn flying(model: &str, n: usize, slot: usize) -> Flying {
-    let file = swarm_file(model, n);
-    let mut f = Flying { daemon: daemon(&file, slot), t: 0.0, fcu_ms: 0 };
+    flying_with(&swarm_file(model, n), n, slot)
+}
+
+/// `file` on a fan-out mesh (slot s at 127.0.0.1:15000 + s) with `mesh.far` at its defaults.
+pub fn with_far_rate(mut file: SwarmFile, n: usize) -> SwarmFile {
+    let mesh = file.mesh.as_mut().expect("the harness file has a mesh");
+    mesh.send_to = (0..n).map(|s| SocketAddr::from(([127, 0, 0, 1], 15_000 + s as u16))).collect();
+    mesh.far = Some(crate::config::FarRate::default());
+    file
+}
+
+/// As [`flying`], from `file` (an `n`-ring).
+pub fn flying_with(file: &SwarmFile, n: usize, slot: usize) -> Flying {
+    let mut f = Flying { daemon: daemon(file, slot), t: 0.0, fcu_ms: 0 };
     let me = Pattern::ring(n, RADIUS).expect("ring").points()[slot];
     let ok = apm::MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS
         | apm::MavSysStatusSensor::MAV_SYS_STATUS_AHRS

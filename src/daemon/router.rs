@@ -23,6 +23,7 @@ use crate::mesh::commands::{Budget, Recent};
 use crate::mesh::mode::{ModeAgreement, Outcome};
 use crate::mesh::peers::{Peers, Report};
 use crate::mesh::protocol::{self, Beat, Command, Inbound, Order, COMPONENT};
+use crate::mesh::rates::{self, Needs, Schedule};
 use crate::mesh::subscribers::{Subscribed, Subscribers};
 use crate::mesh::wire::{Codec, WireError};
 use crate::separation::Other;
@@ -36,6 +37,8 @@ pub enum Out {
     Fcu(apm::MavMessage),
     /// To every mesh peer.
     Mesh(cm::MavMessage),
+    /// To the mesh addresses of these slots (`mesh.far`: `mesh.send_to[slot]`).
+    Peers(Vec<usize>, cm::MavMessage),
     /// To one address (a command's sender).
     Reply(SocketAddr, cm::MavMessage),
     /// To the ground stations subscribed to status, as far as their credit goes.
@@ -66,8 +69,24 @@ pub struct Daemon {
     /// The autopilot's last arm refusal: when, its number (the ground tells repeats apart by
     /// it) and its text; repeated to subscribers for [`REFUSAL_REPORT_S`].
     refusal: Option<(f64, u16, String)>,
+    /// Who gets every report (`mesh.far`; None: every peer).
+    rates: Option<Rates>,
     stats: Stats,
 }
+
+/// `mesh.far`'s two sides ([`crate::mesh::rates`]) and what they need from the settings.
+struct Rates {
+    schedule: Schedule,
+    needs: Needs,
+    far: crate::config::FarRate,
+    /// The full rate's report interval, µs (the request's param2).
+    interval_us: f32,
+    horizon: f64,
+}
+
+/// A peer stays near until it is this much farther than `mesh.far.near_m` (no flapping at the
+/// edge).
+const NEAR_HYSTERESIS: f64 = 1.2;
 
 impl Daemon {
     pub fn new(s: Settings, swarm: AnySwarm) -> Result<Self, String> {
@@ -99,6 +118,13 @@ impl Daemon {
             subscribers: Subscribers::default(),
             last_autopilot_report: f64::NEG_INFINITY,
             refusal: None,
+            rates: s.far.map(|far| Rates {
+                schedule: Schedule::new(n, s.slot, far.every(s.mesh_rate), far.lease_s),
+                needs: Needs::new(n, s.slot, s.stale_after, far.stale_after_s, far.lease_s),
+                far,
+                interval_us: (1e6 / s.mesh_rate) as f32,
+                horizon: far.horizon(s.stale_after),
+            }),
             stats,
             s,
         })
@@ -246,6 +272,12 @@ impl Daemon {
                 }
                 let o = self.agreement.gossip(b.seq, b.model);
                 self.adopted(now, o);
+            }
+            Inbound::RateRequest if member => {
+                if let (Some(r), Some(slot)) = (&mut self.rates, self.peers.slot_of(sysid)) {
+                    r.schedule.grant(slot, now);
+                    self.stats.mesh_rate_requests_in += 1;
+                }
             }
             Inbound::Subscribe if ground => match self.subscribers.hear(now, from, bytes) {
                 Subscribed::Full => self.stats.subscribers_refused += 1,
@@ -450,9 +482,57 @@ impl Daemon {
 
     /// The mesh tick: our position and velocity in the swarm frame, to every peer (ground
     /// stations get it with the status, at 2 Hz).
+    /// With `mesh.far` it goes to the peers holding a lease and the far peers whose turn it is,
+    /// after this daemon's own requests for the full rate.
     pub fn publish(&mut self, now: f64) -> Vec<Out> {
-        let Ok(o) = self.autopilot.own(now) else { return Vec::new() };
-        vec![Out::Mesh(protocol::state((now * 1e3) as u32, o.pos, o.vel))]
+        let mut out = self.ask_for_reports(now);
+        let Ok(o) = self.autopilot.own(now) else { return out };
+        let report = protocol::state((now * 1e3) as u32, o.pos, o.vel);
+        out.push(match &mut self.rates {
+            Some(r) => {
+                self.stats.mesh_full_rate_peers = r.schedule.leases(now);
+                Out::Peers(r.schedule.recipients(now), report)
+            }
+            None => Out::Mesh(report),
+        });
+        out
+    }
+
+    /// `mesh.far`: the requests for the full rate this daemon owes (new needs, renewals), and
+    /// every peer's staleness threshold for the rate it is sent at.
+    fn ask_for_reports(&mut self, now: f64) -> Vec<Out> {
+        let Some(needed) = self.needed(now) else { return Vec::new() };
+        let Some(r) = &mut self.rates else { return Vec::new() };
+        let ask = r.needs.update(now, &needed);
+        for s in 0..needed.len() {
+            self.peers.set_stale_after(s, r.needs.stale_after(s, now));
+        }
+        self.stats.mesh_needed_peers = needed.iter().filter(|&&b| b).count();
+        self.stats.mesh_rate_requests_out += ask.len() as u64;
+        ask.into_iter().map(|s| Out::Peers(vec![s], protocol::rate_request(self.s.roster[s], r.interval_us))).collect()
+    }
+
+    /// Which peers this daemon needs at the full rate (`mesh.far`): its force's stencil support,
+    /// and in formation flight (where the separation filter acts) every airborne peer near
+    /// enough or closing fast enough ([`rates::near`]).
+    fn needed(&self, now: f64) -> Option<Vec<bool>> {
+        let r = self.rates.as_ref()?;
+        let mut needed = vec![false; self.s.roster.len()];
+        for &s in self.control.support() {
+            needed[s] = true;
+        }
+        let own = self.autopilot.own(now).ok().filter(|_| self.flight.phase() == Phase::Formation);
+        if let Some(o) = own {
+            let (pos, vel) = (Point::<2>::new(o.pos[0], o.pos[1]), Point::<2>::new(o.vel[0], o.vel[1]));
+            for (s, need) in needed.iter_mut().enumerate() {
+                let airborne = self.peer_phase[s].is_some_and(|p| p != Phase::Idle);
+                let Some(p) = self.peers.fresh(s, now).filter(|_| airborne && s != self.s.slot) else { continue };
+                let at = p.position + p.velocity * (now - p.measured_at);
+                let range = r.far.near_m * if r.needs.needed(s) { NEAR_HYSTERESIS } else { 1.0 };
+                *need |= rates::near(at - pos, p.velocity - vel, range, r.horizon);
+            }
+        }
+        Some(needed)
     }
 
     /// The status tick (2 Hz): heartbeats to the autopilot and the mesh, link supervision,
@@ -535,5 +615,7 @@ impl Daemon {
 
 #[cfg(test)]
 mod gcs_tests;
+#[cfg(test)]
+mod rates_tests;
 #[cfg(test)]
 mod tests;

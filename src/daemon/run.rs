@@ -239,6 +239,7 @@ pub async fn run(
             }
             _ = &mut shutdown => break,
         };
+        let mut sent = 0usize;
         for o in outs {
             match o {
                 Out::Fcu(m) => {
@@ -252,16 +253,28 @@ pub async fn run(
                         latency.record(read.elapsed().as_secs_f64() * 1e6);
                     }
                 }
-                Out::Mesh(m) => mesh.fan_out(&codec.encode(clock.unix(), &m)),
-                Out::Reply(to, m) => mesh.send_to(&codec.encode(clock.unix(), &m), to),
+                Out::Mesh(m) => sent += mesh.fan_out(&codec.encode(clock.unix(), &m)),
+                Out::Peers(slots, m) => {
+                    let frame = codec.encode(clock.unix(), &m);
+                    for to in slots.iter().filter_map(|&s| mesh_cfg.send_to.get(s)) {
+                        mesh.send_to(&frame, *to);
+                        sent += 1;
+                    }
+                }
+                Out::Reply(to, m) => {
+                    mesh.send_to(&codec.encode(clock.unix(), &m), to);
+                    sent += 1;
+                }
                 Out::Subscribers(m) => {
                     let frame = codec.encode(clock.unix(), &m);
                     for to in daemon.charge_subscribers(frame.len()) {
                         mesh.send_to(&frame, to);
+                        sent += 1;
                     }
                 }
             }
         }
+        daemon.counters_mut().mesh_out += sent as u64;
     }
     daemon.counters_mut().sense_to_setpoint = latency.summary();
     write_stats(&opts.stats, &mut daemon);

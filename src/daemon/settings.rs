@@ -15,6 +15,10 @@ pub struct Settings {
     pub mass: f64,
     pub control_rate: f64,
     pub stale_after: f64,
+    /// Position reports per second (`mesh.rate_hz`).
+    pub mesh_rate: f64,
+    /// Reports at a lower rate to the peers that do not need every one (`mesh.far`).
+    pub far: Option<crate::config::FarRate>,
     pub fcu_component: u8,
     pub fcu_timeout: f64,
     pub swarm_origin: Option<GeoPoint>,
@@ -58,6 +62,8 @@ impl Settings {
             mass: control.mass_kg,
             control_rate: control.rate_hz,
             stale_after: mesh.stale_after_s,
+            mesh_rate: mesh.rate_hz,
+            far: mesh.far,
             fcu_component: fcu.component,
             fcu_timeout: fcu.heartbeat_timeout_s,
             swarm_origin: fcu.swarm_origin,

@@ -29,6 +29,14 @@ pub struct Stats {
     pub flying_slots: usize,
     pub reslots_unix: Vec<f64>,
     pub mesh_in: u64,
+    /// Mesh datagrams sent (reports, heartbeats, relays, requests, replies).
+    pub mesh_out: u64,
+    /// `mesh.far`: peers served every report now (they hold a lease), peers this daemon needs
+    /// at the full rate, and the requests for it received and sent.
+    pub mesh_full_rate_peers: usize,
+    pub mesh_needed_peers: usize,
+    pub mesh_rate_requests_in: u64,
+    pub mesh_rate_requests_out: u64,
     pub mesh_unknown_system: u64,
     pub mesh_malformed: u64,
     /// Frames refused by signing (unsigned, bad signature, replayed, outside the window).

@@ -5,12 +5,13 @@
 //! ↔ messages, signing), [`signing`] (the replay policy), [`peers`] (the latest believable
 //! report of every roster member), [`mode`] (agreeing on floppy/rigid), [`commands`]
 //! (at-most-once delivery, the relay budget), [`subscribers`] (ground stations' status
-//! subscriptions). The shell: [`socket`] (UDP fan-out / broadcast).
+//! subscriptions), [`rates`] (who gets every report, `mesh.far`). The shell: [`socket`] (UDP fan-out / broadcast).
 
 pub mod commands;
 pub mod mode;
 pub mod peers;
 pub mod protocol;
+pub mod rates;
 pub mod signing;
 pub mod socket;
 pub mod subscribers;

@@ -80,7 +80,8 @@ pub struct RejectCounts {
 pub struct Peers<const D: usize> {
     slot_of: HashMap<u8, usize>,
     latest: Vec<Option<Report<D>>>,
-    stale_after: f64,
+    /// Each slot's staleness threshold, s (`mesh.far`: it follows the rate the peer sends at).
+    stale_after: Vec<f64>,
     plausible: Plausibility,
     rejects: RejectCounts,
 }
@@ -89,7 +90,21 @@ impl<const D: usize> Peers<D> {
     /// `roster[slot]` is the MAVLink system id flying that slot.
     pub fn new(roster: &[u8], stale_after: f64, plausible: Plausibility) -> Self {
         let slot_of = roster.iter().enumerate().map(|(s, &id)| (id, s)).collect();
-        Self { slot_of, latest: vec![None; roster.len()], stale_after, plausible, rejects: RejectCounts::default() }
+        let n = roster.len();
+        Self {
+            slot_of,
+            latest: vec![None; n],
+            stale_after: vec![stale_after; n],
+            plausible,
+            rejects: RejectCounts::default(),
+        }
+    }
+
+    /// From now on a report of `slot` older than `stale_after` s is stale.
+    pub fn set_stale_after(&mut self, slot: usize, stale_after: f64) {
+        if let Some(t) = self.stale_after.get_mut(slot) {
+            *t = stale_after;
+        }
     }
 
     pub fn slot_of(&self, sysid: u8) -> Option<usize> {
@@ -145,7 +160,7 @@ impl<const D: usize> Peers<D> {
 
     /// The latest report of a slot if it is not stale at `now`.
     pub fn fresh(&self, slot: usize, now: f64) -> Option<&Report<D>> {
-        self.latest[slot].as_ref().filter(|r| now - r.measured_at <= self.stale_after)
+        self.latest[slot].as_ref().filter(|r| now - r.measured_at <= self.stale_after[slot])
     }
 
     /// Every slot's position extrapolated to `now` by its velocity; stale or unheard → None.
@@ -192,6 +207,9 @@ mod tests {
         assert_eq!(at[1], None, "never heard");
         assert_eq!(at[2], None, "1.25 s old > 0.5 s");
         assert_eq!(p.stale(10.25), vec![2]);
+        p.set_stale_after(2, 2.0);
+        assert_eq!(p.positions_at(10.25)[2], Some(Point::<2>::new(5.0, 0.0)), "a far peer's threshold");
+        assert!(p.stale(10.25).is_empty());
     }
 
     #[test]

@@ -427,6 +427,25 @@ pub fn state_report(p: &LOCAL_POSITION_NED_DATA) -> StateReport {
     }
 }
 
+/// The message a daemon asks its peers for at the full rate (`mesh.far`): LOCAL_POSITION_NED.
+pub const REPORT_MESSAGE_ID: f32 = 32.0;
+
+/// A daemon's request to the daemon of system `target`: "send me every position report" (at
+/// `interval_us`, the full rate) for the lease (`mesh.far.lease_s`); renewed while needed, not
+/// acknowledged (the reports are the answer). MAV_CMD_SET_MESSAGE_INTERVAL, param7 = 1 (to the
+/// requester), as the standard asks a component for a stream.
+pub fn rate_request(target: u8, interval_us: f32) -> MavMessage {
+    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+        target_system: target,
+        target_component: COMPONENT,
+        command: MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+        param1: REPORT_MESSAGE_ID,
+        param2: interval_us,
+        param7: 1.0,
+        ..Default::default()
+    })
+}
+
 /// The answer to a command, to the ground station that sent it.
 pub fn ack(command: MavCmd, accepted: bool) -> MavMessage {
     MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
@@ -444,6 +463,8 @@ pub enum Inbound {
     /// A ground station's HEARTBEAT (a status subscription).
     Subscribe,
     Command(Command),
+    /// A peer asks for every position report ([`rate_request`]).
+    RateRequest,
     /// One of our commands, but not well formed.
     BadCommand(Malformed),
     /// Anything else (ignored).
@@ -456,6 +477,15 @@ pub fn classify(h: &MavHeader, msg: &MavMessage, me: u8) -> Inbound {
         MavMessage::LOCAL_POSITION_NED(p) => Inbound::State(state_report(p)),
         MavMessage::HEARTBEAT(hb) if hb.mavtype == MavType::MAV_TYPE_GCS => Inbound::Subscribe,
         MavMessage::HEARTBEAT(hb) => Beat::decode(hb).map_or(Inbound::Other, Inbound::Beat),
+        MavMessage::COMMAND_LONG(c)
+            if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL
+                && c.target_system == me
+                && c.target_component == COMPONENT
+                && c.param1 == REPORT_MESSAGE_ID
+                && c.param2 > 0.0 =>
+        {
+            Inbound::RateRequest
+        }
         MavMessage::COMMAND_LONG(c) => match Command::decode(h, c) {
             None => Inbound::Other,
             Some(Err(e)) => Inbound::BadCommand(e),
@@ -528,6 +558,19 @@ mod tests {
         assert_eq!(classify(&hdr(255, 0), &MavMessage::COMMAND_LONG(c.clone()), 4), Inbound::Other);
         c.target_system = 4;
         assert!(matches!(classify(&hdr(255, 0), &MavMessage::COMMAND_LONG(c), 4), Inbound::Command(_)));
+    }
+
+    #[test]
+    fn a_rate_request_is_for_its_target_only() {
+        let r = rate_request(4, 50_000.0);
+        assert_eq!(classify(&hdr(3, 0), &r, 4), Inbound::RateRequest);
+        assert_eq!(classify(&hdr(3, 0), &r, 5), Inbound::Other, "for another daemon");
+        let MavMessage::COMMAND_LONG(mut c) = r else { unreachable!() };
+        c.param1 = 33.0;
+        assert_eq!(classify(&hdr(3, 0), &MavMessage::COMMAND_LONG(c.clone()), 4), Inbound::Other);
+        c.param1 = REPORT_MESSAGE_ID;
+        c.param2 = -1.0;
+        assert_eq!(classify(&hdr(3, 0), &MavMessage::COMMAND_LONG(c), 4), Inbound::Other, "a stop: leases lapse");
     }
 
     #[test]

@@ -60,11 +60,12 @@ impl MeshSocket {
     }
 
     /// To every peer; errors (a peer not up yet, a full send buffer) drop the frame: the next
-    /// publish replaces it.
-    pub fn fan_out(&self, frame: &[u8]) {
+    /// publish replaces it. The number of datagrams sent.
+    pub fn fan_out(&self, frame: &[u8]) -> usize {
         for p in &self.peers {
             let _ = self.sock.send_to(frame, p);
         }
+        self.peers.len()
     }
 
     pub fn send_to(&self, frame: &[u8], to: SocketAddr) {

@@ -297,6 +297,14 @@ impl InProcess {
                         }
                     }
                 }
+                Out::Peers(slots, m) => {
+                    let frame = node.codec.encode(unix, &m);
+                    let me = self.addrs[i];
+                    let n = self.nodes.len();
+                    for q in slots.into_iter().filter(|&q| q != i && q < n) {
+                        self.nodes[q].inbox.push((me, frame.clone()));
+                    }
+                }
                 Out::Reply(to, m) => {
                     let frame = node.codec.encode(unix, &m);
                     self.send_to(i, to, frame);

@@ -130,6 +130,11 @@ pub struct Args {
     /// flight's phases up in time with a real-time one, whose tools start later).
     #[arg(long, default_value_t = 0.0)]
     pub start_after: f64,
+    /// Report at this rate (Hz) to the peers a daemon does not need at the full 20 Hz: its
+    /// stencil support and near vehicles ask for every report (`mesh.far`, docs/protocol.md;
+    /// fan-out only). For large swarms: a report's sends grow with N, not N².
+    #[arg(long, value_name = "HZ")]
+    pub mesh_far_rate: Option<f64>,
 }
 
 /// `--mesh`.

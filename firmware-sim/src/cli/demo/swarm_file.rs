@@ -5,7 +5,7 @@ use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use stencil::config::{ControlConfig, FcuConfig, GeoPoint, MeshConfig, PatternSpec, SwarmFile, SwarmSection};
+use stencil::config::{ControlConfig, FarRate, FcuConfig, GeoPoint, MeshConfig, PatternSpec, SwarmFile, SwarmSection};
 use stencil::formation::swarm::{FloppySpec, RigidSpec};
 use stencil::formation::Model;
 use stencil::setpoint::Limits;
@@ -36,6 +36,7 @@ pub fn swarm_file(
 ) -> SwarmFile {
     let mut m = MeshConfig::new(mesh.binds[0], mesh.send_to.clone());
     m.shared_port = mesh.shared;
+    m.far = a.mesh_far_rate.map(|rate_hz| FarRate { rate_hz, ..FarRate::default() });
     if let Some(s) = signing {
         m.key_file = Some(s.key_file.clone());
         m.state_dir = s.state_dir.clone();
