@@ -108,6 +108,10 @@ pub struct FarRate {
     /// of it while it needs the peer, s.
     #[serde(default = "default_lease")]
     pub lease_s: f64,
+    /// HEARTBEATs per second to a peer that has not asked for the full rate, Hz (the others get
+    /// all of them, 2 Hz): a far peer learns this daemon's phase and model within 1/this s.
+    #[serde(default = "default_far_heartbeat")]
+    pub heartbeat_hz: f64,
 }
 
 impl Default for FarRate {
@@ -117,6 +121,7 @@ impl Default for FarRate {
             stale_after_s: default_far_stale(),
             near_m: default_near(),
             lease_s: default_lease(),
+            heartbeat_hz: default_far_heartbeat(),
         }
     }
 }
@@ -133,11 +138,19 @@ fn default_near() -> f64 {
 fn default_lease() -> f64 {
     2.0
 }
+fn default_far_heartbeat() -> f64 {
+    0.5
+}
 
 impl FarRate {
     /// Every how many reports a far peer gets one.
     pub fn every(&self, mesh_rate_hz: f64) -> u32 {
         (mesh_rate_hz / self.rate_hz).round().max(1.0) as u32
+    }
+
+    /// Every how many HEARTBEATs (at the status rate) a far peer gets one.
+    pub fn beat_every(&self) -> u32 {
+        (crate::daemon::pace::STATUS_HZ / self.heartbeat_hz).round().max(1.0) as u32
     }
 
     /// How far ahead a peer's approach is judged: it may have reported a far period ago, and a
@@ -167,6 +180,15 @@ impl FarRate {
         rate("mesh.far.stale_after_s", self.stale_after_s, two_periods.max(mesh.stale_after_s), 60.0)?;
         rate("mesh.far.near_m", self.near_m, 0.0, 10_000.0)?;
         rate("mesh.far.lease_s", self.lease_s, 4.0 / mesh.rate_hz, 60.0)?;
+        let status = crate::daemon::pace::STATUS_HZ;
+        rate("mesh.far.heartbeat_hz", self.heartbeat_hz, 0.1, status)?;
+        let ratio = status / self.heartbeat_hz;
+        if (ratio - ratio.round()).abs() > 1e-6 {
+            return Err((
+                "mesh.far.heartbeat_hz",
+                format!("the status rate ({status} Hz) must be a whole multiple of it, got {}", self.heartbeat_hz),
+            ));
+        }
         if mesh.shared_port || mesh.send_to.iter().any(is_group) {
             return Err((
                 "mesh.far",

@@ -433,6 +433,8 @@ mod tests {
             ("stale_after_s = 0.5", "mesh.far.stale_after_s"),
             ("near_m = 5.0", "mesh.far.near_m"),
             ("lease_s = 0.1", "mesh.far.lease_s"),
+            ("heartbeat_hz = 0.3", "mesh.far.heartbeat_hz"),
+            ("heartbeat_hz = 4.0", "mesh.far.heartbeat_hz"),
             ("rate = 2.0", "rate"),
         ];
         for (extra, field) in cases {

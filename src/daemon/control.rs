@@ -413,6 +413,58 @@ mod tests {
         assert!(r.reduced);
     }
 
+    /// Model B's ghost fit with `mesh.far`: the support (i±1 … i±4) reports every 50 ms, the
+    /// other 119 bots of a 128-ring every 0.5 s, extrapolated by their velocity. Their position
+    /// error is then −a τ²/2, at worst (τ = 0.5 s, |a| = 0.3 m s⁻², the demo wind's scale)
+    /// 3.75 cm. Uncorrelated errors average out in the fit (|Δa| < 0.015 m s⁻²); a swarm-wide
+    /// gust shifts the whole ghost frame by ≈ 3.5 cm against the exactly known support, which
+    /// Model B resists as any offset of its ghosts: 0.125 m s⁻² on a force of 1.09 m s⁻² here
+    /// (docs/protocol.md, "Report rates").
+    #[test]
+    fn far_reports_half_a_second_old_barely_move_the_rigid_force() {
+        let text = TOML
+            .replace("model = \"floppy\"", "model = \"rigid\"")
+            .replace("bots = 8\nradius = 5.0", "bots = 128\nradius = 64.0")
+            .replace("[rigid]\nh_x = -1.0", "[rigid]\nh_x = -0.3")
+            .replace("geofence_radius = 100.0", "geofence_radius = 200.0")
+            .replace("mass_kg = 2.0", "mass_kg = 1.0");
+        let f = SwarmFile::parse(&text, std::path::Path::new("t.toml")).unwrap();
+        let AnySwarm::D2(swarm) = f.build().unwrap() else { unreachable!() };
+        let mut c = FormationControl::new(&Settings::from_file(&f, 128, 0).unwrap(), swarm);
+        let ring = Pattern::ring(128, 64.0).unwrap();
+        let theta = |k: usize| 2.0 * std::f64::consts::PI * k as f64 / 128.0;
+        let truth: Vec<Point<2>> = (0..128)
+            .map(|k| ring.points()[k] + Point::<2>::new(0.3 * (3.0 * theta(k)).sin(), 0.3 * (5.0 * theta(k)).cos()))
+            .collect();
+        let vel: Vec<Option<Point<2>>> = (0..128).map(|k| Some(Point::<2>::new(0.2 * theta(k).cos(), 0.1))).collect();
+        let force = |c: &mut FormationControl, pos: &[Option<Point<2>>]| {
+            let m = Members { positions: pos, velocities: &vel, others: &[] };
+            let Some(Target::Accel(a)) = c.tick(Phase::Formation, Ok(own_at(truth[0])), None, &m).target else {
+                panic!("no force")
+            };
+            Point::<2>::new(a[0], a[1])
+        };
+        let exact: Vec<Option<Point<2>>> = truth.iter().copied().map(Some).collect();
+        let a_exact = force(&mut c, &exact);
+        let support = c.support().to_vec();
+        assert_eq!(support, vec![1, 2, 3, 4, 124, 125, 126, 127]);
+        let jitter = |k: usize| ((k as f64 * 12.9898).sin() * 43_758.545).fract();
+        let gusts: [&dyn Fn(usize) -> Point<2>; 2] =
+            [&|k| Point::<2>::new(jitter(k), jitter(k + 500)).normalize() * 0.3, &|_| Point::<2>::new(0.3, 0.0)];
+        for (name, gust) in ["random", "uniform"].iter().zip(gusts) {
+            let tau = 0.5;
+            let far: Vec<Option<Point<2>>> = (0..128)
+                .map(|k| {
+                    Some(if support.contains(&k) || k == 0 { truth[k] } else { truth[k] - gust(k) * (0.5 * tau * tau) })
+                })
+                .collect();
+            let a_far = force(&mut c, &far);
+            let err = (a_far - a_exact).norm();
+            let bound = if *name == "random" { 0.015 } else { 0.13 };
+            assert!(err < bound, "{name} gust: |Δa| = {err} of |a| = {}", a_exact.norm());
+        }
+    }
+
     #[test]
     fn forming_reports_arrival_at_the_slot() {
         let mut c = control();

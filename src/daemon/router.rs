@@ -119,7 +119,7 @@ impl Daemon {
             last_autopilot_report: f64::NEG_INFINITY,
             refusal: None,
             rates: s.far.map(|far| Rates {
-                schedule: Schedule::new(n, s.slot, far.every(s.mesh_rate), far.lease_s),
+                schedule: Schedule::new(n, s.slot, far.every(s.mesh_rate), far.beat_every(), far.lease_s),
                 needs: Needs::new(n, s.slot, s.stale_after, far.stale_after_s, far.lease_s),
                 far,
                 interval_us: (1e6 / s.mesh_rate) as f32,
@@ -550,7 +550,10 @@ impl Daemon {
             self.advance_flight(now, &mut out);
         }
         let beat = self.beat(now);
-        out.push(Out::Mesh(beat.heartbeat()));
+        out.push(match &mut self.rates {
+            Some(r) => Out::Peers(r.schedule.beat_recipients(now), beat.heartbeat()),
+            None => Out::Mesh(beat.heartbeat()),
+        });
         self.subscribers.expire(now);
         let positions = self.positions(now);
         let (chi, x) = self.control.evaluate(&positions);

@@ -16,16 +16,26 @@ use crate::formation::Point;
 pub struct Schedule {
     me: usize,
     every: u64,
+    beat_every: u64,
     lease: f64,
     reports: u64,
+    beats: u64,
     leased_until: Vec<f64>,
 }
 
 impl Schedule {
-    /// `bots` slots, this daemon's `me`; far peers get every `every`-th report; a request holds
-    /// for `lease` s.
-    pub fn new(bots: usize, me: usize, every: u32, lease: f64) -> Self {
-        Self { me, every: every.max(1) as u64, lease, reports: 0, leased_until: vec![f64::NEG_INFINITY; bots] }
+    /// `bots` slots, this daemon's `me`; far peers get every `every`-th report and every
+    /// `beat_every`-th HEARTBEAT; a request holds for `lease` s.
+    pub fn new(bots: usize, me: usize, every: u32, beat_every: u32, lease: f64) -> Self {
+        Self {
+            me,
+            every: every.max(1) as u64,
+            beat_every: beat_every.max(1) as u64,
+            lease,
+            reports: 0,
+            beats: 0,
+            leased_until: vec![f64::NEG_INFINITY; bots],
+        }
     }
 
     /// Slot `slot` asked for the full rate at `now` (false: not a peer's slot).
@@ -52,8 +62,20 @@ impl Schedule {
     pub fn recipients(&mut self, now: f64) -> Vec<usize> {
         let k = self.reports;
         self.reports += 1;
+        self.turn(now, k, self.every)
+    }
+
+    /// The slots the HEARTBEAT sent at `now` goes to, likewise: the lease holders (the peers
+    /// whose Ω this daemon is in) every one, the others in turn.
+    pub fn beat_recipients(&mut self, now: f64) -> Vec<usize> {
+        let k = self.beats;
+        self.beats += 1;
+        self.turn(now, k, self.beat_every)
+    }
+
+    fn turn(&self, now: f64, k: u64, every: u64) -> Vec<usize> {
         (0..self.leased_until.len())
-            .filter(|&s| s != self.me && (self.leased(s, now) || (k + s as u64) % self.every == 0))
+            .filter(|&s| s != self.me && (self.leased(s, now) || (k + s as u64) % every == 0))
             .collect()
     }
 }
@@ -135,7 +157,7 @@ mod tests {
 
     #[test]
     fn far_peers_get_every_kth_report_and_lease_holders_every_one() {
-        let mut s = Schedule::new(6, 0, 10, 2.0);
+        let mut s = Schedule::new(6, 0, 10, 4, 2.0);
         assert!(s.grant(3, 0.0));
         assert!(!s.grant(0, 0.0), "not to itself");
         let mut got = [0usize; 6];
@@ -149,6 +171,10 @@ mod tests {
         let late: Vec<Vec<usize>> = (0..10).map(|k| s.recipients(2.0 + k as f64 * 0.05)).collect();
         assert_eq!(late.iter().filter(|r| r.contains(&3)).count(), 1);
         assert_eq!(s.leases(2.0), 0);
+        let beats: Vec<Vec<usize>> = (0..4).map(|_| s.beat_recipients(2.0)).collect();
+        assert_eq!(beats.concat().len(), 5, "a far peer gets every 4th heartbeat");
+        s.grant(2, 2.0);
+        assert_eq!((0..4).filter(|_| s.beat_recipients(2.1).contains(&2)).count(), 4);
     }
 
     #[test]
@@ -188,7 +214,7 @@ mod tests {
             grants in proptest::collection::vec((0usize..40, 0.0f64..5.0), 0..30),
         ) {
             let me = me % bots;
-            let mut s = Schedule::new(bots, me, every, 1.0);
+            let mut s = Schedule::new(bots, me, every, 1, 1.0);
             let mut last = vec![None::<usize>; bots];
             for k in 0..(4 * every as usize + 4) {
                 let now = k as f64 * 0.05;
