@@ -249,11 +249,11 @@ mod tests {
             for (k, need) in steps.iter().enumerate() {
                 let now = k as f64 * 0.1;
                 n.update(now, need);
-                for s in 0..5 {
+                for (s, &needed) in need.iter().enumerate() {
                     let t = n.stale_after(s, now);
                     prop_assert!(t == 0.5 || t == 2.0);
                     if t == 0.5 {
-                        prop_assert!(need[s] && s != 2);
+                        prop_assert!(needed && s != 2);
                     }
                 }
             }
