@@ -124,3 +124,32 @@ fn an_airborne_stranger_closing_in_is_asked_for_every_report() {
     assert_eq!(asked, vec![8]);
     assert_eq!(f.daemon.stats().mesh_needed_peers, 9);
 }
+
+#[test]
+fn after_a_re_slot_the_new_support_is_asked() {
+    let mut d = far_swarm("floppy");
+    let f = &mut d[0];
+    let (mut asked_5, mut asked_1) = (Vec::new(), Vec::new());
+    for k in 0..140 {
+        let t = 2.0 + 0.05 * k as f64;
+        hover(f, t);
+        // Slot 1's daemon is dead: it says nothing from the start.
+        f.peers_at_slots_except(N, &[1]);
+        f.daemon.control(t);
+        let out = f.daemon.publish(t);
+        for (slots, m) in to_peers(&out).into_iter().filter(|(_, m)| is_request(m)) {
+            match slots[..] {
+                [5] => asked_5.push(t),
+                [1] => asked_1.push(t),
+                _ => {}
+            }
+        }
+    }
+    let st = f.daemon.stats();
+    assert_eq!(st.reslots, 1, "the survivors fly the ring of 15");
+    // In the ring of 15 (slot 1 gone), slot 0's i±4 reaches slot 5; slot 1 is no longer asked.
+    let first = asked_5.first().copied().expect("slot 5 asked after the re-slot");
+    assert!(first > 2.0 + 5.0, "only after control.reslot_after_s: {first}");
+    assert!(asked_1.iter().all(|&t| t < first), "the dead slot is asked no more: {asked_1:?}");
+    assert_eq!(st.mesh_needed_peers, 8);
+}
