@@ -137,7 +137,7 @@ fn after_a_re_slot_the_new_support_is_asked() {
         f.peers_at_slots_except(N, &[1]);
         f.daemon.control(t);
         let out = f.daemon.publish(t);
-        for (slots, m) in to_peers(&out).into_iter().filter(|(_, m)| is_request(m)) {
+        for (slots, _) in to_peers(&out).into_iter().filter(|(_, m)| is_request(m)) {
             match slots[..] {
                 [5] => asked_5.push(t),
                 [1] => asked_1.push(t),
