@@ -163,25 +163,27 @@ impl Fft2 {
     }
 }
 
-/// Buffers of [`Fft2::products`]: the two fields' column-transformed spectra and the two
-/// products' row-major half spectra.
+/// Buffers of [`Fft2::products`]: the two fields' column-transformed spectra (kx rows) and the
+/// two products' half spectra in row blocks, plus per-task scratch.
 #[derive(Clone, Debug, Default)]
 pub struct PairScratch {
     cols_a: Vec<Complex64>,
     cols_b: Vec<Complex64>,
-    rows_p: Vec<Complex64>,
-    rows_q: Vec<Complex64>,
-    /// Per task of the row pass: the c2r/r2c scratch, one half-spectrum row, four physical rows.
+    blocks_p: Vec<Complex64>,
+    blocks_q: Vec<Complex64>,
+    /// Per task of the row pass: the c2r/r2c scratch, the block's half-spectrum rows of both
+    /// fields, four physical rows.
     row_scr: Vec<Complex64>,
     row_half: Vec<Complex64>,
     row_phys: Vec<f64>,
-    /// Per task of the column passes: the column FFT's scratch and the two transposed blocks.
+    /// Per task of the column passes: the column FFT's scratch and the two gathered kx rows.
     col_scr: Vec<Complex64>,
     col_tp: Vec<Complex64>,
     col_tq: Vec<Complex64>,
 }
 
-/// Rows per task of the fused row pass (two c2r, the products, two r2c: ≈ 100 KB at 512²).
+/// Physical rows per task of the fused row pass (two c2r, the products, two r2c: ≈ 90 KB at
+/// 512²); also the run length of the blocked transposes (8 complex = two cache lines).
 const FUSED_ROWS: usize = 8;
 
 impl Fft2 {
@@ -199,6 +201,10 @@ impl Fft2 {
     /// (the other rows of `out` are not touched). Equal, to round-off, to [`Fft2::inverse_from`]
     /// twice, the pointwise products and [`Fft2::forward`] twice, without the physical fields
     /// ever leaving a task's cache.
+    ///
+    /// The transposes between the column and row passes move runs of [`FUSED_ROWS`] complex
+    /// numbers: the products' half spectra are stored per block of physical rows
+    /// (`blocks[b][kx][dj]`), which the row pass owns and the last column pass gathers.
     #[allow(clippy::too_many_arguments)]
     pub fn products(
         &self,
@@ -212,11 +218,8 @@ impl Fft2 {
     ) -> f64 {
         let (n, nkx) = (self.n, self.nkx());
         let keep = kx_keep.min(nkx - 1) + 1;
-        for v in [&mut s.cols_a, &mut s.cols_b] {
+        for v in [&mut s.cols_a, &mut s.cols_b, &mut s.blocks_p, &mut s.blocks_q] {
             v.resize(keep * n, Complex64::default());
-        }
-        for v in [&mut s.rows_p, &mut s.rows_q] {
-            v.resize(n * nkx, Complex64::default());
         }
         let cc = Self::col_chunk(keep);
         // Per-task buffers, kept between calls (no allocation in a step).
@@ -230,7 +233,7 @@ impl Fft2 {
         s.col_tp.resize(col_tasks * cc * n, Complex64::default());
         s.col_tq.resize(col_tasks * cc * n, Complex64::default());
         s.row_scr.resize(row_tasks * row_len, Complex64::default());
-        s.row_half.resize(row_tasks * nkx, Complex64::default());
+        s.row_half.resize(row_tasks * 2 * FUSED_ROWS * nkx, Complex64::default());
         s.row_phys.resize(row_tasks * 4 * n, 0.0);
         // 1. Column (ky) inverse transforms of both fields.
         let col = &self.col_inv;
@@ -248,42 +251,58 @@ impl Fft2 {
                 col.process_with_scratch(wa, scr);
                 col.process_with_scratch(wb, scr);
             });
-        // 2. Per block of physical rows: transpose in, c2r both, products, r2c both.
+        // 2. Per block of physical rows: gather, c2r both, products, r2c both, store the block.
         let (ca, cb) = (&s.cols_a[..], &s.cols_b[..]);
         let max = s
-            .rows_p
-            .par_chunks_mut(nkx * FUSED_ROWS)
-            .zip(s.rows_q.par_chunks_mut(nkx * FUSED_ROWS))
+            .blocks_p
+            .par_chunks_mut(keep * FUSED_ROWS)
+            .zip(s.blocks_q.par_chunks_mut(keep * FUSED_ROWS))
             .zip(s.row_scr.par_chunks_mut(row_len))
-            .zip(s.row_half.par_chunks_mut(nkx))
+            .zip(s.row_half.par_chunks_mut(2 * FUSED_ROWS * nkx))
             .zip(s.row_phys.par_chunks_mut(4 * n))
             .enumerate()
-            .map(|(ci, ((((rp, rq), scr), half), phys))| {
-                let j0 = ci * FUSED_ROWS;
+            .map(|(bi, ((((bp, bq), scr), half), phys))| {
+                let j0 = bi * FUSED_ROWS;
+                let nb = bp.len() / keep;
+                let (ha, hb) = half.split_at_mut(FUSED_ROWS * nkx);
+                for (src, h) in [(ca, &mut *ha), (cb, &mut *hb)] {
+                    for kx in 0..keep {
+                        for (dj, v) in src[kx * n + j0..kx * n + j0 + nb].iter().enumerate() {
+                            h[dj * nkx + kx] = *v;
+                        }
+                    }
+                }
                 let (a, rest) = phys.split_at_mut(n);
                 let (b, rest) = rest.split_at_mut(n);
                 let (p, q) = rest.split_at_mut(n);
                 let mut m = f64::NEG_INFINITY;
-                for (dj, (op, oq)) in rp.chunks_mut(nkx).zip(rq.chunks_mut(nkx)).enumerate() {
-                    let j = j0 + dj;
-                    for (src, dst) in [(ca, &mut *a), (cb, &mut *b)] {
-                        for kx in 0..keep {
-                            half[kx] = src[kx * n + j];
-                        }
-                        half[keep..].iter_mut().for_each(|r| *r = Complex64::default());
-                        half[0].im = 0.0;
-                        half[nkx - 1].im = 0.0;
-                        c2r.process_with_scratch(half, dst, &mut scr[..c2r_len]).expect("c2r lengths");
+                for dj in 0..nb {
+                    for (h, dst) in [(&mut *ha, &mut *a), (&mut *hb, &mut *b)] {
+                        let row = &mut h[dj * nkx..(dj + 1) * nkx];
+                        row[keep..].iter_mut().for_each(|r| *r = Complex64::default());
+                        // Real-signal constraints (round-off only: the kx = 0 row is Hermitian).
+                        row[0].im = 0.0;
+                        row[nkx - 1].im = 0.0;
+                        c2r.process_with_scratch(row, dst, &mut scr[..c2r_len]).expect("c2r lengths");
                     }
                     m = m.max(point(a, b, p, q));
-                    r2c.process_with_scratch(p, op, &mut scr[..r2c_len]).expect("r2c lengths");
-                    r2c.process_with_scratch(q, oq, &mut scr[..r2c_len]).expect("r2c lengths");
+                    // The r2c outputs reuse the gathered rows (consumed above).
+                    let (ra, rb) = (&mut ha[dj * nkx..(dj + 1) * nkx], &mut hb[dj * nkx..(dj + 1) * nkx]);
+                    r2c.process_with_scratch(p, ra, &mut scr[..r2c_len]).expect("r2c lengths");
+                    r2c.process_with_scratch(q, rb, &mut scr[..r2c_len]).expect("r2c lengths");
+                }
+                for (h, blk) in [(&*ha, &mut *bp), (&*hb, &mut *bq)] {
+                    for kx in 0..keep {
+                        for (dj, o) in blk[kx * nb..(kx + 1) * nb].iter_mut().enumerate() {
+                            *o = h[dj * nkx + kx];
+                        }
+                    }
                 }
                 m
             })
             .reduce(|| f64::NEG_INFINITY, f64::max);
         // 3. Column (ky) forward transforms of both products and the spectral combination.
-        let (rp, rq) = (&s.rows_p[..], &s.rows_q[..]);
+        let (bp, bq) = (&s.blocks_p[..], &s.blocks_q[..]);
         let col = &self.col_fwd;
         let scale = 1.0 / (n * n) as f64;
         out[..keep * n]
@@ -296,17 +315,31 @@ impl Fft2 {
                 let kx0 = ci * cc;
                 let rows = o.len() / n;
                 let (tp, tq) = (&mut tp[..rows * n], &mut tq[..rows * n]);
-                transpose_into(rp, nkx, kx0, tp, n);
-                transpose_into(rq, nkx, kx0, tq, n);
+                gather_blocks(bp, keep, n, kx0, tp);
+                gather_blocks(bq, keep, n, kx0, tq);
                 let scr = &mut scr[..col.get_inplace_scratch_len()];
                 col.process_with_scratch(tp, scr);
                 col.process_with_scratch(tq, scr);
-                tp.iter_mut().chain(tq.iter_mut()).for_each(|c| *c *= scale);
                 for (d, orow) in o.chunks_mut(n).enumerate() {
-                    combine(kx0 + d, &tp[d * n..(d + 1) * n], &tq[d * n..(d + 1) * n], orow);
+                    let (prow, qrow) = (&mut tp[d * n..(d + 1) * n], &mut tq[d * n..(d + 1) * n]);
+                    prow.iter_mut().chain(qrow.iter_mut()).for_each(|c| *c *= scale);
+                    combine(kx0 + d, prow, qrow, orow);
                 }
             });
         max
+    }
+}
+
+/// Copies the kx rows kx0.. (as many as `out` holds, each of length n) out of the row blocks
+/// `blocks` (block b holds physical rows j0 = b·FUSED_ROWS.., as `[kx][dj]` over `keep` rows).
+fn gather_blocks(blocks: &[Complex64], keep: usize, n: usize, kx0: usize, out: &mut [Complex64]) {
+    let m = out.len() / n;
+    for (bi, blk) in blocks.chunks(keep * FUSED_ROWS).enumerate() {
+        let (j0, nb) = (bi * FUSED_ROWS, blk.len() / keep);
+        for d in 0..m {
+            let kx = kx0 + d;
+            out[d * n + j0..d * n + j0 + nb].copy_from_slice(&blk[kx * nb..(kx + 1) * nb]);
+        }
     }
 }
 
@@ -365,6 +398,74 @@ mod tests {
         f.inverse(&spec, &mut back, n / 2, &mut work, &mut s);
         for (a, b) in back.iter().zip(&orig) {
             assert!((a - b).abs() < 1e-13);
+        }
+    }
+
+    #[test]
+    fn fused_products_equal_the_separate_transforms() {
+        // 36 is not a multiple of the row block: the last block is partial.
+        for n in [32usize, 36] {
+            let f = Fft2::new(n);
+            let keep = n / 3;
+            let mut s = Fft2Scratch::default();
+            let mut spec = |seed: u64| {
+                let mut phys: Vec<f64> =
+                    (0..n * n).map(|i| ((i as u64 * 2654435761 + seed * 97) % 1000) as f64 / 500.0 - 1.0).collect();
+                let mut sp = vec![Complex64::default(); f.spec_len()];
+                f.forward(&mut phys, &mut sp, keep, &mut s);
+                sp
+            };
+            let (sa, sb) = (spec(1), spec(2));
+            let combine = |kx: usize, p: &[Complex64], q: &[Complex64], o: &mut [Complex64]| {
+                for (i, c) in o.iter_mut().enumerate() {
+                    *c = p[i] * (kx as f64 + 1.0) + q[i] * Complex64::new(0.0, 1.0 + i as f64);
+                }
+            };
+            let point = |a: &[f64], b: &[f64], p: &mut [f64], q: &mut [f64]| {
+                let mut m = f64::NEG_INFINITY;
+                for i in 0..a.len() {
+                    p[i] = a[i] * b[i];
+                    q[i] = b[i] * b[i] - a[i] * a[i];
+                    m = m.max(a[i].abs() + b[i].abs());
+                }
+                m
+            };
+            // Separate: two inverse transforms, the products, two forward transforms.
+            let mut work = vec![Complex64::default(); f.spec_len()];
+            let (mut a, mut b) = (vec![0.0; n * n], vec![0.0; n * n]);
+            f.inverse(&sa, &mut a, keep, &mut work, &mut s);
+            f.inverse(&sb, &mut b, keep, &mut work, &mut s);
+            let (mut p, mut q) = (vec![0.0; n * n], vec![0.0; n * n]);
+            let want_max = point(&a, &b, &mut p, &mut q);
+            let (mut sp, mut sq) = (vec![Complex64::default(); f.spec_len()], vec![Complex64::default(); f.spec_len()]);
+            f.forward(&mut p, &mut sp, keep, &mut s);
+            f.forward(&mut q, &mut sq, keep, &mut s);
+            let mut want = vec![Complex64::default(); f.spec_len()];
+            for kx in 0..=keep {
+                let r = kx * n..(kx + 1) * n;
+                combine(kx, &sp[r.clone()], &sq[r.clone()], &mut want[r]);
+            }
+            // Fused.
+            let mut got = vec![Complex64::new(7.0, 7.0); f.spec_len()];
+            let mut ps = PairScratch::default();
+            for _ in 0..2 {
+                let max = f.products(
+                    |kx, row| row.copy_from_slice(&sa[kx * n..(kx + 1) * n]),
+                    |kx, row| row.copy_from_slice(&sb[kx * n..(kx + 1) * n]),
+                    point,
+                    combine,
+                    &mut got,
+                    keep,
+                    &mut ps,
+                );
+                assert!((max - want_max).abs() < 1e-12, "n {n}: max {max} vs {want_max}");
+                let scale = want.iter().map(|c| c.norm()).fold(0.0, f64::max);
+                for (i, (g, w)) in got.iter().zip(&want).enumerate().take((keep + 1) * n) {
+                    assert!((g - w).norm() < 1e-13 * scale, "n {n}, index {i}: {g} vs {w}");
+                }
+                // Rows above kx_keep are not touched.
+                assert!(got[(keep + 1) * n..].iter().all(|c| *c == Complex64::new(7.0, 7.0)));
+            }
         }
     }
 
