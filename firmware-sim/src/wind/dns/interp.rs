@@ -6,18 +6,21 @@
 //! the interpolation is measured against (tests; docs/physics.md (the DNS section)).
 
 use std::f64::consts::TAU;
+use std::sync::OnceLock;
 
 use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 
 use super::fft2::{wavenumber, Fft2, Fft2Scratch};
-use super::ops::{derive, Deriv};
+use super::ops::{Deriv, Ops};
 use super::vorticity::Dns;
 
 /// Point batches at least this large are interpolated in parallel.
 pub const PAR_POINTS: usize = 4096;
 
-/// Fields (u, v, Γ) sampled on an m×m grid, m = refine·n.
+/// Fields (u, v, Γ) sampled on an m×m grid, m = refine·n. u and v are resampled at every
+/// [`Refined::update`]; Γ only when first asked for ([`Refined::vorticity`]), from a copy of the
+/// snapshot's Γ̂ — the swarms read U only, and each resampling is a transform on the m² grid.
 #[derive(Clone, Debug)]
 pub struct Refined {
     refine: usize,
@@ -25,9 +28,11 @@ pub struct Refined {
     fft: Option<Fft2>,
     pub u: Vec<f64>,
     pub v: Vec<f64>,
-    pub g: Vec<f64>,
-    spec: Vec<Complex64>,
-    padded: Vec<Complex64>,
+    g: OnceLock<Vec<f64>>,
+    /// Γ̂ of the snapshot, rows kx ≤ kmax of the n-grid layout.
+    omega: Vec<Complex64>,
+    n: usize,
+    kmax: usize,
     work: Vec<Complex64>,
     scratch: Fft2Scratch,
 }
@@ -41,9 +46,10 @@ impl Refined {
             fft: None,
             u: Vec::new(),
             v: Vec::new(),
-            g: Vec::new(),
-            spec: Vec::new(),
-            padded: Vec::new(),
+            g: OnceLock::new(),
+            omega: Vec::new(),
+            n: 0,
+            kmax: 0,
             work: Vec::new(),
             scratch: Fft2Scratch::default(),
         }
@@ -53,46 +59,57 @@ impl Refined {
         self.refine
     }
 
-    /// Resamples u, v, Γ of `dns` on the refined grid.
+    /// Resamples u, v of `dns` on the refined grid (Γ on demand, see [`Refined::g`]).
     pub fn update(&mut self, dns: &Dns) {
         let n = dns.params().n;
         let m = n * self.refine;
         if self.m != m {
             let f = Fft2::new(m);
-            self.spec = vec![Complex64::default(); dns.fft().spec_len()];
-            self.padded = vec![Complex64::default(); f.spec_len()];
-            self.work = self.padded.clone();
+            self.work = vec![Complex64::default(); f.spec_len()];
             self.u = vec![0.0; m * m];
             self.v = self.u.clone();
-            self.g = self.u.clone();
             self.fft = Some(f);
             self.m = m;
         }
         let ops = dns.ops();
         let kmax = ops.kmax;
+        (self.n, self.kmax) = (n, kmax);
+        let live = (kmax + 1) * n;
+        self.omega.resize(live, Complex64::default());
+        self.omega.copy_from_slice(&dns.omega()[..live]);
+        self.g = OnceLock::new();
         let fft = self.fft.as_ref().expect("planned");
-        for (which, dst) in [(Some(Deriv::U), &mut self.u), (Some(Deriv::V), &mut self.v), (None, &mut self.g)] {
-            let src: &[Complex64] = match which {
-                Some(d) => {
-                    derive(ops, dns.omega(), &mut self.spec, d);
-                    &self.spec
-                }
-                None => dns.omega(),
-            };
-            // Zero-pad: same (kx, ky) on the larger grid.
-            self.padded.iter_mut().for_each(|c| *c = Complex64::default());
-            for kx in 0..=kmax {
-                for q in 0..n {
-                    let ky = wavenumber(q, n);
-                    if ky.unsigned_abs() as usize > kmax {
-                        continue;
-                    }
-                    let qm = ky.rem_euclid(m as i64) as usize;
-                    self.padded[kx * m + qm] = src[kx * n + q];
-                }
-            }
-            fft.inverse(&self.padded, dst, kmax, &mut self.work, &mut self.scratch);
+        for (which, dst) in [(Deriv::U, &mut self.u), (Deriv::V, &mut self.v)] {
+            fft.inverse_from(
+                |kx, row| {
+                    pad_row(n, m, kmax, &self.omega[kx * n..(kx + 1) * n], row);
+                    derive_row_in_place(ops, kx, m, row, which);
+                },
+                dst,
+                kmax,
+                &mut self.work,
+                &mut self.scratch,
+            );
         }
+    }
+
+    /// Γ on the refined grid (transformed at the first call after an update).
+    pub fn g(&self) -> &[f64] {
+        self.g.get_or_init(|| {
+            let (n, m, kmax) = (self.n, self.m, self.kmax);
+            let fft = self.fft.as_ref().expect("updated before use");
+            let mut g = vec![0.0; m * m];
+            let mut work = vec![Complex64::default(); fft.spec_len()];
+            let omega = &self.omega;
+            fft.inverse_from(
+                |kx, row| pad_row(n, m, kmax, &omega[kx * n..(kx + 1) * n], row),
+                &mut g,
+                kmax,
+                &mut work,
+                &mut Fft2Scratch::default(),
+            );
+            g
+        })
     }
 
     /// Velocity at `points` (DNS units, any real coordinates; the box is periodic).
@@ -126,9 +143,43 @@ impl Refined {
 
     /// Vorticity at `points`.
     pub fn vorticity(&self, points: &[[f64; 2]], out: &mut [f64]) {
+        let g = self.g();
         out.par_iter_mut().zip(points.par_iter()).for_each(|(o, p)| {
-            *o = Stencil::new(p[0], p[1], self.m).apply(&self.g, self.m);
+            *o = Stencil::new(p[0], p[1], self.m).apply(g, self.m);
         });
+    }
+}
+
+/// Row kx of the zero-padded spectrum: the n-grid row `src`'s dealiased entries at the same
+/// (kx, ky) on the m grid, zero elsewhere.
+fn pad_row(n: usize, m: usize, kmax: usize, src: &[Complex64], row: &mut [Complex64]) {
+    row.iter_mut().for_each(|c| *c = Complex64::default());
+    for (q, c) in src.iter().enumerate() {
+        let ky = wavenumber(q, n);
+        if ky.unsigned_abs() as usize <= kmax {
+            row[ky.rem_euclid(m as i64) as usize] = *c;
+        }
+    }
+}
+
+/// Applies the spectral factor of `which` (u or v from Γ̂, as `ops::derive`) to a padded row kx on
+/// the m grid, in place.
+fn derive_row_in_place(ops: &Ops, kx: usize, m: usize, row: &mut [Complex64], which: Deriv) {
+    let n = ops.n;
+    let kxf = kx as f64;
+    for (qm, c) in row.iter_mut().enumerate() {
+        let ky = wavenumber(qm, m);
+        if ky.unsigned_abs() as usize > ops.kmax {
+            continue;
+        }
+        let q = ky.rem_euclid(n as i64) as usize;
+        let ik2 = ops.inv_k2[kx * n + q];
+        let ik = match which {
+            Deriv::U => ops.ky[q] * ik2,
+            Deriv::V => -kxf * ik2,
+            _ => unreachable!("velocity components only"),
+        };
+        *c = Complex64::new(-c.im * ik, c.re * ik);
     }
 }
 
@@ -201,4 +252,48 @@ pub fn exact(dns: &Dns, points: &[[f64; 2]]) -> Vec<[f64; 2]> {
             [u, v]
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wind::dns::DnsParams;
+
+    /// Γ at a refined-grid node from the Fourier sum, Γ(x) = Σ Γ̂_k e^{ik·x} (half plane, weighted).
+    fn exact_vorticity(dns: &Dns, p: [f64; 2]) -> f64 {
+        let ops = dns.ops();
+        let n = ops.n;
+        let mut s = 0.0;
+        for kx in 0..=ops.kmax {
+            for q in 0..n {
+                let k = [kx as f64, ops.ky[q]];
+                let e = Complex64::cis(k[0] * p[0] + k[1] * p[1]);
+                s += ops.weight(kx) * (dns.omega()[kx * n + q] * e).re;
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn vorticity_is_transformed_on_demand_and_follows_each_update() {
+        let mut d = Dns::zero(DnsParams::scaled(32)).unwrap();
+        d.set_random_spectrum(3, 1.0, 10.0, -5.0 / 3.0, 1e-2);
+        let mut r = Refined::new(2);
+        r.update(&d);
+        assert!(r.g.get().is_none(), "an update transforms u and v only");
+        let node = [[TAU * 7.0 / 64.0, TAU * 45.0 / 64.0]];
+        let mut w = [0.0];
+        r.vorticity(&node, &mut w);
+        let want = exact_vorticity(&d, node[0]);
+        assert!((w[0] - want).abs() < 1e-12 * want.abs().max(1.0), "{} vs {want}", w[0]);
+        // The next snapshot's Γ, not the cached one.
+        for _ in 0..5 {
+            d.step_fixed(0.05);
+        }
+        r.update(&d);
+        r.vorticity(&node, &mut w);
+        let want2 = exact_vorticity(&d, node[0]);
+        assert!((want2 - want).abs() > 1e-6, "the flow moved");
+        assert!((w[0] - want2).abs() < 1e-12 * want2.abs().max(1.0), "{} vs {want2}", w[0]);
+    }
 }
