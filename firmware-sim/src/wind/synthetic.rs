@@ -9,7 +9,7 @@
 //! mode is êₙ aₙ (cos ψ − sin ψ) = êₙ aₙ √2 cos(ψ + π/4), êₙ = (cos φₙ, −sin φₙ) ⟂ kₙ: one cosine
 //! per mode and point — an exact rewrite of S1, not an approximation. The modes are stored
 //! struct-of-arrays in `f64x4` lanes (padding lanes carry zero weight) and the cosine is an own
-//! polynomial (`cos4`) on four lanes at a time.
+//! polynomial (`cos_pi4`, the angle in half-turns) on four lanes at a time.
 //!
 //! SIMD is chosen at run time, not by a global `target-cpu`: `multiversion` compiles the
 //! per-point kernels and the phase update for x86-64 with AVX2 + FMA and for the build's own
@@ -19,7 +19,7 @@
 //!
 //! Note U is not periodic in the box L: the directions k̂ₙ are random, so kₙ·L is no multiple of 2π.
 
-use std::f64::consts::{FRAC_PI_4, SQRT_2, TAU};
+use std::f64::consts::{FRAC_PI_4, PI, SQRT_2, TAU};
 
 use multiversion::multiversion;
 use rand::{Rng, SeedableRng};
@@ -209,46 +209,42 @@ pub fn kolmogorov(c: f64, k: f64) -> f64 {
     c * k.powf(-5.0 / 3.0)
 }
 
-/// π in two parts for the Cody–Waite reduction: `PI_HI` has its 20 low mantissa bits clear, so
-/// n·PI_HI is exact for |n| < 2²⁰, and PI_LO = π − PI_HI exactly.
-const PI_HI: f64 = f64::from_bits(std::f64::consts::PI.to_bits() & !0xFFFFF);
-const PI_LO: f64 = std::f64::consts::PI - PI_HI;
 /// 1.5·2⁵²: adding it rounds |y| < 2⁵¹ to the nearest integer, which then sits in the low
 /// mantissa bits (bit 0 = its parity); subtracting it again gives the integer as an f64.
 const ROUND_MAGIC: f64 = 6755399441055744.0;
-/// cos r ≈ Σ cⱼ (r²)ʲ on |r| ≤ π/2, highest power first (Horner): the degree-7 Chebyshev fit in
-/// s = r² on [0, π²/4] (mpmath `chebyfit`, 40 digits), max error 1.9e−15 (2.2e−15 evaluated in
-/// f64). Eight terms where the former [−π, π] Taylor series needed fourteen.
-const COS_POLY: [f64; 8] = [
-    -1.1007956573034519e-11,
-    2.085831802290141e-09,
-    -2.7556935431582117e-07,
-    2.4801582870372985e-05,
-    -0.0013888888861087183,
-    0.04166666666580973,
-    -0.49999999999989936,
+/// cos(π r) ≈ Σ cⱼ (r²)ʲ on |r| ≤ 1/2, highest power first (Horner): the degree-7 Chebyshev fit
+/// in s = r² on [0, 1/4] (mpmath `chebyfit`, 40 digits), max error 1.9e−15 (2.1e−15 evaluated
+/// in f64).
+const COS_PI_POLY: [f64; 8] = [
+    -0.0001004164642205389,
+    0.0019278700526981333,
+    -0.025806531975921563,
+    0.23533058831317874,
+    -1.3352627661817635,
+    4.058712126333295,
+    -4.934802200543686,
     0.9999999999999981,
 ];
 
-/// cos of four lanes, |x| < 2²⁰π ≈ 3.3·10⁶: n = round(x/π), r = x − nπ ∈ [−π/2, π/2] by a
-/// two-part π (Cody–Waite), cos x = (−1)ⁿ cos r with cos r from [`COS_POLY`]. Error < 1e−12 for
-/// |x| ≲ 10⁴ (test `fast_cosine_matches_libm`): the polynomial's 2e−15 plus the reduction's
-/// |n|·(π − fl(π)) ≈ 1.2e−16·|x|/π, as with the former two-part 2π.
+/// cos(π h) of four lanes, h in half-turns (|h| < 2⁵¹): n = round(h), r = h − n ∈ [−½, ½]
+/// (exact: Sterbenz), cos(π h) = (−1)ⁿ cos(π r) with cos(π r) from [`COS_PI_POLY`]. The
+/// polynomial's 2e−15 is the only error: the reduction is exact, and forming h costs one
+/// rounding (≈ 1.1e−16·|ψ| in radians), as forming ψ itself did with the former radian argument
+/// and its two-part π. Taking the angle in half-turns saves the reduction's multiply and two
+/// FMAs (the per-mode kₙ/π and phases/π are stored instead; `fast_cosine_matches_libm`).
 /// Mul/add/FMA and a sign flip only: vectorises on any x86-64 level, unlike `wide`'s `sin_cos`,
 /// whose quadrant logic falls back to scalar code without SSE4.1 (the bench `wind` measured
-/// 95 M mode-evals/s with it on the baseline target). `avx2::cos4` is the same sequence of
+/// 95 M mode-evals/s with it on the baseline target). `avx2::cos_pi4` is the same sequence of
 /// operations in AVX2 + FMA (the sign taken from the rounded integer's low bit).
 #[inline(always)]
-fn cos4(x: f64x4) -> f64x4 {
+fn cos_pi4(h: f64x4) -> f64x4 {
     let magic = f64x4::splat(ROUND_MAGIC);
-    let t = x * f64x4::splat(1.0 / std::f64::consts::PI) + magic;
-    let n = t - magic;
-    let r = (-n).mul_add(f64x4::splat(PI_HI), x);
-    let r = (-n).mul_add(f64x4::splat(PI_LO), r);
-    let r2 = r * r;
-    let mut p = f64x4::splat(COS_POLY[0]);
-    for &c in &COS_POLY[1..] {
-        p = p.mul_add(r2, f64x4::splat(c));
+    let t = h + magic;
+    let r = h - (t - magic);
+    let s = r * r;
+    let mut p = f64x4::splat(COS_PI_POLY[0]);
+    for &c in &COS_PI_POLY[1..] {
+        p = p.mul_add(s, f64x4::splat(c));
     }
     let (t, p) = (t.to_array(), p.to_array());
     f64x4::from(std::array::from_fn::<f64, 4, _>(|l| f64::from_bits(p[l].to_bits() ^ (t[l].to_bits() << 63))))
@@ -258,6 +254,7 @@ fn cos4(x: f64x4) -> f64x4 {
 /// padding lanes have zero weight).
 #[derive(Clone, Debug)]
 struct Modes {
+    /// kₙ/π (the kernels take the angle in half-turns, see [`cos_pi4`]).
     kx: Vec<f64x4>,
     ky: Vec<f64x4>,
     /// Weight of cos(ψ + π/4) in U_x: √2 V₀ aₙ êₙ,x.
@@ -265,7 +262,7 @@ struct Modes {
     wy: Vec<f64x4>,
     /// Vorticity weight √2 V₀ aₙ kₙ (of sin(ψ + π/4), with sign: Γ = Σ wΓ sin).
     wg: Vec<f64x4>,
-    /// Current time phase of each mode plus π/4 plus the spatial phase (wrapped to [0, 2π)).
+    /// (Current time phase of each mode plus π/4 plus the spatial phase, wrapped to [0, 2π)) / π.
     phase: Vec<f64x4>,
 }
 
@@ -276,11 +273,10 @@ fn velocity_baseline(m: &Modes, points: &[Point<2>], out: &mut [Point<2>]) {
     for (p, o) in points.iter().zip(out.iter_mut()) {
         let (x, y) = (f64x4::splat(p.x), f64x4::splat(p.y));
         let (mut ux, mut uy) = (f64x4::ZERO, f64x4::ZERO);
-        for g in 0..m.kx.len() {
-            let psi = m.kx[g].mul_add(x, m.ky[g].mul_add(y, m.phase[g]));
-            let c = cos4(psi);
-            ux = m.wx[g].mul_add(c, ux);
-            uy = m.wy[g].mul_add(c, uy);
+        for ((((kx, ky), ph), wx), wy) in m.kx.iter().zip(&m.ky).zip(&m.phase).zip(&m.wx).zip(&m.wy) {
+            let c = cos_pi4(kx.mul_add(x, ky.mul_add(y, *ph)));
+            ux = wx.mul_add(c, ux);
+            uy = wy.mul_add(c, uy);
         }
         *o = Point::<2>::new(ux.reduce_add(), uy.reduce_add());
     }
@@ -292,11 +288,10 @@ fn vorticity_baseline(m: &Modes, points: &[Point<2>], out: &mut [f64]) {
     for (p, o) in points.iter().zip(out.iter_mut()) {
         let (x, y) = (f64x4::splat(p.x), f64x4::splat(p.y));
         let mut w = f64x4::ZERO;
-        for g in 0..m.kx.len() {
-            let psi = m.kx[g].mul_add(x, m.ky[g].mul_add(y, m.phase[g]));
+        for (((kx, ky), ph), wg) in m.kx.iter().zip(&m.ky).zip(&m.phase).zip(&m.wg) {
             // sin θ = cos(θ − π/2)
-            let s = cos4(psi - f64x4::splat(std::f64::consts::FRAC_PI_2));
-            w = m.wg[g].mul_add(s, w);
+            let s = cos_pi4(kx.mul_add(x, ky.mul_add(y, *ph)) - f64x4::splat(0.5));
+            w = wg.mul_add(s, w);
         }
         *o = w.reduce_add();
     }
@@ -319,16 +314,14 @@ fn vorticity_baseline(m: &Modes, points: &[Point<2>], out: &mut [f64]) {
 mod avx2 {
     use std::arch::x86_64::{
         __m256d, _mm256_add_pd, _mm256_castpd256_pd128, _mm256_castpd_si256, _mm256_castsi256_pd,
-        _mm256_extractf128_pd, _mm256_fmadd_pd, _mm256_fnmadd_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd,
-        _mm256_setzero_pd, _mm256_slli_epi64, _mm256_sub_pd, _mm256_xor_pd, _mm_add_pd, _mm_add_sd, _mm_cvtsd_f64,
-        _mm_unpackhi_pd,
+        _mm256_extractf128_pd, _mm256_fmadd_pd, _mm256_mul_pd, _mm256_set1_pd, _mm256_set_pd, _mm256_setzero_pd,
+        _mm256_slli_epi64, _mm256_sub_pd, _mm256_xor_pd, _mm_add_pd, _mm_add_sd, _mm_cvtsd_f64, _mm_unpackhi_pd,
     };
-    use std::f64::consts::{FRAC_PI_2, PI};
 
     use stencil::formation::Point;
     use wide::f64x4;
 
-    use super::{Modes, COS_POLY, PI_HI, PI_LO, ROUND_MAGIC};
+    use super::{Modes, COS_PI_POLY, ROUND_MAGIC};
 
     #[inline]
     #[target_feature(enable = "avx,avx2,fma")]
@@ -345,20 +338,17 @@ mod avx2 {
         _mm_cvtsd_f64(_mm_add_sd(lo, _mm_unpackhi_pd(lo, lo)))
     }
 
-    /// `super::cos4` in AVX2 + FMA.
+    /// `super::cos_pi4` in AVX2 + FMA.
     #[inline]
     #[target_feature(enable = "avx,avx2,fma")]
-    pub(super) fn cos4(x: __m256d) -> __m256d {
+    pub(super) fn cos_pi4(h: __m256d) -> __m256d {
         let magic = _mm256_set1_pd(ROUND_MAGIC);
-        let t = _mm256_add_pd(_mm256_mul_pd(x, _mm256_set1_pd(1.0 / PI)), magic);
-        let n = _mm256_sub_pd(t, magic);
-        // x − n·π in two parts, each with one rounding: (−n).mul_add(c, x).
-        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(PI_HI), x);
-        let r = _mm256_fnmadd_pd(n, _mm256_set1_pd(PI_LO), r);
-        let r2 = _mm256_mul_pd(r, r);
-        let mut p = _mm256_set1_pd(COS_POLY[0]);
-        for &c in &COS_POLY[1..] {
-            p = _mm256_fmadd_pd(p, r2, _mm256_set1_pd(c));
+        let t = _mm256_add_pd(h, magic);
+        let r = _mm256_sub_pd(h, _mm256_sub_pd(t, magic));
+        let s = _mm256_mul_pd(r, r);
+        let mut p = _mm256_set1_pd(COS_PI_POLY[0]);
+        for &c in &COS_PI_POLY[1..] {
+            p = _mm256_fmadd_pd(p, s, _mm256_set1_pd(c));
         }
         // (−1)ⁿ: n's parity is t's lowest mantissa bit; move it to the sign bit.
         _mm256_xor_pd(p, _mm256_castsi256_pd(_mm256_slli_epi64::<63>(_mm256_castpd_si256(t))))
@@ -375,11 +365,11 @@ mod avx2 {
             let (xb, yb) = (_mm256_set1_pd(p[1].x), _mm256_set1_pd(p[1].y));
             let (mut uxa, mut uya) = (_mm256_setzero_pd(), _mm256_setzero_pd());
             let (mut uxb, mut uyb) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-            for g in 0..m.kx.len() {
-                let (kx, ky, ph) = (load(m.kx[g]), load(m.ky[g]), load(m.phase[g]));
-                let ca = cos4(_mm256_fmadd_pd(kx, xa, _mm256_fmadd_pd(ky, ya, ph)));
-                let cb = cos4(_mm256_fmadd_pd(kx, xb, _mm256_fmadd_pd(ky, yb, ph)));
-                let (wx, wy) = (load(m.wx[g]), load(m.wy[g]));
+            for ((((kx, ky), ph), wx), wy) in m.kx.iter().zip(&m.ky).zip(&m.phase).zip(&m.wx).zip(&m.wy) {
+                let (kx, ky, ph) = (load(*kx), load(*ky), load(*ph));
+                let ca = cos_pi4(_mm256_fmadd_pd(kx, xa, _mm256_fmadd_pd(ky, ya, ph)));
+                let cb = cos_pi4(_mm256_fmadd_pd(kx, xb, _mm256_fmadd_pd(ky, yb, ph)));
+                let (wx, wy) = (load(*wx), load(*wy));
                 uxa = _mm256_fmadd_pd(wx, ca, uxa);
                 uya = _mm256_fmadd_pd(wy, ca, uya);
                 uxb = _mm256_fmadd_pd(wx, cb, uxb);
@@ -397,11 +387,10 @@ mod avx2 {
         for (p, o) in points.iter().zip(out.iter_mut()) {
             let (x, y) = (_mm256_set1_pd(p.x), _mm256_set1_pd(p.y));
             let (mut ux, mut uy) = (_mm256_setzero_pd(), _mm256_setzero_pd());
-            for g in 0..m.kx.len() {
-                let psi = _mm256_fmadd_pd(load(m.kx[g]), x, _mm256_fmadd_pd(load(m.ky[g]), y, load(m.phase[g])));
-                let c = cos4(psi);
-                ux = _mm256_fmadd_pd(load(m.wx[g]), c, ux);
-                uy = _mm256_fmadd_pd(load(m.wy[g]), c, uy);
+            for ((((kx, ky), ph), wx), wy) in m.kx.iter().zip(&m.ky).zip(&m.phase).zip(&m.wx).zip(&m.wy) {
+                let c = cos_pi4(_mm256_fmadd_pd(load(*kx), x, _mm256_fmadd_pd(load(*ky), y, load(*ph))));
+                ux = _mm256_fmadd_pd(load(*wx), c, ux);
+                uy = _mm256_fmadd_pd(load(*wy), c, uy);
             }
             *o = Point::<2>::new(reduce_add(ux), reduce_add(uy));
         }
@@ -412,20 +401,20 @@ mod avx2 {
         for (p, o) in points.iter().zip(out.iter_mut()) {
             let (x, y) = (_mm256_set1_pd(p.x), _mm256_set1_pd(p.y));
             let mut w = _mm256_setzero_pd();
-            for g in 0..m.kx.len() {
-                let psi = _mm256_fmadd_pd(load(m.kx[g]), x, _mm256_fmadd_pd(load(m.ky[g]), y, load(m.phase[g])));
-                let s = cos4(_mm256_sub_pd(psi, _mm256_set1_pd(FRAC_PI_2)));
-                w = _mm256_fmadd_pd(load(m.wg[g]), s, w);
+            for (((kx, ky), ph), wg) in m.kx.iter().zip(&m.ky).zip(&m.phase).zip(&m.wg) {
+                let psi = _mm256_fmadd_pd(load(*kx), x, _mm256_fmadd_pd(load(*ky), y, load(*ph)));
+                let s = cos_pi4(_mm256_sub_pd(psi, _mm256_set1_pd(0.5)));
+                w = _mm256_fmadd_pd(load(*wg), s, w);
             }
             *o = reduce_add(w);
         }
     }
 
-    /// `cos4` on an array, for the tests.
+    /// `cos_pi4` on an array, for the tests.
     #[cfg(test)]
     #[target_feature(enable = "avx,avx2,fma")]
-    pub(super) fn cos4_array(x: [f64; 4]) -> [f64; 4] {
-        let c = cos4(_mm256_set_pd(x[3], x[2], x[1], x[0]));
+    pub(super) fn cos_pi4_array(x: [f64; 4]) -> [f64; 4] {
+        let c = cos_pi4(_mm256_set_pd(x[3], x[2], x[1], x[0]));
         let (lo, hi) = (_mm256_castpd256_pd128(c), _mm256_extractf128_pd::<1>(c));
         let high = |v| _mm_cvtsd_f64(_mm_unpackhi_pd(v, v));
         [_mm_cvtsd_f64(lo), high(lo), _mm_cvtsd_f64(hi), high(hi)]
@@ -464,7 +453,7 @@ fn vorticity_dispatch(m: &Modes, points: &[Point<2>], out: &mut [f64]) {
 }
 
 /// The per-step phase update of `advance`: θₙ = wrap(λ ω⁰ₙ t) (literal) or wrap(θₙ + λ ω⁰ₙ δt)
-/// (accumulated, `step` = δt), phaseₙ = θₙ + phase0ₙ. The same `wide` code on both paths, without
+/// (accumulated, `step` = δt), phaseₙ = (θₙ + phase0ₙ)/π (half-turns). The same `wide` code on both paths, without
 /// FMA, so the phases are bit-identical; it is dispatched only so that `floor` compiles to one
 /// instruction (x86-64 without SSE4.1 has none: there `wide` calls libm's `floor` per lane).
 #[multiversion(targets("x86_64+avx+avx2+fma"))]
@@ -478,12 +467,13 @@ fn update_phases(
     accumulated: bool,
 ) {
     let (lambda, step, tau) = (f64x4::splat(lambda), f64x4::splat(step), f64x4::splat(TAU));
+    let inv_pi = f64x4::splat(1.0 / PI);
     let wrap = |a: f64x4| a - (a / tau).floor() * tau;
     for (th, w0) in theta.iter_mut().zip(omega0) {
         *th = if accumulated { wrap(*th + lambda * *w0 * step) } else { wrap(lambda * *w0 * step) };
     }
     for ((ph, th), p0) in phase.iter_mut().zip(theta.iter()).zip(phase0) {
-        *ph = *th + *p0;
+        *ph = (*th + *p0) * inv_pi;
     }
 }
 
@@ -553,8 +543,8 @@ impl Synthetic {
                 .collect()
         };
         let w = |i: usize| SQRT_2 * params.v0 * amplitude[i];
-        let kx = lane(&|i| k[i] * phi[i].sin());
-        let ky = lane(&|i| k[i] * phi[i].cos());
+        let kx = lane(&|i| k[i] * phi[i].sin() / PI);
+        let ky = lane(&|i| k[i] * phi[i].cos() / PI);
         let wx = lane(&|i| w(i) * phi[i].cos());
         let wy = lane(&|i| -w(i) * phi[i].sin());
         let wg = lane(&|i| w(i) * k[i]);
@@ -566,7 +556,7 @@ impl Synthetic {
             lambda: params.lambda.mean,
             time: 0.0,
             step: 0,
-            modes: Modes { kx, ky, wx, wy, wg, phase: phase0.clone() },
+            modes: Modes { kx, ky, wx, wy, wg, phase: phase0.iter().map(|p| *p * f64x4::splat(1.0 / PI)).collect() },
             omega0,
             phase0,
             theta: vec![f64x4::ZERO; groups],
@@ -734,38 +724,46 @@ mod tests {
         }
     }
 
-    /// `cos4` by the path this CPU runs (same targets as `velocity_dispatch`).
+    /// `cos_pi4` by the path this CPU runs (same targets as `velocity_dispatch`).
     #[multiversion(targets("x86_64+avx+avx2+fma"))]
-    fn cos4_dispatched(x: [f64; 4]) -> [f64; 4] {
+    fn cos_pi4_dispatched(x: [f64; 4]) -> [f64; 4] {
         #[cfg(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma"))))]
         multiversion::target::match_target! {
-            "x86_64+avx+avx2+fma" => avx2::cos4_array(x),
-            _ => cos4(f64x4::from(x)).to_array(),
+            "x86_64+avx+avx2+fma" => avx2::cos_pi4_array(x),
+            _ => cos_pi4(f64x4::from(x)).to_array(),
         }
         #[cfg(not(all(target_arch = "x86_64", not(all(target_feature = "avx2", target_feature = "fma")))))]
-        cos4(f64x4::from(x)).to_array()
+        cos_pi4(f64x4::from(x)).to_array()
+    }
+
+    /// cos(π h) by libm on the exactly reduced half-turn h − 2·round(h/2) ∈ [−1, 1].
+    fn cos_pi_libm(h: f64) -> f64 {
+        (PI * (h - 2.0 * (h / 2.0).round())).cos()
     }
 
     #[test]
     fn fast_cosine_matches_libm() {
-        let baseline = |x: [f64; 4]| cos4(f64x4::from(x)).to_array();
-        for (path, cos) in [("baseline", baseline as fn([f64; 4]) -> [f64; 4]), (simd_path(), cos4_dispatched)] {
+        let baseline = |x: [f64; 4]| cos_pi4(f64x4::from(x)).to_array();
+        for (path, cos) in [("baseline", baseline as fn([f64; 4]) -> [f64; 4]), (simd_path(), cos_pi4_dispatched)] {
+            // Half-turns up to 3·10³ (angles up to 10⁴ rad), and just around the reduction's
+            // branch points h = n ± ½ (where r reaches ±½ and n changes).
             let mut worst: f64 = 0.0;
             for i in -20000..20000 {
-                let x = i as f64 * 0.0731 + 0.1234;
-                let c = cos([x, -x, x * 7.0, x + 1e-3]);
-                for (got, want) in c.iter().zip([x.cos(), (-x).cos(), (x * 7.0).cos(), (x + 1e-3).cos()]) {
-                    worst = worst.max((got - want).abs());
+                let h = i as f64 * 0.0233 + 0.0393;
+                let hs = [h, -h, h * 7.0, i as f64 + 0.5 - 1e-12 * i as f64];
+                for (got, h) in cos(hs).iter().zip(hs) {
+                    worst = worst.max((got - cos_pi_libm(h)).abs());
                 }
             }
-            assert!(worst < 1e-12, "{path}: worst error {worst}");
-            // Where the reduction is exact enough to show the polynomial itself (|x| < 8).
-            let mut near: f64 = 0.0;
-            for i in -40000..40000 {
-                let x = i as f64 * 2e-4 + 1e-5;
-                near = near.max((cos([x, -x, 0.5 * x, 0.25 * x])[0] - x.cos()).abs());
+            assert!(worst < 4e-15, "{path}: worst error {worst}");
+            // In radians through the kernel's own conversion (the stored kₙ/π): the one
+            // rounding of h adds ≈ 1e−16·|x|, so < 1e−12 for |x| ≲ 10⁴.
+            let mut rad: f64 = 0.0;
+            for i in -20000..20000 {
+                let x = i as f64 * 0.0731 + 0.1234;
+                rad = rad.max((cos([x / PI, 0.0, 0.0, 0.0])[0] - x.cos()).abs());
             }
-            assert!(near < 1e-14, "{path}: worst error {near} on |x| < 8");
+            assert!(rad < 1e-12, "{path}: worst error {rad} in radians");
         }
     }
 
