@@ -8,7 +8,7 @@ use std::time::Instant;
 use anyhow::Context;
 use clap::Subcommand;
 
-use crate::wind::dns::{state_file, Dns, DnsParams};
+use crate::wind::dns::{state_file, Dns, DnsParams, TimeScheme};
 
 /// Arguments of `stencil-sim dns`.
 #[derive(Debug, clap::Args)]
@@ -45,6 +45,24 @@ pub struct StepRateArgs {
     pub n: Vec<usize>,
     #[arg(long, default_value_t = 30)]
     pub steps: usize,
+    #[arg(long, value_enum, default_value_t = Scheme::Rk4)]
+    pub scheme: Scheme,
+}
+
+/// The time scheme (`wind::dns::TimeScheme`): IF-RK4 (default) or the cheaper IF-RK3 option.
+#[derive(Clone, Copy, Debug, clap::ValueEnum)]
+pub enum Scheme {
+    Rk4,
+    Rk3,
+}
+
+impl From<Scheme> for TimeScheme {
+    fn from(s: Scheme) -> Self {
+        match s {
+            Scheme::Rk4 => TimeScheme::IfRk4,
+            Scheme::Rk3 => TimeScheme::IfRk3,
+        }
+    }
 }
 
 /// Arguments of `stencil-sim dns interp-check`.
@@ -101,6 +119,9 @@ pub struct SpinupArgs {
     /// Log and record E, Z every this much DNS time; checkpoint the state every 10 records.
     #[arg(long, default_value_t = 5.0)]
     pub every: f64,
+    /// Time scheme (not stored in the state file: a continuation chooses again).
+    #[arg(long, value_enum, default_value_t = Scheme::Rk4)]
+    pub scheme: Scheme,
 }
 
 pub fn main(args: Args) -> anyhow::Result<()> {
@@ -144,6 +165,7 @@ fn spinup(a: SpinupArgs) -> anyhow::Result<()> {
             d
         }
     };
+    dns.set_scheme(a.scheme.into());
     let log_path = a.out.with_extension("energy.csv");
     let mut log = std::fs::File::create(&log_path).with_context(|| format!("creating {}", log_path.display()))?;
     writeln!(log, "time,steps,energy,enstrophy,wall_s")?;
@@ -264,6 +286,7 @@ fn step_rate(a: StepRateArgs) -> anyhow::Result<()> {
     for &n in &a.n {
         let mut d = Dns::zero(params_for(n, None)?)?;
         d.set_random_spectrum(1, 2.0, n as f64 / 4.0, -5.0 / 3.0, 1e-3);
+        d.set_scheme(a.scheme.into());
         d.step_fixed(0.01);
         let mut ms: Vec<f64> = (0..a.steps)
             .map(|_| {
@@ -274,11 +297,12 @@ fn step_rate(a: StepRateArgs) -> anyhow::Result<()> {
             .collect();
         ms.sort_by(f64::total_cmp);
         println!(
-            "n = {n:5}: median {:.2} ms/step, min {:.2}, max {:.2} ({} steps, {} rayon threads)",
+            "n = {n:5}: median {:.2} ms/step, min {:.2}, max {:.2} ({} steps, {:?}, {} rayon threads)",
             ms[ms.len() / 2],
             ms[0],
             ms[ms.len() - 1],
             a.steps,
+            a.scheme,
             rayon::current_num_threads()
         );
     }

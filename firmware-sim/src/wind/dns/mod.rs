@@ -3,7 +3,7 @@
 //!
 //! - [`params`]: the run's parameters (the seed's 512² run and rescaled presets).
 //! - [`fft2`]: the parallel 2-D real FFT.
-//! - [`vorticity`]: the IF-RK4 pseudo-spectral solver of eq. S19.
+//! - [`vorticity`]: the IF-RK4 (or optional IF-RK3) pseudo-spectral solver of eq. S19.
 //! - `ops`: the wavenumber tables and spectral derivatives the solver, forcing and
 //!   interpolation share (so none of them imports another).
 //! - [`forcing`]: its shell forcing f_Γ (literal S19 form and options).
@@ -26,4 +26,4 @@ pub mod vorticity;
 
 pub use field::{DnsWind, Evolution, SiScale};
 pub use params::{DnsParams, ForcingNorm, ParamsError};
-pub use vorticity::Dns;
+pub use vorticity::{Dns, TimeScheme};

@@ -2,7 +2,8 @@
 //!
 //! Fourier–Galerkin with the 2/3 rule (|kx|, |ky| ≤ ⌊n/3⌋), the linear damping
 //! L(k) = ν_i/k⁴ + ν_u k¹⁶ integrated exactly by an integrating factor, and classical RK4 for
-//! the advection and the forcing (IF-RK4). Velocity from the stream function: Γ̂ = k² ψ̂,
+//! the advection and the forcing (IF-RK4, the default), or optionally Kutta's third-order RK
+//! (IF-RK3: three right-hand sides per step instead of four, see [`TimeScheme`]). Velocity from the stream function: Γ̂ = k² ψ̂,
 //! u = ∂_y ψ, v = −∂_x ψ. The time step is taken from a ladder dt_max·2^(−m/4) as the largest
 //! rung satisfying the CFL limit (so the exponentials are recomputed only when the rung changes).
 
@@ -16,6 +17,29 @@ use super::fft2::{Fft2, Fft2Scratch, PairScratch};
 use super::forcing::{add_forcing, add_noise, reseed_empty_shell};
 use super::ops::{derive, derive_row, Deriv, Ops};
 use super::params::{DnsParams, ForcingNorm, ParamsError};
+
+/// The explicit Runge–Kutta scheme under the integrating factor.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum TimeScheme {
+    /// Classical RK4 (four right-hand sides per step). The default (fidelity).
+    #[default]
+    IfRk4,
+    /// Kutta's third-order RK, c = (0, ½, 1), a₂₁ = ½, a₃₁ = −1, a₃₂ = 2, b = (⅙, ⅔, ⅙): three
+    /// right-hand sides per step, a quarter less work per step. Its stability interval on the
+    /// imaginary axis is √3 instead of RK4's 2√2, so the advective CFL limit is scaled by
+    /// √3/(2√2) (the same margin as RK4 at the same `cfl`).
+    IfRk3,
+}
+
+impl TimeScheme {
+    /// Factor on `DnsParams::cfl` (see [`TimeScheme::IfRk3`]).
+    fn cfl_factor(self) -> f64 {
+        match self {
+            TimeScheme::IfRk4 => 1.0,
+            TimeScheme::IfRk3 => 3f64.sqrt() / 8f64.sqrt(),
+        }
+    }
+}
 
 /// Mutable work buffers of one right-hand-side evaluation.
 #[derive(Clone, Debug)]
@@ -56,6 +80,7 @@ pub struct Dns {
     work: Work,
     stages: Stages,
     factors: Option<Factors>,
+    scheme: TimeScheme,
     /// Steps at whose start the literal forcing's shell was empty and was re-seeded.
     shell_reseeds: u64,
 }
@@ -142,6 +167,7 @@ impl Dns {
             },
             stages: Stages { a: zc.clone(), b: zc.clone(), c: zc.clone(), d: zc.clone(), y: zc },
             factors: None,
+            scheme: TimeScheme::default(),
             shell_reseeds: 0,
         })
     }
@@ -181,6 +207,14 @@ impl Dns {
     /// Mutable Γ̂ (callers keep Hermitian symmetry of the kx = 0 row; see [`Dns::symmetrise`]).
     pub fn omega_mut(&mut self) -> &mut [Complex64] {
         &mut self.omega
+    }
+    /// The time scheme (IF-RK4 unless set; not stored in state files).
+    pub fn scheme(&self) -> TimeScheme {
+        self.scheme
+    }
+    /// Chooses the time scheme for the following steps.
+    pub fn set_scheme(&mut self, scheme: TimeScheme) {
+        self.scheme = scheme;
     }
     /// The step size the integrating factors are cached for.
     pub fn cached_step(&self) -> Option<f64> {
@@ -282,7 +316,7 @@ impl Dns {
         let Self { fft, ops, work, stages, omega, params, .. } = self;
         let info = rhs(fft, ops, params, omega, &mut stages.a, work);
         let dx = 2.0 * std::f64::consts::PI / ops.n as f64;
-        let mut h = ladder_step(params, info, dx);
+        let mut h = ladder_step(params, info, dx, self.scheme.cfl_factor());
         if h > h_limit {
             h = h_limit;
         }
@@ -317,9 +351,47 @@ impl Dns {
         }
     }
 
-    /// IF-RK4 stages 2–4 given stage a = N(Γ) already in `stages.a`. Only the dealiased rows
-    /// kx ≤ kmax are updated (the others of Γ̂ and of every stage are zero).
+    /// The remaining stages given stage a = N(Γ) already in `stages.a`, then the noise of the
+    /// random-phase forcing and the clock.
     fn finish_step(&mut self, h: f64) {
+        match self.scheme {
+            TimeScheme::IfRk4 => self.finish_rk4(h),
+            TimeScheme::IfRk3 => self.finish_rk3(h),
+        }
+        if self.params.forcing == ForcingNorm::RandomPhase {
+            add_noise(&self.ops, &self.params, &mut self.omega, h, self.steps);
+        }
+        self.time += h;
+        self.steps += 1;
+    }
+
+    /// IF-RK3 (Kutta) stages 2–3 and the update. Only the dealiased rows kx ≤ kmax are updated.
+    fn finish_rk3(&mut self, h: f64) {
+        let Self { fft, ops, work, stages, omega, params, factors, .. } = self;
+        let f = factors.as_ref().expect("factors set");
+        let live = (ops.kmax + 1) * ops.n;
+        let (eh, ef) = (&f.half[..live], &f.full[..live]);
+        let hh = 0.5 * h;
+        // y = E_h (Γ + h/2 a)
+        par_zip(&mut stages.y[..live], &omega[..live], &stages.a[..live], eh, |y, g, a, e| *y = (g + a * hh) * e);
+        rhs(fft, ops, params, &stages.y, &mut stages.b, work);
+        // y = E (Γ − h a) + 2h E_h b
+        let (a, b) = (&stages.a, &stages.b);
+        stages.y[..live].par_iter_mut().zip(omega[..live].par_iter()).enumerate().for_each(|(i, (y, g))| {
+            *y = (g - a[i] * h) * ef[i] + b[i] * (2.0 * h * eh[i]);
+        });
+        rhs(fft, ops, params, &stages.y, &mut stages.c, work);
+        // Γ ← E Γ + h/6 (E a + 4 E_h b + c)
+        let h6 = h / 6.0;
+        let c = &stages.c;
+        omega[..live].par_iter_mut().enumerate().for_each(|(i, g)| {
+            *g = *g * ef[i] + (a[i] * ef[i] + b[i] * (4.0 * eh[i]) + c[i]) * h6;
+        });
+    }
+
+    /// IF-RK4 stages 2–4 and the update. Only the dealiased rows kx ≤ kmax are updated (the
+    /// others of Γ̂ and of every stage are zero).
+    fn finish_rk4(&mut self, h: f64) {
         let Self { fft, ops, work, stages, omega, params, factors, .. } = self;
         let f = factors.as_ref().expect("factors set");
         let live = (ops.kmax + 1) * ops.n;
@@ -347,11 +419,6 @@ impl Dns {
         omega[..live].par_iter_mut().enumerate().for_each(|(i, g)| {
             *g = *g * ef[i] + (a[i] * ef[i] + (b[i] + c[i]) * (2.0 * eh[i]) + d[i]) * h6;
         });
-        if params.forcing == ForcingNorm::RandomPhase {
-            add_noise(ops, params, omega, h, self.steps);
-        }
-        self.time += h;
-        self.steps += 1;
     }
 
     /// Velocity (u, v) and vorticity on the n×n grid (physical layout of [`Fft2`]).
@@ -384,11 +451,11 @@ fn par_zip(
         .for_each(|(((y, g), s), e)| f(y, *g, *s, *e));
 }
 
-/// The largest rung dt_max·2^(−m/4) within the CFL and forcing-rate limits.
-fn ladder_step(p: &DnsParams, info: RhsInfo, dx: f64) -> f64 {
+/// The largest rung dt_max·2^(−m/4) within the CFL (`cfl_factor`·cfl) and forcing-rate limits.
+fn ladder_step(p: &DnsParams, info: RhsInfo, dx: f64, cfl_factor: f64) -> f64 {
     let mut limit = p.dt_max;
     if info.speed > 0.0 {
-        limit = limit.min(p.cfl * dx / info.speed);
+        limit = limit.min(cfl_factor * p.cfl * dx / info.speed);
     }
     if info.forcing_rate > 0.0 {
         limit = limit.min(0.5 / info.forcing_rate);
@@ -434,4 +501,60 @@ fn rhs(fft: &Fft2, ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Com
     out[0] = Complex64::default();
     let forcing_rate = add_forcing(ops, p, omega, out);
     RhsInfo { speed, forcing_rate }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Γ̂ at t = 0.4 from the same forced, damped, developed 32² field, with `scheme` at step `h`.
+    fn run(scheme: TimeScheme, h: f64) -> Vec<Complex64> {
+        let p =
+            DnsParams { n: 32, k_inj: 8.0, nu_hyper: 1e-16, forcing: ForcingNorm::Literal, ..DnsParams::seed_paper() };
+        let mut d = Dns::zero(p).unwrap();
+        d.set_random_spectrum(11, 1.0, 10.0, -5.0 / 3.0, 0.5);
+        d.set_scheme(scheme);
+        let steps = (0.4 / h).round() as usize;
+        for _ in 0..steps {
+            d.step_fixed(h);
+        }
+        assert_eq!(d.shell_reseeds(), 0);
+        d.omega().to_vec()
+    }
+
+    fn distance(a: &[Complex64], b: &[Complex64]) -> f64 {
+        a.iter().zip(b).map(|(x, y)| (x - y).norm_sqr()).sum::<f64>().sqrt()
+    }
+
+    /// Both schemes converge to the same solution at their orders: halving h divides the error
+    /// by ≈ 8 (IF-RK3) and ≈ 16 (IF-RK4), against IF-RK4 at h = 0.00125.
+    #[test]
+    fn rk3_and_rk4_converge_to_the_same_flow_at_their_orders() {
+        let reference = run(TimeScheme::IfRk4, 0.00125);
+        let size = distance(&reference, &vec![Complex64::default(); reference.len()]);
+        for (scheme, order) in [(TimeScheme::IfRk3, 3.0), (TimeScheme::IfRk4, 4.0)] {
+            let errs: Vec<f64> = [0.04, 0.02, 0.01].iter().map(|&h| distance(&run(scheme, h), &reference)).collect();
+            let rates: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+            println!("{scheme:?}: errors {errs:?} (|Γ̂| {size:.3e}), observed orders {rates:?}");
+            for r in &rates {
+                assert!((r - order).abs() < 0.5, "{scheme:?}: observed order {r}, expected {order}");
+            }
+            assert!(errs[2] < 1e-4 * size, "{scheme:?}: error {} at h = 0.01", errs[2]);
+        }
+    }
+
+    #[test]
+    fn rk3_takes_a_proportionally_smaller_cfl_step() {
+        let p = DnsParams { n: 32, k_inj: 8.0, cfl: 0.8, dt_max: 10.0, ..DnsParams::seed_paper() };
+        let mut steps = Vec::new();
+        for scheme in [TimeScheme::IfRk4, TimeScheme::IfRk3] {
+            let mut d = Dns::zero(p.clone()).unwrap();
+            d.set_random_spectrum(2, 1.0, 10.0, -5.0 / 3.0, 1.0);
+            d.set_scheme(scheme);
+            steps.push(d.step_at_most(f64::INFINITY));
+        }
+        // Ladder rungs are 2^(1/4) apart: the ratio √3/√8 = 0.61 lands within one rung.
+        let ratio = steps[1] / steps[0];
+        assert!(ratio < 0.62 * 2f64.powf(0.25) && ratio > 0.61 / 2f64.powf(0.25), "{steps:?}");
+    }
 }
