@@ -125,10 +125,38 @@ impl Fft2 {
         work: &mut [Complex64],
         s: &mut Fft2Scratch,
     ) {
+        self.inverse_from_split(fill, phys, kx_keep, work, s, 1);
+    }
+
+    /// [`Fft2::inverse_from`] on the calling thread only (same bits): for callers that hold a
+    /// lock or a `OnceLock` initialisation, where a rayon join could make this thread steal a
+    /// task that waits on the same lock.
+    pub fn inverse_from_sequential(
+        &self,
+        fill: impl Fn(usize, &mut [Complex64]) + Sync,
+        phys: &mut [f64],
+        kx_keep: usize,
+        work: &mut [Complex64],
+        s: &mut Fft2Scratch,
+    ) {
+        self.inverse_from_split(fill, phys, kx_keep, work, s, usize::MAX);
+    }
+
+    /// The inverse transform with rayon splitting no finer than `min_len` chunks per task
+    /// (`usize::MAX`: no split, so no join).
+    fn inverse_from_split(
+        &self,
+        fill: impl Fn(usize, &mut [Complex64]) + Sync,
+        phys: &mut [f64],
+        kx_keep: usize,
+        work: &mut [Complex64],
+        s: &mut Fft2Scratch,
+        min_len: usize,
+    ) {
         let (n, nkx) = (self.n, self.nkx());
         let keep = kx_keep.min(nkx - 1) + 1;
         let col = &self.col_inv;
-        work[..keep * n].par_chunks_mut(n * CHUNK_ROWS).enumerate().for_each_init(
+        work[..keep * n].par_chunks_mut(n * CHUNK_ROWS).enumerate().with_min_len(min_len).for_each_init(
             || vec![Complex64::default(); col.get_inplace_scratch_len()],
             |scr, (ci, w)| {
                 for (d, row) in w.chunks_mut(n).enumerate() {
@@ -140,26 +168,31 @@ impl Fft2 {
         s.rows.resize(n * nkx, Complex64::default());
         let work = &work[..keep * n];
         let c2r = &self.c2r;
-        s.rows.par_chunks_mut(nkx * CHUNK_ROWS).zip(phys.par_chunks_mut(n * CHUNK_ROWS)).enumerate().for_each_init(
-            || c2r.make_scratch_vec(),
-            |scr, (ci, (rows, out))| {
-                let j0 = ci * CHUNK_ROWS;
-                let nj = rows.len() / nkx;
-                // Blocked transpose of the chunk's columns j0..j0+nj.
-                for kx in 0..keep {
-                    for (dj, v) in work[kx * n + j0..kx * n + j0 + nj].iter().enumerate() {
-                        rows[dj * nkx + kx] = *v;
+        s.rows
+            .par_chunks_mut(nkx * CHUNK_ROWS)
+            .zip(phys.par_chunks_mut(n * CHUNK_ROWS))
+            .enumerate()
+            .with_min_len(min_len)
+            .for_each_init(
+                || c2r.make_scratch_vec(),
+                |scr, (ci, (rows, out))| {
+                    let j0 = ci * CHUNK_ROWS;
+                    let nj = rows.len() / nkx;
+                    // Blocked transpose of the chunk's columns j0..j0+nj.
+                    for kx in 0..keep {
+                        for (dj, v) in work[kx * n + j0..kx * n + j0 + nj].iter().enumerate() {
+                            rows[dj * nkx + kx] = *v;
+                        }
                     }
-                }
-                for (row, o) in rows.chunks_mut(nkx).zip(out.chunks_mut(n)) {
-                    row[keep..].iter_mut().for_each(|r| *r = Complex64::default());
-                    // Real-signal constraints (round-off only: the kx = 0 row is Hermitian).
-                    row[0].im = 0.0;
-                    row[nkx - 1].im = 0.0;
-                    c2r.process_with_scratch(row, o, scr).expect("c2r lengths");
-                }
-            },
-        );
+                    for (row, o) in rows.chunks_mut(nkx).zip(out.chunks_mut(n)) {
+                        row[keep..].iter_mut().for_each(|r| *r = Complex64::default());
+                        // Real-signal constraints (round-off only: the kx = 0 row is Hermitian).
+                        row[0].im = 0.0;
+                        row[nkx - 1].im = 0.0;
+                        c2r.process_with_scratch(row, o, scr).expect("c2r lengths");
+                    }
+                },
+            );
     }
 }
 
@@ -467,6 +500,22 @@ mod tests {
                 assert!(got[(keep + 1) * n..].iter().all(|c| *c == Complex64::new(7.0, 7.0)));
             }
         }
+    }
+
+    #[test]
+    fn the_sequential_inverse_gives_the_same_bits() {
+        let n = 64;
+        let f = Fft2::new(n);
+        let mut s = Fft2Scratch::default();
+        let mut phys: Vec<f64> = (0..n * n).map(|i| ((i * 7919) % 257) as f64 / 128.0 - 1.0).collect();
+        let mut spec = vec![Complex64::default(); f.spec_len()];
+        f.forward(&mut phys, &mut spec, n / 3, &mut s);
+        let mut work = spec.clone();
+        let fill = |kx: usize, row: &mut [Complex64]| row.copy_from_slice(&spec[kx * n..(kx + 1) * n]);
+        let (mut a, mut b) = (vec![0.0; n * n], vec![1.0; n * n]);
+        f.inverse_from(fill, &mut a, n / 3, &mut work, &mut s);
+        f.inverse_from_sequential(fill, &mut b, n / 3, &mut work, &mut Fft2Scratch::default());
+        assert_eq!(a, b);
     }
 
     #[test]

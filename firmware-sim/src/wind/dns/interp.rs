@@ -93,7 +93,9 @@ impl Refined {
         }
     }
 
-    /// Γ on the refined grid (transformed at the first call after an update).
+    /// Γ on the refined grid (transformed at the first call after an update, on the calling
+    /// thread: inside the `OnceLock` initialisation a rayon join could steal a task that calls
+    /// this again and deadlock).
     pub fn g(&self) -> &[f64] {
         self.g.get_or_init(|| {
             let (n, m, kmax) = (self.n, self.m, self.kmax);
@@ -101,7 +103,7 @@ impl Refined {
             let mut g = vec![0.0; m * m];
             let mut work = vec![Complex64::default(); fft.spec_len()];
             let omega = &self.omega;
-            fft.inverse_from(
+            fft.inverse_from_sequential(
                 |kx, row| pad_row(n, m, kmax, &omega[kx * n..(kx + 1) * n], row),
                 &mut g,
                 kmax,
@@ -272,6 +274,31 @@ mod tests {
             }
         }
         s
+    }
+
+    /// Many tasks of a 4-thread pool ask for the same snapshot's vorticity at once: the first
+    /// transforms Γ, the others wait for it (no deadlock, one answer).
+    #[test]
+    fn concurrent_vorticity_requests_share_one_transform() {
+        let mut d = Dns::zero(DnsParams::scaled(32)).unwrap();
+        d.set_random_spectrum(5, 1.0, 10.0, -5.0 / 3.0, 1e-2);
+        let mut r = Refined::new(2);
+        r.update(&d);
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap();
+        let node = [[TAU * 3.0 / 64.0, TAU * 10.0 / 64.0]];
+        let got: Vec<f64> = pool.install(|| {
+            (0..64)
+                .into_par_iter()
+                .map(|_| {
+                    let mut w = [0.0];
+                    r.vorticity(&node, &mut w);
+                    w[0]
+                })
+                .collect()
+        });
+        let want = exact_vorticity(&d, node[0]);
+        assert!(got.iter().all(|&w| w == got[0]), "one transform, one answer");
+        assert!((got[0] - want).abs() < 1e-12 * want.abs().max(1.0), "{} vs {want}", got[0]);
     }
 
     #[test]
