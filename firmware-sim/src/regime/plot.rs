@@ -27,7 +27,11 @@ fn grid(s: &Summary, model: fn(&super::PointSummary) -> &Versus, pick: fn(&Versu
                 .map(|&x| {
                     s.points
                         .iter()
-                        .find(|p| ax.get(&p.conditions) == x && ay.get(&p.conditions) == y && lines_at_base(s, p))
+                        .find(|p| {
+                            ax.get(&p.conditions) == x
+                                && ay.get(&p.conditions) == y
+                                && off_base_only_in(s, p, &[*ax, *ay])
+                        })
                         .map_or(f64::NAN, |p| pick(model(p)))
                 })
                 .collect()
@@ -35,19 +39,13 @@ fn grid(s: &Summary, model: fn(&super::PointSummary) -> &Versus, pick: fn(&Versu
         .collect()
 }
 
-/// Whether a point sits on the map (every axis but the map's two at the base value).
-fn lines_at_base(s: &Summary, p: &super::PointSummary) -> bool {
-    let [(ax, _), (ay, _)] = &s.config.map;
+/// Whether a point is the base point with only `axes` changed (on the map: the map's two axes;
+/// on a line: its one axis).
+fn off_base_only_in(s: &Summary, p: &super::PointSummary, axes: &[super::Axis]) -> bool {
     let mut c = s.config.base;
-    ax.set(&mut c, ax.get(&p.conditions));
-    ay.set(&mut c, ay.get(&p.conditions));
-    c == p.conditions
-}
-
-/// Whether a point lies on the line through the base along `axis`.
-fn on_line(s: &Summary, p: &super::PointSummary, axis: super::Axis) -> bool {
-    let mut c = s.config.base;
-    axis.set(&mut c, axis.get(&p.conditions));
+    for a in axes {
+        a.set(&mut c, a.get(&p.conditions));
+    }
     c == p.conditions
 }
 
@@ -93,7 +91,7 @@ pub fn write(s: &Summary, out: &Path) -> Result<Vec<PathBuf>, ExperimentError> {
                 }
                 s.points
                     .iter()
-                    .filter(|p| !xs.contains(&ax.get(&p.conditions)) && on_line(s, p, *ax))
+                    .filter(|p| !xs.contains(&ax.get(&p.conditions)) && off_base_only_in(s, p, &[*ax]))
                     .map(|p| (ax.get(&p.conditions), pick(model(p))))
                     .collect()
             };
