@@ -371,8 +371,19 @@ fn gather_blocks(blocks: &[Complex64], keep: usize, n: usize, kx0: usize, out: &
         let (j0, nb) = (bi * FUSED_ROWS, blk.len() / keep);
         for d in 0..m {
             let kx = kx0 + d;
-            out[d * n + j0..d * n + j0 + nb].copy_from_slice(&blk[kx * nb..(kx + 1) * nb]);
+            copy_run(&mut out[d * n + j0..d * n + j0 + nb], &blk[kx * nb..(kx + 1) * nb]);
         }
+    }
+}
+
+/// `dst.copy_from_slice(src)` for the transposes' runs: a full run of [`FUSED_ROWS`] is copied
+/// as one fixed-size array, inline (`copy_from_slice` of a run-time length calls `memmove`, and
+/// at 128 bytes per call the call was 10 % of a single-thread 512² step in `perf`).
+#[inline(always)]
+fn copy_run(dst: &mut [Complex64], src: &[Complex64]) {
+    match (<&mut [Complex64; FUSED_ROWS]>::try_from(&mut *dst), <&[Complex64; FUSED_ROWS]>::try_from(src)) {
+        (Ok(d), Ok(s)) => *d = *s,
+        _ => dst.copy_from_slice(src),
     }
 }
 

@@ -475,15 +475,12 @@ fn rhs(fft: &Fft2, ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Com
         |kx, row| derive_row(ops, omega, kx, row, Deriv::U),
         |kx, row| derive_row(ops, omega, kx, row, Deriv::V),
         |u, v, uv, vv_uu| {
+            // Branch-free, so that the loop vectorises (`f64::max` is one `maxpd` per lane).
             let mut m = 0.0f64;
-            for i in 0..u.len() {
-                let (a, b) = (u[i], v[i]);
-                let s = a.abs() + b.abs();
-                if s > m {
-                    m = s;
-                }
-                uv[i] = a * b;
-                vv_uu[i] = b * b - a * a;
+            for (((a, b), uv), vv_uu) in u.iter().zip(v).zip(uv.iter_mut()).zip(vv_uu.iter_mut()) {
+                m = m.max(a.abs() + b.abs());
+                *uv = a * b;
+                *vv_uu = b * b - a * a;
             }
             m
         },
