@@ -475,7 +475,7 @@ fn rhs(fft: &Fft2, ops: &Ops, p: &DnsParams, omega: &[Complex64], out: &mut [Com
         |kx, row| derive_row(ops, omega, kx, row, Deriv::U),
         |kx, row| derive_row(ops, omega, kx, row, Deriv::V),
         |u, v, uv, vv_uu| {
-            // Branch-free, so that the loop vectorises (`f64::max` is one `maxpd` per lane).
+            // No data-dependent branch in the loop (`f64::max` instead of `if s > m`).
             let mut m = 0.0f64;
             for (((a, b), uv), vv_uu) in u.iter().zip(v).zip(uv.iter_mut()).zip(vv_uu.iter_mut()) {
                 m = m.max(a.abs() + b.abs());
