@@ -37,11 +37,46 @@ pub struct Report {
     pub ghosts: Vec<Vec<f64>>,
 }
 
+/// The largest coordinate taken, in the swarm file's units (m for a flying swarm: 10⁹ m is
+/// 2.6 × the Moon's distance). Beyond ~10¹⁵⁴ the squares in χ overflow and the answer would
+/// be null; long before that the deformation's differences drown in rounding. No drone or
+/// pattern is there, so such input is a mistake (a unit slip, a corrupted log) and refused.
+pub const MAX_COORDINATE: f64 = 1e9;
+
 /// Evaluates the swarm's active model at the given positions.
 pub fn report(swarm: &AnySwarm, input: &PositionsFile) -> Result<Report, FormationError> {
-    match swarm {
+    refuse_absurd(&input.positions.iter().flatten().collect::<Vec<_>>(), "positions")?;
+    if let Some(g) = &input.ghosts {
+        refuse_absurd(&g.iter().collect::<Vec<_>>(), "ghosts")?;
+    }
+    let report = match swarm {
         AnySwarm::D2(s) => report_d(s.clone(), input),
         AnySwarm::D3(s) => report_d(s.clone(), input),
+    }?;
+    let finite = report.x.is_none_or(f64::is_finite)
+        && report
+            .bots
+            .iter()
+            .all(|b| b.chi.is_none_or(f64::is_finite) && b.force.iter().flatten().all(|f| f.is_finite()));
+    if !finite {
+        return Err(FormationError::Parameter {
+            what: "positions",
+            rule: "a configuration whose forces are finite",
+            got: "χ, X or a force overflowed (positions too far apart for the pattern's h_X)".into(),
+        });
+    }
+    Ok(report)
+}
+
+fn refuse_absurd(points: &[&Vec<f64>], what: &'static str) -> Result<(), FormationError> {
+    let far = points.iter().enumerate().find_map(|(i, p)| p.iter().find(|c| c.abs() > MAX_COORDINATE).map(|c| (i, c)));
+    match far {
+        Some((i, c)) => Err(FormationError::Parameter {
+            what,
+            rule: "within ±1e9 of the origin (no drone or pattern is farther)",
+            got: format!("point {i} has a coordinate {c:e}"),
+        }),
+        None => Ok(()),
     }
 }
 

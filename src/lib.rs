@@ -23,5 +23,6 @@ pub mod mesh;
 pub mod probe;
 pub mod separation;
 pub mod setpoint;
+pub mod tune;
 #[cfg(feature = "view")]
 pub mod view;

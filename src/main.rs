@@ -52,6 +52,27 @@ enum Command {
     Check {
         #[arg(long)]
         config: PathBuf,
+        /// Warn when the gains are outside the closed-loop model's stable region for this
+        /// autopilot: px4, ardupilot (GUID_OPTIONS bit 5 unset), ardupilot-ff (bit 5 set).
+        #[arg(long)]
+        autopilot: Option<stencil::tune::propose::Autopilot>,
+    },
+    /// Propose gains from the closed-loop model (docs/physics.md, "The closed-loop model"),
+    /// for the autopilot's defaults or as identified from a flight log.
+    Tune {
+        #[arg(long)]
+        config: PathBuf,
+        #[arg(long, default_value = "px4")]
+        autopilot: stencil::tune::propose::Autopilot,
+        /// A log of an identification flight: CSV `t,ax_cmd,ay_cmd,x,y,vx,vy`.
+        #[arg(long)]
+        log: Option<PathBuf>,
+        /// The wind's r.m.s. speed at the slots, m/s.
+        #[arg(long, default_value_t = 1.0)]
+        wind_rms: f64,
+        /// The wind's integral length over the ring radius (or the pattern's radius of gyration).
+        #[arg(long, default_value_t = 5.0)]
+        l_over_r: f64,
     },
     /// Fly one drone's slot: the companion-computer daemon (one per vehicle).
     Daemon {
@@ -157,6 +178,14 @@ enum Command {
         /// Seconds after each model switch left out of S_F (the switch's transient).
         #[arg(long, default_value_t = 10.0)]
         settle: f64,
+        /// Calibrate the implied S_U as S_F / (A_sat γ²), A_sat from a calibration flight
+        /// (its `reading.readout.a`; needs --gamma).
+        #[arg(long, conflicts_with = "kappa")]
+        a_sat: Option<f64>,
+        /// Calibrate as S_F / (κ γ |h_X|), κ (s) from a calibration flight, h_X Model B's gain
+        /// (needs --gamma). Without --a-sat or --kappa: S_F / γ², uncalibrated.
+        #[arg(long)]
+        kappa: Option<f64>,
     },
     /// The flight sequence over the mesh: arm, takeoff, start (formation), land. Waits until
     /// every drone is there (armed; at altitude; in formation; landed and disarmed), prints each
@@ -194,7 +223,10 @@ fn main() -> std::process::ExitCode {
 fn run(command: Command) -> Result<()> {
     match command {
         Command::Forces { config, positions, model } => forces(&config, &positions, model),
-        Command::Check { config } => check(&config),
+        Command::Check { config, autopilot } => check(&config, autopilot),
+        Command::Tune { config, autopilot, log, wind_rms, l_over_r } => {
+            tune(&config, autopilot, log.as_deref(), wind_rms, l_over_r)
+        }
         Command::Daemon { config, slot, fcu_link, mesh_bind, state_dir, stats, duration } => {
             let file = stencil::config::SwarmFile::load(&config)?;
             let opts = stencil::daemon::run::Options { slot, fcu_link, mesh_bind, state_dir, stats, duration };
@@ -219,13 +251,13 @@ fn run(command: Command) -> Result<()> {
             Ok(stencil::view::run(file, opts, shutdown_signal())?)
         }
         Command::Record { config, out, duration } => record(&config, &out, duration),
-        Command::Analyze { log, out, gamma, truth, truth_window, settle } => {
+        Command::Analyze { log, out, gamma, truth, truth_window, settle, a_sat, kappa } => {
             let window = match truth_window.as_deref() {
                 None => None,
                 Some([a, b]) => Some((*a, *b)),
                 Some(w) => anyhow::bail!("--truth-window takes T0,T1 (two numbers), got {w:?}"),
             };
-            analyze(&log, &out, gamma, settle, truth.as_deref(), window)
+            analyze(&log, &out, (gamma, a_sat, kappa), settle, truth.as_deref(), window)
         }
     }
 }
@@ -282,7 +314,57 @@ fn forces(
     Ok(())
 }
 
-fn check(config: &std::path::Path) -> Result<()> {
+/// Both models' normal modes from a 2-D swarm file (`None` for 3-D patterns).
+fn tune_modes(swarm: &stencil::config::AnySwarm) -> Option<[stencil::tune::modes::Modes; 2]> {
+    use stencil::formation::Model;
+    let stencil::config::AnySwarm::D2(s) = swarm else { return None };
+    let of = |m| stencil::tune::modes::Modes::of_formation(s.formation(m), m);
+    Some([of(Model::Floppy), of(Model::Rigid)])
+}
+
+/// The age of what the stencil acts on, for the model's delay: half the mesh's report period
+/// (neighbours' positions) and one control tick (defaults 20 Hz and 50 Hz: 0.045 s).
+fn loop_delay(file: &stencil::config::SwarmFile) -> f64 {
+    let mesh = file.mesh.as_ref().map_or(20.0, |m| m.rate_hz);
+    let control = file.control.as_ref().map_or(50.0, |c| c.rate_hz);
+    0.5 / mesh + 1.0 / control
+}
+
+fn tune(
+    config: &std::path::Path,
+    autopilot: stencil::tune::propose::Autopilot,
+    log: Option<&std::path::Path>,
+    wind_rms: f64,
+    l_over_r: f64,
+) -> Result<()> {
+    use stencil::tune::{identify, model::Wind, propose, report};
+    if !(wind_rms.is_finite() && wind_rms >= 0.0 && l_over_r.is_finite() && l_over_r > 0.0) {
+        anyhow::bail!("--wind-rms must be ≥ 0 and --l-over-r > 0");
+    }
+    let (file, swarm) = stencil::config::SwarmFile::open(config)?;
+    let [a, b] = tune_modes(&swarm).context("stencil tune models 2-D patterns only")?;
+    let mut profile = autopilot.profile();
+    profile.air.delay = loop_delay(&file);
+    if let Some(path) = log {
+        let text = std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+        let samples = identify::parse_log(&text).with_context(|| path.display().to_string())?;
+        let r = identify::response(&samples).with_context(|| path.display().to_string())?;
+        let n = identify::noise(&samples).with_context(|| path.display().to_string())?;
+        println!("identified: lag {:.3} s (τ {:.3} + delay {:.3}), drag {:.3} 1/s, gain {:.3}, fit residual {:.3} m/s; σ {:.3} m, τ_σ {:.2} s", r.lag(), r.tau, r.delay, r.gamma, r.gain, r.residual, n.sigma, n.tau_sigma);
+        profile.air.tau = r.lag();
+        profile.air.gamma = r.gamma;
+        profile.air.sigma = n.sigma;
+        profile.air.tau_sigma = n.tau_sigma;
+    }
+    let c = a.reference.iter().sum::<stencil::formation::Point<2>>() / a.len() as f64;
+    let radius = (a.reference.iter().map(|p| (p - c).norm_squared()).sum::<f64>() / a.len() as f64).sqrt();
+    let wind = Wind::kolmogorov(wind_rms, l_over_r * radius, radius);
+    let (pa, pb) = (propose::propose(&a, &profile, &wind), propose::propose(&b, &profile, &wind));
+    print!("{}", report::text(&profile.air, &wind, &pa, &pb));
+    Ok(())
+}
+
+fn check(config: &std::path::Path, autopilot: Option<stencil::tune::propose::Autopilot>) -> Result<()> {
     let (file, swarm) = stencil::config::SwarmFile::open(config)?;
     println!(
         "{}: {} bots in {}-D, starts {}, h_X floppy {} rigid {}",
@@ -293,6 +375,18 @@ fn check(config: &std::path::Path) -> Result<()> {
         file.floppy.h_x,
         file.rigid.h_x
     );
+    if let Some((mesh, link)) = file.mesh.as_ref().and_then(|m| m.link_kbps.map(|l| (m, l))) {
+        let load = mesh.air_kbps(swarm.len());
+        if load > link {
+            eprintln!(
+                "WARNING: {}: the mesh needs ≈ {load:.0} kbit/s on the air ({} drones, mesh.rate_hz = {}), more than \
+                 mesh.link_kbps = {link}: lower the rate, use a broadcast send_to or mesh.far (docs/deploy.md, \"Radio budget\").",
+                config.display(),
+                swarm.len(),
+                mesh.rate_hz
+            );
+        }
+    }
     if file.mesh.is_some() && file.mesh_key()?.is_none() {
         eprintln!(
             "WARNING: {}: the mesh is unsigned — anyone on the network can command this swarm and fake \
@@ -300,7 +394,35 @@ fn check(config: &std::path::Path) -> Result<()> {
             config.display()
         );
     }
+    if let Some(ap) = autopilot {
+        check_gains(config, &file, &swarm, ap);
+    }
     Ok(())
+}
+
+/// Warns when a model's gains are outside the closed-loop model's stable region (or its 2×
+/// margin) for the autopilot's profile.
+fn check_gains(
+    config: &std::path::Path,
+    file: &stencil::config::SwarmFile,
+    swarm: &stencil::config::AnySwarm,
+    ap: stencil::tune::propose::Autopilot,
+) {
+    use stencil::tune::propose::{load, MAX_LOAD};
+    let Some([a, b]) = tune_modes(swarm) else { return };
+    let damping = file.control.as_ref().map(|c| (c.damping.floppy, c.damping.rigid)).unwrap_or_default();
+    let air = stencil::tune::model::Airframe { delay: loop_delay(file), ..ap.profile().air };
+    for (name, modes, h, c) in [("floppy", &a, file.floppy.h_x, damping.0), ("rigid", &b, file.rigid.h_x, damping.1)] {
+        let l = load(modes, &air, h, c);
+        if l >= 1.0 {
+            eprintln!("WARNING: {}: {name} h_X = {h}, damping {c} is outside the stable region for {ap:?} (stiffest mode at {:.0} % of its limit): it will oscillate; see `stencil tune`", config.display(), 100.0 * l);
+        } else if l > MAX_LOAD * 1.01 {
+            // (1 %: the snippet rounds the gains, the delayed limit is a bisection)
+            eprintln!("warning: {}: {name} h_X = {h}, damping {c} is at {:.0} % of the stability limit for {ap:?} (stencil tune keeps ≤ {:.0} %)", config.display(), 100.0 * l, 100.0 * MAX_LOAD);
+        } else {
+            println!("{name}: stiffest mode at {:.0} % of its stability limit for {ap:?}", 100.0 * l);
+        }
+    }
 }
 
 /// The ground station for a swarm file: its mesh addresses, roster and key.
@@ -438,7 +560,7 @@ fn record(config: &std::path::Path, out: &std::path::Path, duration: Option<f64>
 fn analyze(
     log: &std::path::Path,
     out: &std::path::Path,
-    gamma: Option<f64>,
+    (gamma, a_sat, kappa): (Option<f64>, Option<f64>, Option<f64>),
     settle: f64,
     truth: Option<&std::path::Path>,
     window: Option<(f64, f64)>,
@@ -452,11 +574,22 @@ fn analyze(
             let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
             let models = stencil::probe::snapshot::Models::new(&l.swarm)?;
             let w = window.unwrap_or((f64::MIN, f64::MAX));
-            Some((analyze::truth_structure(&text, w, analyze::pair_range(&models)), w))
+            let series = analyze::truth_series(&text, w, analyze::pair_range(&models));
+            Some((series.estimate(), w, series))
         }
         None => None,
     };
-    let summary = analyze::summary(&a, truth_est.as_ref().map(|(e, w)| (e, *w)));
+    let h_x = l.swarm.rigid.h_x;
+    let calibration = match (gamma, a_sat, kappa) {
+        (Some(gamma), Some(a_sat), _) => Some(analyze::Calibration::ASat { a_sat, gamma }),
+        (Some(gamma), None, Some(kappa)) => Some(analyze::Calibration::Kappa { kappa, gamma, h_x }),
+        (Some(gamma), None, None) => Some(analyze::Calibration::Drag { gamma }),
+        (None, None, None) => None,
+        (None, ..) => anyhow::bail!("--a-sat and --kappa calibrate with the drag rate: give --gamma too"),
+    };
+    let calibration = calibration.map(|c| c.validated()).transpose()?;
+    let reading = analyze::reading(&a, calibration, truth_est.as_ref().map(|t| &t.2), gamma, Some(h_x));
+    let summary = analyze::summary(&a, truth_est.as_ref().map(|(e, w, _)| (e, *w)), reading.as_ref());
     let path = out.join("summary.json");
     std::fs::write(&path, serde_json::to_string_pretty(&summary)?)
         .with_context(|| format!("cannot write {}", path.display()))?;
@@ -492,13 +625,18 @@ fn analyze(
             p.s_f.bins.len()
         );
     }
-    if let Some((t, _)) = &truth_est {
+    if let Some((t, ..)) = &truth_est {
         println!(
             "  truth  Eulerian S_U slope {} ({} bins, {} samples); the paper's law: 2/3",
             slope(t.slope),
             t.bins.len(),
             t.samples
         );
+    }
+    if let Some(r) = &reading {
+        for line in analyze::reading_lines(r) {
+            println!("  {line}");
+        }
     }
     println!("wrote {}", out.display());
     Ok(())

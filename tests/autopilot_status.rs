@@ -8,11 +8,9 @@
 
 mod rig;
 
+use rig::wait::{until, POLL};
 use rig::{Rig, N};
-use std::time::{Duration, Instant};
-
-/// One flight at a time within this file (each is 8 daemons and a simulator).
-static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
+use std::time::Duration;
 
 fn rows(rig: &Rig) -> Vec<serde_json::Value> {
     let (_, out) = rig.cli(&["status", "--once", "--json"]);
@@ -22,22 +20,22 @@ fn rows(rig: &Rig) -> Vec<serde_json::Value> {
 /// Status rows once every drone reports its position, its autopilot's mode and battery (or the
 /// deadline).
 fn rows_with_autopilot(rig: &Rig, deadline: Duration) -> Vec<serde_json::Value> {
-    let t0 = Instant::now();
-    loop {
-        let r = rows(rig);
-        let complete = r.len() == N
-            && r.iter()
-                .all(|r| r["autopilot_mode"].is_string() && r["battery_v"].is_number() && r["altitude_m"].is_number());
-        if complete || t0.elapsed() > deadline {
-            return r;
-        }
-        std::thread::sleep(Duration::from_millis(300));
-    }
+    until(
+        deadline,
+        POLL,
+        || rows(rig),
+        |r| {
+            r.len() == N
+                && r.iter().all(|r| {
+                    r["autopilot_mode"].is_string() && r["battery_v"].is_number() && r["altitude_m"].is_number()
+                })
+        },
+    )
 }
 
 #[test]
 fn status_shows_each_drones_position_mode_and_battery() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = rig::one_at_a_time();
     let rig = Rig::start("status-px4", true);
     let r = rows_with_autopilot(&rig, Duration::from_secs(20));
     assert_eq!(r.len(), N, "heard {} of {N}: {r:?}", r.len());
@@ -65,20 +63,19 @@ fn status_shows_each_drones_position_mode_and_battery() {
     assert!(ok, "arm: {out}");
     let (ok, out) = rig.cli(&["swarm", "takeoff", "--timeout", "60"]);
     assert!(ok, "takeoff: {out}");
-    let t0 = Instant::now();
-    let flying = loop {
-        let r = rows(&rig);
-        let airborne = r.len() == N
-            && r.iter().all(|row| {
-                row["altitude_m"].as_f64().is_some_and(|a| a > 4.0)
-                    && row["battery_a"].as_f64().is_some_and(|a| a > 5.0)
-                    && row["battery_v"].as_f64().is_some_and(|v| v < 16.2)
-            });
-        if airborne || t0.elapsed() > Duration::from_secs(15) {
-            break r;
-        }
-        std::thread::sleep(Duration::from_millis(500));
-    };
+    let flying = until(
+        Duration::from_secs(15),
+        POLL,
+        || rows(&rig),
+        |r| {
+            r.len() == N
+                && r.iter().all(|row| {
+                    row["altitude_m"].as_f64().is_some_and(|a| a > 4.0)
+                        && row["battery_a"].as_f64().is_some_and(|a| a > 5.0)
+                        && row["battery_v"].as_f64().is_some_and(|v| v < 16.2)
+                })
+        },
+    );
     for row in &flying {
         assert!(row["altitude_m"].as_f64().is_some_and(|a| a > 4.0), "at altitude: {row}");
         assert!(row["battery_a"].as_f64().is_some_and(|a| a > 5.0), "hover current: {row}");
@@ -91,7 +88,7 @@ fn status_shows_each_drones_position_mode_and_battery() {
 
 #[test]
 fn arm_names_each_drone_with_the_autopilots_refusal() {
-    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = rig::one_at_a_time();
     let ardupilot =
         "[autopilot]\nflavour = \"ardupilot\"\nreadiness_delay = 1.0\n[autopilot.params]\nBATT_ARM_VOLT = 17.0\n";
     let rig = Rig::start_with("status-refusal", true, ardupilot, false);
@@ -113,8 +110,11 @@ fn arm_names_each_drone_with_the_autopilots_refusal() {
         assert_eq!(d["refusal"], "Arm: Battery 1 below minimum arming voltage", "{d}");
     }
     assert!(stderr.contains("the autopilot said \"Arm: Battery 1 below minimum arming voltage\""), "{stderr}");
-    // The status table says it too, and the mode the daemons asked for (GUIDED) by name.
-    let (_, table) = rig.cli(&["status", "--once"]);
+    // The status table says it too, and the mode the daemons asked for (GUIDED) by name. One
+    // `status --once` listens a second and the daemons report refusals at 1 Hz: look again
+    // until the table has them (bounded).
+    let said = |t: &String| t.contains("autopilot refusals:") && t.contains("GUIDED");
+    let table = until(Duration::from_secs(10), POLL, || rig.cli(&["status", "--once"]).1, said);
     assert!(table.contains("autopilot refusals:") && table.contains("GUIDED"), "{table}");
     eprintln!("{}", stderr.trim());
 }

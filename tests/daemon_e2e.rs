@@ -22,7 +22,8 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     let AnySwarm::D2(swarm) = any else { unreachable!() };
     let all: Vec<usize> = (0..N).collect();
 
-    // Never moves unless told: nothing is armed before the command.
+    // Never moves unless told: nothing is armed before the command (a claim about a span of
+    // time: the window is the check).
     std::thread::sleep(Duration::from_secs(2));
     assert!(all.iter().all(|&i| rig.stats(i)["phase"] == "idle"), "idle until told");
     rig.swarm_cmd("arm", Duration::from_secs(15));
@@ -46,9 +47,8 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
 
     // Floppy flight, with strangers talking on the mesh; judged after 3 s of settling: form-up
     // hands over within `forming_tolerance_m` (0.5 m) of each slot, so the ring starts off-shape.
-    std::thread::sleep(Duration::from_secs(3));
-    let t0 = rig.sim_time();
-    std::thread::sleep(Duration::from_secs(4));
+    let t0 = rig.fly_for(3.0);
+    rig.fly_for(4.0);
     let before: Vec<u64> = all.iter().map(|&i| rig.stats(i)["mesh_unknown_system"].as_u64().unwrap()).collect();
     let stranger = MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA { x: 500.0, y: 500.0, ..Default::default() });
     let mut frame = Vec::new();
@@ -67,10 +67,12 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
         }
         std::thread::sleep(Duration::from_millis(100));
     }
-    std::thread::sleep(Duration::from_secs(4));
-    let t1 = rig.sim_time();
-    for (i, b) in before.iter().enumerate() {
-        let s = rig.stats(i);
+    let t1 = rig.fly_for(4.0);
+    let counted = |i: usize, s: &serde_json::Value| {
+        s["mesh_unknown_system"].as_u64() >= Some(before[i] + 40) && s["mesh_malformed"].as_u64() >= Some(40)
+    };
+    let stats = rig.stats_when(Duration::from_secs(10), counted);
+    for (i, (b, s)) in before.iter().zip(&stats).enumerate() {
         assert!(s["mesh_unknown_system"].as_u64().unwrap() >= b + 40, "slot {i}: strangers not counted: {s}");
         assert!(s["mesh_malformed"].as_u64().unwrap() >= 40, "slot {i}: malformed frames not counted");
         assert_eq!(s["model"], "floppy", "slot {i}: an unknown system id switched the model");
@@ -116,6 +118,8 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
             send_raw(p, &spoofed_peer.encode(unix(), &garbage));
         }
     }
+    // "Nothing circulates 2 s after the storm" is a claim about a span of time: the windows
+    // are the check.
     std::thread::sleep(Duration::from_secs(2));
     let relayed = |rig: &Rig| -> Vec<u64> { (0..N).map(|i| rig.stats(i)["relayed"].as_u64().unwrap()).collect() };
     let r1 = relayed(&rig);
@@ -138,9 +142,11 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     assert!(ok, "stencil mode rigid: {out}");
     let sent: serde_json::Value = serde_json::from_str(out.trim()).unwrap();
     let u0 = sent["sent_unix"].as_f64().unwrap();
-    std::thread::sleep(Duration::from_millis(1500));
-    for i in 0..N {
-        let s = rig.stats(i);
+    let rigid_switch = |s: &serde_json::Value| {
+        s["model_switches_unix"].as_array().and_then(|a| a.iter().find(|e| e[0] == "rigid")).map(|e| e[1].clone())
+    };
+    let stats = rig.stats_when(Duration::from_secs(10), |_, s| rigid_switch(s).is_some() && s["model"] == "rigid");
+    for (i, s) in stats.iter().enumerate() {
         let t = s["model_switches_unix"]
             .as_array()
             .unwrap()
@@ -154,10 +160,8 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     }
 
     // Rigid flight: settle (the radius the floppy flight let drift is restored), then judge.
-    std::thread::sleep(Duration::from_secs(12));
-    let t2 = rig.sim_time();
-    std::thread::sleep(Duration::from_secs(6));
-    let t3 = rig.sim_time();
+    let t2 = rig.fly_for(12.0);
+    let t3 = rig.fly_for(6.0);
     let (xr, xr_max, tr) = judge(&swarm, Model::Rigid, &rig.truth(), t2, t3);
     eprintln!("rigid: X mean {xr:.5} max {xr_max:.5} m² (bound {rigid_bound:.5}, tangle costs {tangle_x:.3})");
     assert!(!tr, "rigid ring tangled");
@@ -169,10 +173,8 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     let mut rig = rig;
     let victim = N - 1;
     let _ = rig.procs.0[1 + victim].kill();
-    std::thread::sleep(Duration::from_secs(20));
-    let t4 = rig.sim_time();
-    std::thread::sleep(Duration::from_secs(6));
-    let t5 = rig.sim_time();
+    let t4 = rig.fly_for(20.0);
+    let t5 = rig.fly_for(6.0);
     let rest: Vec<usize> = (0..N - 1).collect();
     for &i in &rest {
         assert_eq!(rig.stats(i)["phase"], "formation", "slot {i} left the formation");
@@ -225,6 +227,7 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     assert!(out.contains(&format!("\"silent\":[{}]", victim + 1)), "the silent one is named: {out}");
     rig.wait_phase(&rest, "idle", Duration::from_secs(40));
     let r3: Vec<u64> = rest.iter().map(|&i| rig.stats(i)["relayed"].as_u64().unwrap()).collect();
+    // As after the storm: a quiet window is the check.
     std::thread::sleep(Duration::from_secs(2));
     let r4: Vec<u64> = rest.iter().map(|&i| rig.stats(i)["relayed"].as_u64().unwrap()).collect();
     assert_eq!(r3, r4, "commands still circulating after takeoff + land");

@@ -16,6 +16,7 @@ use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega as apm;
 use mavlink::MavHeader;
+use rig::wait::{until, POLL};
 use rig::{Flavour, Rig, N};
 
 /// The daemon's MAVLink component (MAV_COMP_ID_ONBOARD_COMPUTER).
@@ -88,22 +89,35 @@ fn companion_beats(frames: &[(SocketAddr, MavHeader, apm::MavMessage)]) -> BTree
         .collect()
 }
 
+/// Every daemon's stats once all run rigid and executed the command (bounded), then again
+/// after `quiet`: "executed once" is a claim about what does not come later, which only a
+/// window after the state can check.
+fn stats_once_rigid(rig: &Rig, quiet: Duration) -> Vec<serde_json::Value> {
+    rig.stats_when(Duration::from_secs(15), |_, s| s["model"] == "rigid" && s["commands_taken"].as_u64() >= Some(1));
+    std::thread::sleep(quiet);
+    (0..N).map(|i| rig.stats(i)).collect()
+}
+
 fn rigid_over_the_autopilot_link(name: &str, flavour: Flavour) {
+    let _one = rig::one_at_a_time();
     let rig = Rig::start_with(name, true, flavour.section(), true);
     assert_eq!(rig.gcs.len(), N, "every vehicle has a GCS link");
     let mut gcs = Gcs::new();
 
-    // 1. The daemons' heartbeats, routed by the autopilots to the GCS link.
-    let t0 = Instant::now();
+    // 1. The daemons' heartbeats, routed by the autopilots to the GCS link (bounded: the
+    //    daemons start, find their autopilots and beat at 1 Hz).
     let mut seen = BTreeMap::new();
-    while seen.len() < N {
-        assert!(
-            t0.elapsed() < Duration::from_secs(30),
-            "{flavour:?}: companions seen through the autopilots: {seen:?}"
-        );
-        gcs.beat(&rig.gcs);
-        seen.extend(companion_beats(&gcs.hear(Duration::from_millis(500))));
-    }
+    until(
+        Duration::from_secs(60),
+        Duration::ZERO,
+        || {
+            gcs.beat(&rig.gcs);
+            seen.extend(companion_beats(&gcs.hear(Duration::from_millis(500))));
+            seen.len()
+        },
+        |&n| n == N,
+    );
+    assert_eq!(seen.len(), N, "{flavour:?}: companions seen through the autopilots in 60 s: {seen:?}");
     for (sysid, (mode, from)) in &seen {
         assert_eq!(
             *from,
@@ -159,9 +173,8 @@ fn rigid_over_the_autopilot_link(name: &str, flavour: Flavour) {
     );
 
     // 3. Executed once per daemon, whichever way each copy came; only daemon 1 heard the GCS.
-    std::thread::sleep(Duration::from_millis(1500));
-    for i in 0..N {
-        let st = rig.stats(i);
+    let stats = stats_once_rigid(&rig, Duration::from_millis(1500));
+    for (i, st) in stats.iter().enumerate() {
         assert_eq!(st["model"], "rigid", "{flavour:?} daemon {i}: {st}");
         assert_eq!(st["commands_taken"], 1, "{flavour:?} daemon {i} executed it once: {st}");
         assert_eq!(st["gcs_commands"], if i == 0 { 1 } else { 0 }, "{flavour:?} daemon {i}: {st}");
@@ -192,6 +205,7 @@ fn venv_python() -> std::path::PathBuf {
 
 #[test]
 fn pymavlink_on_a_px4_gcs_link_switches_the_swarm_to_rigid() {
+    let _one = rig::one_at_a_time();
     let py = venv_python();
     let rig = Rig::start_with("gcs-pymavlink", true, Flavour::Px4.section(), true);
     let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/pymavlink_gcs.py");
@@ -203,13 +217,10 @@ fn pymavlink_on_a_px4_gcs_link_switches_the_swarm_to_rigid() {
         .stderr(std::process::Stdio::piped())
         .spawn()
         .unwrap();
-    let t0 = Instant::now();
-    while child.try_wait().unwrap().is_none() {
-        if t0.elapsed() > Duration::from_secs(60) {
-            let _ = child.kill();
-            panic!("pymavlink_gcs.py exceeded 60 s");
-        }
-        std::thread::sleep(Duration::from_millis(100));
+    let exited = until(Duration::from_secs(60), POLL, || child.try_wait().unwrap().is_some(), |&e| e);
+    if !exited {
+        let _ = child.kill();
+        panic!("pymavlink_gcs.py exceeded 60 s");
     }
     let o = child.wait_with_output().unwrap();
     let stdout = String::from_utf8_lossy(&o.stdout);
@@ -221,9 +232,8 @@ fn pymavlink_on_a_px4_gcs_link_switches_the_swarm_to_rigid() {
     assert_eq!((v["rigid_before"].as_u64(), v["rigid_after"].as_u64()), (Some(0), Some(1)), "{v}");
     assert_eq!(v["ack_result"], 0, "MAV_RESULT_ACCEPTED: {v}");
     assert_eq!(v["ack_from"], serde_json::json!([1, 191]), "{v}");
-    std::thread::sleep(Duration::from_millis(1500));
-    for i in 0..N {
-        let st = rig.stats(i);
+    let stats = stats_once_rigid(&rig, Duration::from_millis(1500));
+    for (i, st) in stats.iter().enumerate() {
         assert_eq!(st["model"], "rigid", "daemon {i} switched: {st}");
         assert_eq!(st["commands_taken"], 1, "daemon {i} executed it once: {st}");
     }

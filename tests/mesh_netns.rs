@@ -255,7 +255,7 @@ fn swarm_toml(mesh: Mesh, state: &Path) -> String {
 fn sim_toml(truth: &Path) -> String {
     format!(
         "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
-         [autopilot.params]\nCOM_OF_LOSS_T = 1.0\n[estimate]\nsigma_pos = 0.02\nsigma_vel = 0.02\n\
+         [autopilot.params]\nCOM_OF_LOSS_T = 1.0\nCOM_OBL_RC_ACT = 5\n[estimate]\nsigma_pos = 0.02\nsigma_vel = 0.02\n\
          [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"{NET}.1\"\n\
          onboard_port = 0\nonboard_remote_port = 0\ngcs = false\n[truth]\npath = {truth:?}\nrate_hz = 10.0\n"
     )

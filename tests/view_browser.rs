@@ -6,6 +6,8 @@
 //! skip — when Chromium is missing. (The demo's own verdict is not judged here: its later
 //! `stencil mode rigid` finds the swarm already rigid, so its switch check fails by design.)
 
+mod rig;
+
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
@@ -279,9 +281,8 @@ fn the_view_shows_the_demo_live_in_chromium_and_a_click_switches_the_swarm() {
     println!("page shows {N} drones {:.2} s after form-up", shown.saturating_duration_since(formed).as_secs_f64());
     assert_eq!(cdp.eval("document.body.dataset.model"), json!("floppy"));
     let a = cdp.screenshot();
-    std::thread::sleep(Duration::from_millis(1000));
-    let b = cdp.screenshot();
-    assert_ne!(a, b, "two screenshots 1 s apart are identical: the page does not update");
+    let b = rig::wait::until(Duration::from_secs(5), rig::wait::POLL, || cdp.screenshot(), |b| *b != a);
+    assert_ne!(a, b, "every screenshot for 5 s is the first one: the page does not update");
     let frames = cdp.eval("Number(document.body.dataset.frames)").as_f64().unwrap();
     assert!(frames >= 10.0, "{frames} frames drawn");
 

@@ -10,6 +10,7 @@ pub mod inproc;
 pub mod json_physics;
 pub mod multicopter;
 pub mod plant;
+pub mod px4_hil;
 pub mod regime;
 pub mod sim;
 pub mod vehicle;

@@ -26,6 +26,8 @@ enum Command {
     Dns(cli::dns::Args),
     /// ArduPilot SITL's JSON external physics: 6-DoF multicopters for N instances in one wind.
     JsonPhysics(cli::json_physics::Args),
+    /// PX4's simulator_mavlink (HIL): real PX4 (none_iris) on 6-DoF multicopters in one wind.
+    Px4Hil(cli::px4_hil::Args),
 }
 
 fn main() -> std::process::ExitCode {
@@ -46,6 +48,7 @@ fn main() -> std::process::ExitCode {
         Command::Demo(a) => cli::demo::main(a),
         Command::Dns(a) => cli::dns::main(a),
         Command::JsonPhysics(a) => cli::json_physics::main(a),
+        Command::Px4Hil(a) => cli::px4_hil::main(a),
     };
     // The project's rule for binaries: `{:#}`, a clean exit code, never a backtrace.
     match result {

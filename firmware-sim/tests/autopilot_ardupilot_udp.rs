@@ -3,6 +3,8 @@
 //! otherwise, the guided timeout, partial masks and the FORCE bit stopping the vehicle, LAND.
 
 mod autopilot_common;
+#[path = "../../tests/rig/wait.rs"]
+mod wait;
 use autopilot_common::*;
 use mavlink::dialects::ardupilotmega::*;
 use std::time::Duration;
@@ -20,6 +22,12 @@ fn sim_now(c: &Client) -> f64 {
             _ => None,
         })
         .fold(0.0, f64::max)
+}
+
+/// Flies on for `secs` of the simulator's time (bounded); returns the sim time reached.
+fn hold(c: &Client, secs: f64) -> f64 {
+    let t = sim_now(c) + secs;
+    wait::clock_reaches(t, Duration::from_secs_f64(4.0 * secs + 10.0), || sim_now(c))
 }
 
 fn stream(c: &mut Client, msg: &MavMessage, seconds: f64) {
@@ -92,7 +100,7 @@ fn ardupilot_guided_rules_over_udp() {
         _ => None,
     });
     assert!(up.is_some(), "took off to 3 m");
-    std::thread::sleep(Duration::from_millis(1500));
+    hold(&c, 1.5);
 
     // 1. Acceleration 1 m/s² north for 3 s, GUID_OPTIONS = 0: the position controller tracks the
     //    integrated path, so drag is compensated (≈ ½at² = 4.5 m, v ≈ 3 m/s).
@@ -101,8 +109,7 @@ fn ardupilot_guided_rules_over_udp() {
     stream(&mut c, &acc, 3.0);
     let t1 = sim_now(&c);
     // 2. Stop streaming: GUID_TIMEOUT (3 s) later the vehicle stops.
-    std::thread::sleep(Duration::from_secs(7));
-    let t2 = sim_now(&c);
+    let t2 = hold(&c, 7.0);
 
     // 3. Position z with acceleration x/y is not an accepted combination: GUIDED re-initialises.
     let partial = setpoint(1, 0b011 | (0b111 << 3) | (1 << 8) | 1024 | 2048, [0.0, 0.0, -3.0], [1.0, 0.0, 0.0]);
@@ -120,14 +127,12 @@ fn ardupilot_guided_rules_over_udp() {
         _ => None,
     });
     assert_eq!(echo, Some(48.0), "ArduPilot encodes integers C-cast");
-    std::thread::sleep(Duration::from_millis(1500));
-    let t3 = sim_now(&c);
+    let t3 = hold(&c, 1.5);
     stream(&mut c, &acc, 3.0);
     let t4 = sim_now(&c);
     // 5. FORCE bit: stop.
     c.send(&setpoint(1, ACC_ALL | 512, [0.0; 3], [1.0, 0.0, 0.0]));
-    std::thread::sleep(Duration::from_millis(3000));
-    let t5 = sim_now(&c);
+    let t5 = hold(&c, 3.0);
 
     // LAND → touchdown → disarm.
     assert_eq!(

@@ -119,7 +119,7 @@ fn pymavlink_arm_takeoff_offboard_acceleration_and_loss_fallback() {
         assert_eq!(out[k], 0, "{k} accepted");
     }
     assert_eq!(out["armed"], true);
-    assert_eq!(out["fallback"], "AUTO.LOITER");
+    assert_eq!(out["fallback"], "AUTO.RTL", "offboard loss without RC: Return, as PX4 master");
 
     let lines = truth(&truth_path);
     let cfg = &lines[0]["config"]["plant"];

@@ -223,11 +223,16 @@ fn px4_refusals_come_with_statustext_and_takeoff_uses_mis_takeoff_alt() {
     let (ack, t) = send(&mut w, &cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, ARM));
     assert_eq!(ack, Some(MavResult::MAV_RESULT_TEMPORARILY_REJECTED));
     assert_eq!(t, vec!["Arming denied: Resolve system health failures first".to_string()]);
+    // Disarmed, PX4 master takes OFFBOARD with no setpoint stream; arming is refused in it.
     let offboard = [1.0, 6.0, 0., 0., 0., 0., 0.];
     let (ack, t) = send(&mut w, &cmd(MavCmd::MAV_CMD_DO_SET_MODE, offboard));
-    assert_eq!(ack, Some(MavResult::MAV_RESULT_TEMPORARILY_REJECTED));
-    assert_eq!(t, vec!["Switching to Offboard is currently not available".to_string()]);
+    assert_eq!((ack, t), (Some(MavResult::MAV_RESULT_ACCEPTED), vec![]));
+    assert_eq!(w.autopilot(0).mode_name(), "OFFBOARD");
     run(&mut w, 1.0);
+    let (ack, _) = send(&mut w, &cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, ARM));
+    assert_eq!(ack, Some(MavResult::MAV_RESULT_TEMPORARILY_REJECTED), "no offboard signal");
+    let (ack, _) = send(&mut w, &cmd(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 4.0, 3.0, 0., 0., 0., 0.]));
+    assert_eq!(ack, Some(MavResult::MAV_RESULT_ACCEPTED));
     let (ack, t) = send(&mut w, &cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, ARM));
     assert_eq!((ack, t), (Some(MavResult::MAV_RESULT_ACCEPTED), vec!["Armed by external command".to_string()]));
     let (ack, _) = send(&mut w, &cmd(MavCmd::MAV_CMD_NAV_TAKEOFF, [f32::NAN; 7]));
@@ -239,6 +244,54 @@ fn px4_refusals_come_with_statustext_and_takeoff_uses_mis_takeoff_alt() {
     let (ack, t) = send(&mut w, &cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, [0.0; 7]));
     assert_eq!(ack, Some(MavResult::MAV_RESULT_TEMPORARILY_REJECTED));
     assert_eq!(t, vec!["Disarming denied: not landed".to_string()]);
+}
+
+/// A PX4 flown `north` m away in OFFBOARD (position setpoints at 20 Hz) at 5 m, then left
+/// without a stream: the mode it ends in, and where it is 60 s later.
+fn px4_offboard_loss(params: &[(&str, f64)], north: f32) -> (Vec<String>, &'static str, nalgebra::Vector3<f64>, bool) {
+    let mut w = world(Flavour::Px4, params);
+    run(&mut w, 1.0);
+    assert_eq!(send(&mut w, &cmd(MavCmd::MAV_CMD_COMPONENT_ARM_DISARM, ARM)).0, Some(MavResult::MAV_RESULT_ACCEPTED));
+    let takeoff = [0., 0., 0., 0., 0., 0., 5.0 + w.autopilot(0).core().home.alt as f32];
+    assert_eq!(send(&mut w, &cmd(MavCmd::MAV_CMD_NAV_TAKEOFF, takeoff)).0, Some(MavResult::MAV_RESULT_ACCEPTED));
+    run(&mut w, 8.0);
+    let sp = MavMessage::SET_POSITION_TARGET_LOCAL_NED(SET_POSITION_TARGET_LOCAL_NED_DATA {
+        x: north,
+        z: -5.0,
+        type_mask: PositionTargetTypemask::from_bits_truncate(0b111 << 3 | 0b111 << 6 | 1024 | 2048),
+        target_system: 1,
+        target_component: 1,
+        coordinate_frame: MavFrame::MAV_FRAME_LOCAL_NED,
+        ..Default::default()
+    });
+    for k in 0..400 {
+        send(&mut w, &sp);
+        if k == 10 {
+            let r = send(&mut w, &cmd(MavCmd::MAV_CMD_DO_SET_MODE, [1.0, 6.0, 0., 0., 0., 0., 0.])).0;
+            assert_eq!(r, Some(MavResult::MAV_RESULT_ACCEPTED));
+        }
+        run(&mut w, 0.05);
+    }
+    assert!((w.plant(0).state.pos.x - north as f64).abs() < 0.3, "flew to the setpoint");
+    let texts = run(&mut w, 1.5);
+    let mode = w.autopilot(0).mode_name();
+    run(&mut w, 60.0);
+    (texts, mode, w.plant(0).state.pos, w.autopilot(0).core().armed)
+}
+
+#[test]
+fn px4_offboard_loss_without_rc_returns_home_and_lands() {
+    let (texts, mode, pos, armed) = px4_offboard_loss(&[], 40.0);
+    assert_eq!(mode, "AUTO.RTL", "COM_OBL_RC_ACT 0 without RC: NAV_RCL_ACT 2 (Return)");
+    assert!(texts.iter().any(|t| t.contains("Failsafe")), "{texts:?}");
+    assert!(pos.xy().norm() < 0.5 && pos.z > -0.1 && !armed, "landed at home and disarmed: {pos:?} armed {armed}");
+}
+
+#[test]
+fn px4_offboard_loss_holds_with_com_obl_rc_act_5() {
+    let (_, mode, pos, armed) = px4_offboard_loss(&[("COM_OBL_RC_ACT", 5.0)], 40.0);
+    assert_eq!(mode, "AUTO.LOITER");
+    assert!((pos.x - 40.0).abs() < 0.5 && (pos.z + 5.0).abs() < 0.3 && armed, "holding where it was: {pos:?}");
 }
 
 #[test]

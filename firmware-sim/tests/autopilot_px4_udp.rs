@@ -1,5 +1,5 @@
 //! PX4 flavour over real UDP on loopback with real MAVLink frames: identity, readiness, arming,
-//! mode rules (offboard needs a setpoint stream, falls back to Hold on loss), commands, params,
+//! mode rules (armed, offboard needs a setpoint stream; on its loss Return, as PX4 master without RC), commands, params,
 //! message intervals.
 
 mod autopilot_common;
@@ -11,6 +11,7 @@ use stencil_sim::autopilot::Flavour;
 
 const HOLD: u32 = (4 << 16) | (3 << 24);
 const OFFBOARD: u32 = 6 << 16;
+const RTL: u32 = (4 << 16) | (5 << 24);
 /// Ignore x/y position, all velocity, z acceleration, yaw, yaw rate.
 const ACC_XY_ALT: u16 = 0b011 | (0b111 << 3) | (1 << 8) | 1024 | 2048;
 
@@ -47,7 +48,7 @@ fn px4_command_and_mode_state_machine_over_udp() {
     assert!(hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED));
     assert_eq!(hb.system_status, MavState::MAV_STATE_ACTIVE);
 
-    // OFFBOARD without a setpoint stream is refused.
+    // Armed, OFFBOARD without a setpoint stream is refused (PX4 master: the mode cannot run).
     let offboard = [1.0, 6.0, 0.0, 0.0, 0.0, 0.0, 0.0];
     assert_eq!(c.command(1, MavCmd::MAV_CMD_DO_SET_MODE, offboard), MavResult::MAV_RESULT_TEMPORARILY_REJECTED);
     // Unsupported and denied modes and commands are answered, never ignored.
@@ -93,12 +94,12 @@ fn px4_command_and_mode_state_machine_over_udp() {
             _ => None,
         })
         .fold(0.0, f64::max);
-    // Stop streaming: Hold after COM_OF_LOSS_T = 1 s.
+    // Stop streaming: after COM_OF_LOSS_T = 1 s, AUTO.RTL (COM_OBL_RC_ACT 0, no RC: NAV_RCL_ACT 2).
     let hb = c.wait(Duration::from_secs(4), |_, m| match m {
-        MavMessage::HEARTBEAT(h) if h.custom_mode == HOLD => Some(h.clone()),
+        MavMessage::HEARTBEAT(h) if h.custom_mode == RTL => Some(h.clone()),
         _ => None,
     });
-    assert!(hb.is_some(), "offboard loss falls back to Hold");
+    assert!(hb.is_some(), "offboard loss falls back to Return");
 
     // Message interval: LOCAL_POSITION_NED at 50 Hz, rate from the message time stamps (sim time,
     // so a loaded machine's scheduling jitter does not matter).

@@ -104,9 +104,9 @@ fn px4_hold_in_wind_and_offboard_terminal_velocity_is_wind_plus_a_over_gamma() {
     assert!(s.pos.x - start.x > 40.0 && s.pos.y - start.y > 40.0);
     assert!((s.pos.z + 2.5).abs() < 0.05);
     assert!(w.plant(1).state.vel.norm() < 0.05, "vehicle 2 unaffected");
-    // Stop the stream: Hold after COM_OF_LOSS_T.
+    // Stop the stream: after COM_OF_LOSS_T, Return (COM_OBL_RC_ACT 0 without RC → NAV_RCL_ACT 2).
     run(&mut w, 1.2, |_, _| {});
-    assert_eq!(w.autopilot(0).mode_name(), "AUTO.LOITER");
+    assert_eq!(w.autopilot(0).mode_name(), "AUTO.RTL");
     let events = w.drain_events();
     let loss = events
         .iter()

@@ -67,6 +67,13 @@ pub struct MeshConfig {
     /// A new signing stream is taken only with a timestamp this close to our own clock, s.
     #[serde(default = "default_signing_window")]
     pub signing_window_s: f64,
+    /// Signed frames a stream may be overtaken by and still be taken (the anti-replay window
+    /// of docs/security.md, "Reordering"); 0: timestamps must strictly grow, as the standard.
+    #[serde(default = "default_reorder_frames")]
+    pub reorder_frames: usize,
+    /// How far (s) below a stream's newest timestamp an overtaken frame is still taken.
+    #[serde(default = "default_reorder_window")]
+    pub reorder_window_s: f64,
     /// Where a daemon keeps the signing timestamps it accepted, so that a restart refuses
     /// replays (`--state-dir` overrides).
     #[serde(default = "default_state_dir")]
@@ -84,7 +91,20 @@ pub struct MeshConfig {
     /// fan-out mesh; docs/protocol.md, "Report rates"). Absent: every peer gets every report.
     #[serde(default)]
     pub far: Option<FarRate>,
+    /// The radio's capacity shared by the whole swarm, kbit/s (e.g. 250 for a SiK radio):
+    /// `stencil check` warns when the mesh's computed load exceeds it ([`Self::air_kbps`]).
+    #[serde(default)]
+    pub link_kbps: Option<f64>,
 }
+
+/// On-air sizes (MAVLink 2 signed + IPv4/UDP headers) of a position report and a heartbeat, B.
+const REPORT_AIR_BYTES: f64 = 10.0 + 28.0 + 2.0 + 13.0 + 28.0;
+const HEARTBEAT_AIR_BYTES: f64 = 10.0 + 9.0 + 2.0 + 13.0 + 28.0;
+/// Heartbeats per second to a full-rate peer (the status tick).
+const HEARTBEAT_HZ: f64 = 2.0;
+/// Peers a daemon asks for the full rate under `mesh.far`, as counted by docs/deploy.md
+/// ("Radio budget"): Model A's four stencil neighbours and two near peers.
+const FULL_RATE_PEERS: usize = 6;
 
 /// `mesh.far`: every daemon asks the peers it needs (its force's stencil support in either model,
 /// and any vehicle near enough to matter for separation) for the full `mesh.rate_hz`; the others
@@ -227,6 +247,12 @@ fn default_ground_ids() -> Vec<u8> {
     vec![255]
 }
 
+fn default_reorder_frames() -> usize {
+    crate::mesh::signing::Reorder::default().frames
+}
+fn default_reorder_window() -> f64 {
+    crate::mesh::signing::Reorder::default().span_s
+}
 fn default_mesh_rate() -> f64 {
     20.0
 }
@@ -235,6 +261,32 @@ fn default_stale() -> f64 {
 }
 
 impl MeshConfig {
+    /// The whole swarm's mesh load on the air, kbit/s, computed from the frame sizes (signed,
+    /// with IPv4/UDP headers; docs/deploy.md, "Radio budget"): each of `bots` daemons sends
+    /// its reports and heartbeats once (broadcast or multicast `send_to`) or once per peer.
+    pub fn air_kbps(&self, bots: usize) -> f64 {
+        let per_peer = |report_hz: f64, beat_hz: f64| report_hz * REPORT_AIR_BYTES + beat_hz * HEARTBEAT_AIR_BYTES;
+        let full = per_peer(self.rate_hz, HEARTBEAT_HZ);
+        let peers = bots.saturating_sub(1);
+        let per_drone = if self.send_to.iter().all(is_group) {
+            full
+        } else {
+            match &self.far {
+                None => peers as f64 * full,
+                Some(f) => {
+                    let near = peers.min(FULL_RATE_PEERS);
+                    near as f64 * full + (peers - near) as f64 * per_peer(f.rate_hz, f.heartbeat_hz)
+                }
+            }
+        };
+        bots as f64 * per_drone * 8.0 / 1e3
+    }
+
+    /// The signed mesh's reorder window.
+    pub fn reorder(&self) -> crate::mesh::signing::Reorder {
+        crate::mesh::signing::Reorder { frames: self.reorder_frames, span_s: self.reorder_window_s }
+    }
+
     /// A mesh on `bind` sending to `send_to`, every other field at its default (unsigned).
     pub fn new(bind: SocketAddr, send_to: Vec<SocketAddr>) -> Self {
         Self {
@@ -245,10 +297,13 @@ impl MeshConfig {
             key_hex: None,
             key_file: None,
             signing_window_s: default_signing_window(),
+            reorder_frames: default_reorder_frames(),
+            reorder_window_s: default_reorder_window(),
             state_dir: default_state_dir(),
             ground_ids: default_ground_ids(),
             shared_port: false,
             far: None,
+            link_kbps: None,
         }
     }
 
@@ -265,6 +320,18 @@ impl MeshConfig {
             return Err(("mesh.shared_port", "needs multicast or broadcast addresses in mesh.send_to".into()));
         }
         rate("mesh.signing_window_s", self.signing_window_s, 0.5, 600.0)?;
+        if self.reorder_frames > 4096 {
+            return Err(("mesh.reorder_frames", format!("at most 4096 frames, got {}", self.reorder_frames)));
+        }
+        if !(0.0..=self.signing_window_s).contains(&self.reorder_window_s) {
+            return Err((
+                "mesh.reorder_window_s",
+                format!(
+                    "must be within 0 … mesh.signing_window_s ({} s), got {}",
+                    self.signing_window_s, self.reorder_window_s
+                ),
+            ));
+        }
         if self.ground_ids.is_empty() {
             return Err(("mesh.ground_ids", "is empty: no ground station could land the swarm".into()));
         }
@@ -276,6 +343,9 @@ impl MeshConfig {
         }
         if let Some(far) = &self.far {
             far.validate(self)?;
+        }
+        if let Some(k) = self.link_kbps.filter(|k| !(k.is_finite() && *k > 0.0)) {
+            return Err(("mesh.link_kbps", format!("must be a positive number of kbit/s, got {k}")));
         }
         Ok(())
     }
@@ -308,7 +378,7 @@ pub fn read_small(path: &std::path::Path, max: u64) -> Result<String, String> {
     Ok(text)
 }
 
-/// 64 hexadecimal digits → 32 bytes.
+/// 64 hexadecimal digits → 32 bytes, refused if the key is weak ([`key_weakness`]).
 pub fn parse_key(hex: &str) -> Result<[u8; 32], String> {
     if hex.len() != 64 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
         return Err("must be 64 hexadecimal digits (32 bytes)".into());
@@ -317,7 +387,27 @@ pub fn parse_key(hex: &str) -> Result<[u8; 32], String> {
     for (i, k) in key.iter_mut().enumerate() {
         *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|e| e.to_string())?;
     }
-    Ok(key)
+    match key_weakness(&key) {
+        Some(why) => Err(format!("is a weak key ({why}): make a random one with `stencil keygen`")),
+        None => Ok(key),
+    }
+}
+
+/// Why a 32-byte key is not one `stencil keygen` would make: all zeros (MAVLink's unset key),
+/// fewer than 8 distinct byte values, or a block of ≤ 16 bytes repeated. A uniformly random
+/// key is any of these with probability below 10⁻³⁵ (the period-16 case, 256⁻¹⁶, dominates),
+/// so nothing real is refused; a typed-in placeholder ("00…", "abab…", "0123…0123…") is.
+pub fn key_weakness(key: &[u8; 32]) -> Option<String> {
+    if key.iter().all(|&b| b == 0) {
+        return Some("all zeros".into());
+    }
+    let mut seen = [false; 256];
+    key.iter().for_each(|&b| seen[b as usize] = true);
+    let distinct = seen.iter().filter(|&&s| s).count();
+    if distinct < 8 {
+        return Some(format!("only {distinct} distinct byte value(s) in 32 bytes"));
+    }
+    (1..=16).find(|&p| (p..32).all(|i| key[i] == key[i - p])).map(|p| format!("a {p}-byte block repeated"))
 }
 
 /// The control loop.

@@ -475,7 +475,7 @@ mod tests {
 
     #[test]
     fn the_signing_key_decodes_from_hex() {
-        let key = "00112233445566778899aabbccddeeff00112233445566778899aabbccddeeff";
+        let key = "00112233445566778899aabbccddeeff0f1e2d3c4b5a69788796a5b4c3d2e1ff";
         let f = SwarmFile::parse(
             &format!("{BASE}{DAEMON}").replace("send_to", &format!("key_hex = \"{key}\"\nsend_to")),
             Path::new("t"),
@@ -483,5 +483,34 @@ mod tests {
         .unwrap();
         let k = f.mesh_key().unwrap().unwrap();
         assert_eq!((k[0], k[1], k[15], k[31]), (0x00, 0x11, 0xff, 0xff));
+    }
+
+    fn with_key(hex: &str) -> Result<Option<[u8; 32]>, ConfigError> {
+        let text = format!("{BASE}{DAEMON}").replace("send_to", &format!("key_hex = \"{hex}\"\nsend_to"));
+        SwarmFile::parse(&text, Path::new("t")).and_then(|f| f.mesh_key())
+    }
+
+    #[test]
+    fn weak_keys_are_refused_naming_the_field() {
+        for (hex, why) in [
+            ("00".repeat(32), "all zeros"),
+            ("a5".repeat(32), "distinct byte"),
+            ("0102".repeat(16), "distinct byte"),
+            ("0123456789abcdef".repeat(4), "8-byte block"),
+            ("00112233445566778899aabbccddeeff".repeat(2), "16-byte block"),
+            ("00".repeat(16), "64 hexadecimal digits"),
+        ] {
+            let e = with_key(&hex).unwrap_err().to_string();
+            assert!(e.contains("mesh.key_hex") && e.contains(why), "{hex}: {e}");
+        }
+    }
+
+    proptest::proptest! {
+        /// Random keys (what `stencil keygen` makes) are never refused as weak.
+        #[test]
+        fn random_keys_are_taken(bytes in proptest::array::uniform32(proptest::num::u8::ANY)) {
+            let hex: String = bytes.iter().map(|b| format!("{b:02x}")).collect();
+            proptest::prop_assert_eq!(with_key(&hex).unwrap(), Some(bytes));
+        }
     }
 }

@@ -167,7 +167,9 @@ impl Daemon {
         st.fcu_streams_set = self.autopilot.streams_set();
         st.fcu_flavour = self.autopilot.flavour().map(|f| format!("{f:?}"));
         let r = self.peers.rejects();
-        st.mesh_rejected_reports = r.non_finite + r.out_of_order + r.outside_fence + r.jumps;
+        st.mesh_rejected_reports =
+            r.non_finite + r.out_of_order + r.outside_fence + r.jumps + r.too_fast + r.quarantined;
+        st.mesh_quarantines = r.quarantines;
         st.phase = self.flight.phase().name().into();
         &mut self.stats
     }

@@ -144,7 +144,12 @@ pub async fn run(
         Some(_) => {
             let dir = opts.state_dir.clone().unwrap_or(mesh_cfg.state_dir.clone());
             let (sf, state) = StateFile::open(dir, sysid)?;
-            (Some(sf), Codec::new(sysid, COMPONENT, key).with_signing_state(0, mesh_cfg.signing_window_s, &state))
+            (
+                Some(sf),
+                Codec::new(sysid, COMPONENT, key)
+                    .with_signing_state(0, mesh_cfg.signing_window_s, &state)
+                    .with_reorder(mesh_cfg.reorder()),
+            )
         }
         None => {
             tracing::warn!(

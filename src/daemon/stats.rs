@@ -43,6 +43,8 @@ pub struct Stats {
     pub mesh_signature_refused: u64,
     /// Neighbour reports refused (non-finite, outside the fence, out of order, a jump).
     pub mesh_rejected_reports: u64,
+    /// Roster ids quarantined for repeated implausible reports (src/mesh/peers.rs).
+    pub mesh_quarantines: u64,
     /// Commands taken (first copy), copies answered from memory, commands malformed.
     pub commands_taken: u64,
     pub commands_duplicate: u64,

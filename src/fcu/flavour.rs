@@ -174,15 +174,28 @@ pub fn armed(hb: &HEARTBEAT_DATA) -> bool {
     hb.base_mode.contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED)
 }
 
-/// PX4: the position estimate is usable when SYS_STATUS reports GPS and AHRS present, enabled
-/// and healthy, and the pre-arm checks passed (what MAVSDK's `health` reads).
+/// PX4: the position estimate is usable when SYS_STATUS says GPS is present, enabled and healthy,
+/// the attitude estimate (AHRS) healthy, no estimate PX4 requires is missing or failing, and the
+/// pre-arm checks passed (what MAVSDK's `health` reads).
+///
+/// PX4 master (`mavlink/streams/SYS_STATUS.hpp::fillOutComponent`) sets a health bit when the
+/// component has no error or warning, the present bit only when the component reports itself
+/// present, and the enabled bit when present *or* unhealthy ("required, but missing"). The
+/// attitude estimate never reports itself present, so a healthy PX4 master says AHRS in the
+/// health word only (present 0x300402f, enabled 0x301402f, health 0x1320c83f), and a failing
+/// one says it as enabled-but-not-healthy. Older PX4 and the emulation set all three words; both
+/// read the same here.
 pub fn px4_ready(s: &SYS_STATUS_DATA) -> bool {
-    let need = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS | MavSysStatusSensor::MAV_SYS_STATUS_AHRS;
-    let all = |f: MavSysStatusSensor| f.contains(need);
-    all(s.onboard_control_sensors_present)
-        && all(s.onboard_control_sensors_enabled)
-        && all(s.onboard_control_sensors_health)
-        && s.onboard_control_sensors_health.contains(MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK)
+    use MavSysStatusSensor as S;
+    let gps = S::MAV_SYS_STATUS_SENSOR_GPS;
+    let estimates = gps | S::MAV_SYS_STATUS_AHRS | S::MAV_SYS_STATUS_SENSOR_XY_POSITION_CONTROL;
+    let (present, enabled, health) =
+        (s.onboard_control_sensors_present, s.onboard_control_sensors_enabled, s.onboard_control_sensors_health);
+    let failing = (enabled & estimates).difference(health);
+    present.contains(gps)
+        && enabled.contains(gps)
+        && health.contains(gps | S::MAV_SYS_STATUS_AHRS | S::MAV_SYS_STATUS_PREARM_CHECK)
+        && failing.is_empty()
 }
 
 /// ArduPilot: the EKF reports attitude, horizontal velocity and relative/absolute horizontal and
@@ -247,6 +260,38 @@ mod tests {
         assert!(!armed(&hb(MavAutopilot::MAV_AUTOPILOT_PX4, 0, MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED)));
     }
 
+    fn sys_status(present: u32, enabled: u32, health: u32) -> SYS_STATUS_DATA {
+        let bits = MavSysStatusSensor::from_bits_truncate;
+        SYS_STATUS_DATA {
+            onboard_control_sensors_present: bits(present),
+            onboard_control_sensors_enabled: bits(enabled),
+            onboard_control_sensors_health: bits(health),
+            ..SYS_STATUS_DATA::default()
+        }
+    }
+
+    /// The words a healthy PX4 master SIH sends ("Ready for takeoff"), as received.
+    const MASTER: (u32, u32, u32) = (0x0300_402f, 0x0301_402f, 0x1320_c83f);
+
+    #[test]
+    fn px4_master_ready_with_ahrs_in_health_only() {
+        assert!(px4_ready(&sys_status(MASTER.0, MASTER.1, MASTER.2)));
+    }
+
+    #[test]
+    fn px4_master_with_a_failing_estimate_is_not_ready() {
+        let (p, e, h) = MASTER;
+        // Attitude estimate failing: PX4 clears its health bit and sets it enabled.
+        assert!(!px4_ready(&sys_status(p, e | 0x20_0000, h & !0x20_0000)), "AHRS failing");
+        assert!(!px4_ready(&sys_status(p, e, h & !0x20_0000)), "AHRS not healthy");
+        assert!(!px4_ready(&sys_status(p, e, h & !0x20)), "GPS unhealthy");
+        assert!(!px4_ready(&sys_status(p & !0x20, e & !0x20, h)), "no GPS");
+        assert!(!px4_ready(&sys_status(p, e, h & !0x4000)), "local position estimate failing");
+        assert!(!px4_ready(&sys_status(p, e, h & !0x1000_0000)), "pre-arm checks not passed");
+        // A failing sensor the estimate does not need (RC, present nowhere) does not matter.
+        assert!(px4_ready(&sys_status(p, e | 0x1_0000, h & !0x1_0000)));
+    }
+
     #[test]
     fn readiness_needs_every_flag() {
         let ok = MavSysStatusSensor::MAV_SYS_STATUS_SENSOR_GPS | MavSysStatusSensor::MAV_SYS_STATUS_AHRS;
@@ -258,7 +303,7 @@ mod tests {
         };
         assert!(!px4_ready(&s), "pre-arm checks not yet passed");
         s.onboard_control_sensors_health |= MavSysStatusSensor::MAV_SYS_STATUS_PREARM_CHECK;
-        assert!(px4_ready(&s));
+        assert!(px4_ready(&s), "older PX4: AHRS in all three words");
         let good = EkfStatusFlags::EKF_ATTITUDE
             | EkfStatusFlags::EKF_VELOCITY_HORIZ
             | EkfStatusFlags::EKF_POS_HORIZ_REL

@@ -1,38 +1,21 @@
 //! The ground station (`stencil mode`, `stencil status`, `stencil swarm`, `stencil keygen`):
 //! system id 255, component 190, on an ephemeral UDP port; it sends to the daemons' mesh
 //! addresses, signs with the swarm's key when there is one, and hears their status. Blocking
-//! std sockets: these are one-shot command-line tools. [`table`] draws `stencil status`.
+//! std sockets: these are one-shot command-line tools. This file is the shell: what the tools
+//! know and decide is [`station`] (pure: time and datagrams in, datagrams and results out);
+//! [`table`] draws `stencil status`.
 
+pub mod station;
 pub mod table;
 
-use std::collections::BTreeMap;
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
 
-use mavlink::dialects::common::{self as cm, MavMessage};
-use mavlink::MavHeader;
 use serde::Serialize;
 
-use crate::mesh::protocol::Phase;
-
 use crate::formation::Model;
-use crate::mesh::mode::newer;
-use crate::mesh::protocol::{
-    self, Beat, Command, CommandKey, Request, CMD_FLIGHT, CMD_SET_MODEL, COMPONENT, FORCES_NAME, FRAME_IDS,
-    GROUND_COMPONENT, GROUND_SYSID, SEQ_NEXT,
-};
-use crate::mesh::signing::{GuardState, DEFAULT_WINDOW_S};
-use crate::mesh::wire::Codec;
-
-/// Subscription heartbeats per second: each earns the daemon's reply budget its own size
-/// (docs/protocol.md): 20 Hz pays for the status at 2 Hz and the autopilot's mode and battery
-/// at 1 Hz.
-const SUBSCRIBE_EVERY: Duration = Duration::from_millis(50);
-/// Commands are repeated this often until answered (copies are deduplicated by id).
-const RESEND_EVERY: Duration = Duration::from_millis(300);
-/// A waited command stops waiting for a drone never heard at all after this long (its daemon
-/// is gone: it has been asked every [`RESEND_EVERY`]); the others are still waited for.
-const SILENT_GIVE_UP: Duration = Duration::from_secs(10);
+use crate::mesh::protocol::{Phase, Request, FRAME_IDS};
+use station::{FlightAsk, FlightWait, ModeSwitch, Poll, Station};
 
 /// One daemon as the ground sees it.
 #[derive(Clone, Debug, Default, Serialize, serde::Deserialize)]
@@ -47,8 +30,9 @@ pub struct Row {
     /// The reported velocity NED, m s⁻¹ (LOCAL_POSITION_NED vx, vy, vz).
     #[serde(default)]
     pub velocity: Option<[f32; 3]>,
+    /// When the position was heard, s on the station's clock.
     #[serde(skip)]
-    pub position_at: Option<Instant>,
+    pub position_at: Option<f64>,
     pub position_age_s: Option<f64>,
     pub force: Option<f32>,
     pub chi: Option<f32>,
@@ -74,12 +58,13 @@ pub struct Row {
     pub refusal: Option<String>,
     #[serde(skip)]
     pub refusal_id: Option<u16>,
+    /// When a new refusal was heard, s on the station's clock.
     #[serde(skip)]
-    pub refusal_at: Option<Instant>,
+    pub refusal_at: Option<f64>,
 }
 
 /// What `stencil mode` found.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Default, Serialize)]
 pub struct ModeResult {
     pub model: String,
     pub id: u16,
@@ -147,16 +132,13 @@ pub struct FlightResult {
     pub silent: Vec<u8>,
 }
 
+/// The blocking shell: one UDP socket to the daemons' mesh addresses and the process's clocks
+/// around a [`Station`].
 pub struct Ground {
     sock: UdpSocket,
     daemons: Vec<SocketAddr>,
-    roster: Vec<u8>,
-    codec: Codec,
-    last_subscribe: Option<Instant>,
-    pub rows: BTreeMap<u8, Row>,
-    pub acks: BTreeMap<u8, cm::MavResult>,
-    /// Frames dropped: malformed, unsigned or badly signed on a signed mesh.
-    pub refused_frames: u64,
+    clock: Instant,
+    pub station: Station,
 }
 
 fn unix_now() -> f64 {
@@ -178,6 +160,9 @@ pub fn random_u16() -> u16 {
     u16::from_le_bytes(b).max(1)
 }
 
+/// How long the shell hears between two polls of a procedure.
+const POLL_EVERY: Duration = Duration::from_millis(20);
+
 impl Ground {
     /// A ground station for daemons at `daemons`, expecting the `roster`'s system ids, signing
     /// with `key` if the swarm is signed.
@@ -185,41 +170,29 @@ impl Ground {
         let local = if daemons.iter().all(|a| a.ip().is_loopback()) { "127.0.0.1:0" } else { "0.0.0.0:0" };
         let sock = UdpSocket::bind(local)?;
         sock.set_broadcast(true)?;
-        sock.set_read_timeout(Some(Duration::from_millis(20)))?;
+        sock.set_read_timeout(Some(POLL_EVERY))?;
         // Each run signs on its own link id: two ground tools at once are two streams.
-        let codec = Codec::new(GROUND_SYSID, GROUND_COMPONENT, key).with_signing_state(
-            random_u16() as u8,
-            DEFAULT_WINDOW_S,
-            &GuardState::default(),
-        );
-        Ok(Self {
-            sock,
-            daemons,
-            roster,
-            codec,
-            last_subscribe: None,
-            rows: BTreeMap::new(),
-            acks: BTreeMap::new(),
-            refused_frames: 0,
-        })
+        let station = Station::new(roster, key, random_u16() as u8);
+        Ok(Self { sock, daemons, clock: Instant::now(), station })
     }
 
     pub fn signed(&self) -> bool {
-        self.codec.signed()
+        self.station.signed()
     }
 
-    fn send(&mut self, m: &MavMessage, to: Option<SocketAddr>) {
-        let frame = self.codec.encode(unix_now(), m);
-        let targets = to.map(|t| vec![t]).unwrap_or_else(|| self.daemons.clone());
-        for t in targets {
-            let _ = self.sock.send_to(&frame, t);
+    /// Frames dropped: malformed, unsigned or badly signed on a signed mesh.
+    pub fn refused_frames(&self) -> u64 {
+        self.station.refused_frames
+    }
+
+    fn now(&self) -> f64 {
+        self.clock.elapsed().as_secs_f64()
+    }
+
+    fn send(&self, frame: &[u8], to: Option<SocketAddr>) {
+        for t in to.map(|t| vec![t]).unwrap_or_else(|| self.daemons.clone()) {
+            let _ = self.sock.send_to(frame, t);
         }
-    }
-
-    /// A GCS HEARTBEAT to every daemon: each sends its status here while the credit lasts.
-    pub fn subscribe(&mut self) {
-        self.send(&protocol::ground_heartbeat(), None);
-        self.last_subscribe = Some(Instant::now());
     }
 
     /// Hears for `d`, updating rows and acks, renewing the subscription as it goes.
@@ -227,220 +200,50 @@ impl Ground {
         let end = Instant::now() + d;
         let mut buf = [0u8; 2048];
         while Instant::now() < end {
-            if self.last_subscribe.is_none_or(|t| t.elapsed() >= SUBSCRIBE_EVERY) {
-                self.subscribe();
+            let now = self.now();
+            if let Some(f) = self.station.subscription(now, unix_now()) {
+                self.send(&f, None);
             }
             let Ok((n, _)) = self.sock.recv_from(&mut buf) else { continue };
-            match self.codec.decode(unix_now(), &buf[..n]) {
-                Ok((h, m)) => self.hear(&h, &m),
-                Err(_) => self.refused_frames += 1,
-            }
-        }
-    }
-
-    fn hear(&mut self, h: &MavHeader, m: &MavMessage) {
-        let sysid = h.system_id as u8;
-        if h.component_id != COMPONENT || !self.roster.contains(&sysid) {
-            return;
-        }
-        let row = self.rows.entry(sysid).or_insert_with(|| Row { sysid, ..Default::default() });
-        match m {
-            MavMessage::HEARTBEAT(hb) => {
-                if let Some(b) = Beat::decode(hb) {
-                    row.model = Some(b.model.to_string());
-                    row.model_seq = Some(b.seq);
-                    row.phase = Some(b.phase.name().into());
-                    row.holding = b.holding;
-                    row.fcu_link = b.fcu_link;
-                }
-            }
-            MavMessage::NAMED_VALUE_INT(v) => {
-                if let Some((flavour, custom_mode)) = protocol::decode_autopilot_mode(v) {
-                    row.autopilot = Some(flavour.name().into());
-                    row.autopilot_mode = Some(flavour.mode_name(custom_mode));
-                } else if let Some(n) = protocol::decode_refusal_number(v) {
-                    if row.refusal_id != Some(n) {
-                        row.refusal_id = Some(n);
-                        row.refusal_at = Some(Instant::now());
-                    }
-                }
-            }
-            MavMessage::BATTERY_STATUS(b) => {
-                if let Some(b) = protocol::decode_battery(b) {
-                    (row.battery_v, row.battery_a, row.battery_pct) = (b.voltage_v, b.current_a, b.remaining_pct);
-                }
-            }
-            // A daemon's only STATUSTEXT: the text of its refusal report.
-            MavMessage::STATUSTEXT(t) => row.refusal = Some(protocol::decode_text(t)),
-            MavMessage::LOCAL_POSITION_NED(p) => {
-                row.altitude_m = Some(-p.z);
-                row.position = Some([p.x, p.y, p.z]);
-                row.velocity = Some([p.vx, p.vy, p.vz]);
-                row.position_at = Some(Instant::now());
-            }
-            MavMessage::DEBUG_VECT(d) if d.name.to_str().is_ok_and(|n| n == FORCES_NAME) => {
-                row.force = Some(d.x);
-                row.chi = Some(d.y);
-                row.x = Some(d.z);
-            }
-            MavMessage::COMMAND_ACK(a) if a.command == CMD_SET_MODEL || a.command == CMD_FLIGHT => {
-                self.acks.insert(sysid, a.result);
-            }
-            _ => {}
+            let now = self.now();
+            self.station.hear(now, unix_now(), &buf[..n]);
         }
     }
 
     /// The status rows with ages filled in.
     pub fn table(&mut self) -> Vec<Row> {
-        let now = Instant::now();
-        self.rows
-            .values_mut()
-            .map(|r| {
-                r.position_age_s = r.position_at.map(|t| (now - t).as_secs_f64());
-                r.clone()
-            })
-            .collect()
+        self.station.table(self.now())
     }
 
-    /// Switches the swarm's model: a "next" command (sequence 0, so whatever sequence the swarm
-    /// holds, this one is newer) sent to `to` or to every daemon, repeated until every roster
-    /// member's HEARTBEAT shows the new model with a newer sequence than before, or `timeout`.
+    /// Polls a procedure until it is done: its frames to `to` (or every daemon), hearing between.
+    fn run<T>(&mut self, to: Option<SocketAddr>, mut poll: impl FnMut(&mut Station, f64, f64) -> Poll<T>) -> T {
+        loop {
+            let now = self.now();
+            match poll(&mut self.station, now, unix_now()) {
+                Poll::Done(r) => return r,
+                Poll::Send(frames) => frames.iter().for_each(|f| self.send(f, to)),
+            }
+            self.listen(POLL_EVERY);
+        }
+    }
+
+    /// `stencil mode`: [`ModeSwitch`] sent to `to` or to every daemon.
     pub fn mode(&mut self, model: Model, to: Option<SocketAddr>, timeout: Duration) -> ModeResult {
-        self.listen(Duration::from_millis(700));
-        let before: BTreeMap<u8, u16> = self.rows.iter().filter_map(|(id, r)| Some((*id, r.model_seq?))).collect();
-        let id = command_id();
-        let cmd = Command::model(CommandKey { origin: GROUND_SYSID, id }, SEQ_NEXT, model).encode();
-        self.acks.clear();
-        let t0 = Instant::now();
-        let sent_unix = unix_now();
-        let want = model.to_string();
-        let mut last_send: Option<Instant> = None;
-        loop {
-            if last_send.is_none_or(|t| t.elapsed() >= RESEND_EVERY) {
-                self.send(&cmd, to);
-                last_send = Some(Instant::now());
-            }
-            self.listen(Duration::from_millis(20));
-            let switched: Vec<u8> = self
-                .roster
-                .iter()
-                .copied()
-                .filter(|id| {
-                    self.rows.get(id).is_some_and(|r| {
-                        r.model.as_deref() == Some(want.as_str())
-                            && r.model_seq.is_some_and(|s| before.get(id).is_none_or(|b| newer(s, *b)))
-                    })
-                })
-                .collect();
-            if switched.len() == self.roster.len() || t0.elapsed() > timeout {
-                let missing = self.roster.iter().copied().filter(|id| !switched.contains(id)).collect();
-                return ModeResult {
-                    model: want,
-                    id,
-                    sent_unix,
-                    seconds: t0.elapsed().as_secs_f64(),
-                    switched,
-                    missing,
-                };
-            }
-        }
+        let mut op = ModeSwitch::new(model, command_id(), self.now(), timeout.as_secs_f64());
+        self.run(to, |st, now, unix| op.poll(st, now, unix))
     }
 
-    /// Sends a flight command to every daemon (repeated, one id) until every roster member
-    /// answered or `timeout`.
+    /// `stencil swarm CMD --no-wait`: [`FlightAsk`].
     pub fn flight(&mut self, req: Request, timeout: Duration) -> FlightResult {
-        let cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: command_id() }, req).encode();
-        self.acks.clear();
-        let t0 = Instant::now();
-        while t0.elapsed() < timeout && self.acks.len() < self.roster.len() {
-            self.send(&cmd, None);
-            self.listen(RESEND_EVERY);
-        }
-        let ok = cm::MavResult::MAV_RESULT_ACCEPTED;
-        let by = |f: &dyn Fn(&cm::MavResult) -> bool| -> Vec<u8> {
-            self.acks.iter().filter(|(_, r)| f(r)).map(|(id, _)| *id).collect()
-        };
-        let (accepted, refused) = (by(&|r| *r == ok), by(&|r| *r != ok));
-        let silent = self.roster.iter().copied().filter(|id| !self.acks.contains_key(id)).collect();
-        FlightResult { command: format!("{req:?}").to_lowercase(), accepted, refused, silent }
+        let mut op = FlightAsk::new(req, command_id(), self.now(), timeout.as_secs_f64());
+        self.run(None, |st, now, unix| op.poll(st, now, unix))
     }
-}
 
-impl Ground {
-    /// Sends a flight command and waits until every roster member has reached its goal phase
-    /// ([`goal_of`]) or `timeout`: members that refuse (an autopilot not ready yet, a phase
-    /// still in progress, an arm its autopilot refused — its text is kept for the outcome)
-    /// are asked again each second with a fresh command id; members never heard at all are
-    /// given up after [`SILENT_GIVE_UP`].
+    /// `stencil swarm CMD`: [`FlightWait`], with random command ids.
     pub fn flight_and_wait(&mut self, req: Request, timeout: Duration) -> WaitResult {
-        let goal = goal_of(req).name();
-        let t0 = Instant::now();
-        let mut accepted: BTreeMap<u8, bool> = BTreeMap::new();
-        let mut cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: command_id() }, req).encode();
-        let mut last_new_id = Instant::now();
-        let mut refusals: BTreeMap<u8, String> = BTreeMap::new();
-        self.acks.clear();
-        loop {
-            let reached = |g: &Self, id: &u8| g.rows.get(id).is_some_and(|r| r.phase.as_deref() == Some(goal));
-            let gone = |g: &Self, id: &u8| {
-                t0.elapsed() > SILENT_GIVE_UP && !g.rows.contains_key(id) && !accepted.contains_key(id)
-            };
-            let done =
-                self.roster.iter().all(|id| (accepted.get(id) == Some(&true) && reached(self, id)) || gone(self, id));
-            if done || t0.elapsed() > timeout {
-                let drones = self
-                    .roster
-                    .iter()
-                    .map(|&id| DroneOutcome {
-                        sysid: id,
-                        accepted: accepted.get(&id) == Some(&true),
-                        phase: self.rows.get(&id).and_then(|r| r.phase.clone()),
-                        reached: accepted.get(&id) == Some(&true) && reached(self, &id),
-                        refusal: refusals.get(&id).cloned(),
-                    })
-                    .collect();
-                let silent = self.roster.iter().copied().filter(|id| !accepted.contains_key(id)).collect();
-                return WaitResult {
-                    command: format!("{req:?}").to_lowercase(),
-                    goal: goal.into(),
-                    seconds: t0.elapsed().as_secs_f64(),
-                    drones,
-                    silent,
-                };
-            }
-            // An arm its daemon took but its autopilot refused (a refusal heard since this
-            // command id, the drone back to idle) is a refusal too: asked again, and named.
-            if req == Request::Arm {
-                for id in &self.roster {
-                    let Some(r) = self.rows.get(id) else { continue };
-                    if r.refusal_at.is_some_and(|t| t >= last_new_id) && r.phase.as_deref() == Some("idle") {
-                        refusals.insert(*id, r.refusal.clone().unwrap_or_default());
-                        accepted.insert(*id, false);
-                        self.acks.insert(*id, cm::MavResult::MAV_RESULT_DENIED);
-                    }
-                }
-            }
-            let refused = self.acks.values().any(|r| *r != cm::MavResult::MAV_RESULT_ACCEPTED);
-            if refused && last_new_id.elapsed() >= Duration::from_secs(1) {
-                cmd = Command::flight(CommandKey { origin: GROUND_SYSID, id: command_id() }, req).encode();
-                last_new_id = Instant::now();
-                self.acks.retain(|_, r| *r == cm::MavResult::MAV_RESULT_ACCEPTED);
-            }
-            if self.roster.iter().any(|id| accepted.get(id) != Some(&true)) {
-                self.send(&cmd, None);
-            }
-            self.listen(RESEND_EVERY);
-            for (id, r) in &self.acks {
-                let ok = *r == cm::MavResult::MAV_RESULT_ACCEPTED;
-                let e = accepted.entry(*id).or_insert(ok);
-                *e |= ok;
-            }
-            for id in &self.roster {
-                if reached(self, id) {
-                    refusals.remove(id);
-                }
-            }
-        }
+        let ids = std::iter::repeat_with(command_id);
+        let mut op = FlightWait::new(req, ids, self.now(), timeout.as_secs_f64());
+        self.run(None, |st, now, unix| op.poll(st, now, unix))
     }
 }
 
@@ -454,6 +257,8 @@ pub fn new_key_hex() -> Result<String, getrandom::Error> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::mesh::protocol::{self, Beat, COMPONENT};
+    use crate::mesh::wire::Codec;
 
     /// Two fake daemons on one loopback socket: sysid 1 switches when told, sysid 2 never does.
     fn fake_swarm(key: Option<[u8; 32]>) -> (SocketAddr, std::thread::JoinHandle<()>) {
@@ -500,7 +305,7 @@ mod tests {
         let mut g = Ground::new(vec![addr], vec![1, 2], key).unwrap();
         let r = g.mode(Model::Rigid, None, Duration::from_millis(1500));
         assert_eq!((r.switched, r.missing), (vec![1], vec![2]));
-        assert_eq!(g.refused_frames, 0, "the fake daemons' signed frames were taken");
+        assert_eq!(g.refused_frames(), 0, "the fake daemons' signed frames were taken");
         t.join().unwrap();
     }
 
@@ -509,7 +314,7 @@ mod tests {
         let (addr, t) = fake_swarm(Some([9u8; 32]));
         let mut other = Ground::new(vec![addr], vec![1, 2], Some([1u8; 32])).unwrap();
         other.listen(Duration::from_millis(500));
-        assert!(other.rows.is_empty() && other.refused_frames > 0, "{} refused", other.refused_frames);
+        assert!(other.station.rows.is_empty() && other.refused_frames() > 0, "{} refused", other.refused_frames());
         t.join().unwrap();
     }
 }

@@ -1,9 +1,13 @@
 //! The latest state of every roster member, as the mesh reported it, and whether to believe
-//! it: a report must come from the roster, be finite, lie inside the geofence, be newer on the
-//! sender's own clock (`time_boot_ms`) than the one held, and be reachable from the held one at
-//! the fastest speed a drone can fly. Anything else is refused and counted, and the peer keeps
-//! its last good report (or goes missing when that is stale). A peer that went stale may start
-//! a new clock (a restarted daemon). Pure: times are passed in (seconds on the daemon's
+//! it: a report must come from the roster, be finite, lie inside the geofence, claim a velocity
+//! no drone can exceed, be newer on the sender's own clock (`time_boot_ms`) than the one held,
+//! and be reachable from the held one at the fastest speed a drone can fly — over the shorter
+//! of the sender's and the receiver's intervals, so that a forged clock (0, 0xFFFFFFFF) buys
+//! no distance. Anything else is refused and counted, and the peer keeps its last good report
+//! (or goes missing when that is stale). A roster id whose reports keep failing (a forger
+//! sharing the id, or a broken sender) is quarantined: nothing from it is taken for a while
+//! and its slot counts as missing (reduced Ω), which moves no one. A peer that went stale may
+//! start a new clock (a restarted daemon). Pure: times are passed in (seconds on the daemon's
 //! monotonic clock).
 
 use std::collections::HashMap;
@@ -63,7 +67,21 @@ pub enum Rejected {
     OutsideFence { sysid: u8 },
     #[error("system id {sysid}: moved faster than a drone can fly")]
     Jump { sysid: u8 },
+    #[error("system id {sysid}: reported a velocity beyond limits.max_speed")]
+    TooFast { sysid: u8 },
+    #[error("system id {sysid}: quarantined after repeated implausible reports")]
+    Quarantined { sysid: u8 },
 }
+
+/// Implausible reports (not merely old ones: radios reorder) within [`STRIKE_WINDOW_S`] that
+/// quarantine a roster id.
+pub const STRIKES: u32 = 5;
+pub const STRIKE_WINDOW_S: f64 = 1.0;
+/// How long a quarantine lasts, s; then the id starts afresh (its held report forgotten).
+pub const QUARANTINE_S: f64 = 2.0;
+/// A report older than the held one by more than this on the sender's clock is no reordering
+/// but a forged (or reset) clock, and counts as a strike, ms.
+const CLOCK_FORGED_MS: u32 = 10_000;
 
 /// Counters of what was rejected, for status and tests.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -73,6 +91,18 @@ pub struct RejectCounts {
     pub out_of_order: u64,
     pub outside_fence: u64,
     pub jumps: u64,
+    pub too_fast: u64,
+    pub quarantined: u64,
+    /// Quarantines begun.
+    pub quarantines: u64,
+}
+
+/// One roster id's recent implausible reports.
+#[derive(Clone, Copy, Debug, Default)]
+struct Strikes {
+    count: u32,
+    since: f64,
+    quarantined_until: f64,
 }
 
 /// The peer table of one daemon.
@@ -84,6 +114,7 @@ pub struct Peers<const D: usize> {
     stale_after: Vec<f64>,
     plausible: Plausibility,
     rejects: RejectCounts,
+    strikes: Vec<Strikes>,
 }
 
 impl<const D: usize> Peers<D> {
@@ -97,6 +128,7 @@ impl<const D: usize> Peers<D> {
             stale_after: vec![stale_after; n],
             plausible,
             rejects: RejectCounts::default(),
+            strikes: vec![Strikes::default(); n],
         }
     }
 
@@ -130,11 +162,47 @@ impl<const D: usize> Peers<D> {
                 Rejected::OutOfOrder { .. } => &mut c.out_of_order,
                 Rejected::OutsideFence { .. } => &mut c.outside_fence,
                 Rejected::Jump { .. } => &mut c.jumps,
+                Rejected::TooFast { .. } => &mut c.too_fast,
+                Rejected::Quarantined { .. } => &mut c.quarantined,
             } += 1;
+            if self.is_strike(slot, e, &report) {
+                self.strike(slot, report.measured_at);
+            }
             return Err(e.clone());
         }
         self.latest[slot] = Some(report);
         Ok(slot)
+    }
+
+    /// Whether a refusal says the id is forged or broken (a merely overtaken report does not).
+    fn is_strike(&self, slot: usize, e: &Rejected, r: &Report<D>) -> bool {
+        match e {
+            Rejected::NonFinite { .. } | Rejected::OutsideFence { .. } | Rejected::Jump { .. } => true,
+            Rejected::TooFast { .. } => true,
+            Rejected::OutOfOrder { .. } => {
+                self.latest[slot].is_some_and(|h| h.sent_ms.abs_diff(r.sent_ms) > CLOCK_FORGED_MS)
+            }
+            Rejected::UnknownSystem { .. } | Rejected::Quarantined { .. } => false,
+        }
+    }
+
+    fn strike(&mut self, slot: usize, now: f64) {
+        let s = &mut self.strikes[slot];
+        if s.count == 0 || now - s.since > STRIKE_WINDOW_S {
+            *s = Strikes { count: 0, since: now, quarantined_until: s.quarantined_until };
+        }
+        s.count += 1;
+        if s.count >= STRIKES {
+            s.quarantined_until = now + QUARANTINE_S;
+            s.count = 0;
+            self.latest[slot] = None;
+            self.rejects.quarantines += 1;
+        }
+    }
+
+    /// Whether a slot is quarantined at `now`.
+    pub fn quarantined(&self, slot: usize, now: f64) -> bool {
+        self.strikes.get(slot).is_some_and(|s| now < s.quarantined_until)
     }
 
     fn judge(&self, slot: usize, sysid: u8, r: &Report<D>) -> Result<(), Rejected> {
@@ -142,16 +210,25 @@ impl<const D: usize> Peers<D> {
         if !finite || !r.measured_at.is_finite() {
             return Err(Rejected::NonFinite { sysid });
         }
+        if self.quarantined(slot, r.measured_at) {
+            return Err(Rejected::Quarantined { sysid });
+        }
         let horizontal = [r.position[0], if D > 1 { r.position[1] } else { 0.0 }];
         if !self.plausible.inside_fence(horizontal) {
             return Err(Rejected::OutsideFence { sysid });
+        }
+        if r.velocity.norm() > self.plausible.max_speed {
+            return Err(Rejected::TooFast { sysid });
         }
         // A stale peer may have restarted (a new clock, a new place): start afresh.
         let Some(held) = self.fresh(slot, r.measured_at) else { return Ok(()) };
         if r.sent_ms <= held.sent_ms || r.measured_at < held.measured_at {
             return Err(Rejected::OutOfOrder { sysid });
         }
-        let dt = (r.sent_ms - held.sent_ms) as f64 * 1e-3;
+        // The sender's interval, but never more than ours: a forged clock gains no distance
+        // (a report that waited in the network is judged over the shorter interval, and the
+        // tolerance covers a fast drone's reorder jitter).
+        let dt = ((r.sent_ms - held.sent_ms) as f64 * 1e-3).min(r.measured_at - held.measured_at);
         if !self.plausible.reachable(held.position.as_slice(), r.position.as_slice(), dt) {
             return Err(Rejected::Jump { sysid });
         }
@@ -222,6 +299,40 @@ mod tests {
         assert_eq!(p.positions_at(5.0)[1], Some(Point::<2>::new(1.0, 0.0)));
         let expect = RejectCounts { unknown_system: 1, non_finite: 1, out_of_order: 1, ..Default::default() };
         assert_eq!(p.rejects(), expect);
+    }
+
+    #[test]
+    fn a_forged_clock_buys_no_distance_and_a_velocity_beyond_the_limit_is_refused() {
+        let mut p = Peers::<2>::new(&[1], 1.0, REAL);
+        p.update(1, rep(0.0, 0.0, 5.0)).unwrap();
+        // 0xFFFFFFFF ms on the sender's clock, 10 ms later on ours: 30 m is a jump.
+        let mut forged = rep(30.0, 0.0, 5.01);
+        forged.sent_ms = u32::MAX;
+        assert_eq!(p.update(1, forged), Err(Rejected::Jump { sysid: 1 }));
+        assert_eq!(p.update(1, rep(0.1, 20.5, 5.05)), Err(Rejected::TooFast { sysid: 1 }), "20.5 > 20 m/s");
+        assert_eq!(p.update(1, rep(0.1, 19.0, 5.05)), Ok(0));
+        assert_eq!(p.rejects().too_fast, 1);
+    }
+
+    #[test]
+    fn an_id_whose_reports_keep_failing_is_quarantined_then_starts_afresh() {
+        let mut p = Peers::<2>::new(&[1], 1.0, REAL);
+        p.update(1, rep(0.0, 0.0, 5.0)).unwrap();
+        // Reordered reports are no strikes.
+        for i in 0..20 {
+            assert_eq!(p.update(1, rep(0.0, 0.0, 4.99 - 0.001 * i as f64)), Err(Rejected::OutOfOrder { sysid: 1 }));
+        }
+        assert!(!p.quarantined(0, 5.0));
+        for i in 0..STRIKES {
+            let t = 5.01 + 0.01 * i as f64;
+            assert_eq!(p.update(1, rep(90.0, 0.0, t)), Err(Rejected::Jump { sysid: 1 }));
+        }
+        assert!(p.quarantined(0, 5.1) && p.positions_at(5.1)[0].is_none(), "quarantined and missing");
+        assert_eq!(p.update(1, rep(0.2, 0.0, 5.2)), Err(Rejected::Quarantined { sysid: 1 }), "even a good one");
+        let after = 5.1 + QUARANTINE_S;
+        assert!(!p.quarantined(0, after));
+        assert_eq!(p.update(1, rep(0.3, 0.0, after)), Ok(0), "afterwards, afresh");
+        assert_eq!(p.rejects().quarantines, 1);
     }
 
     #[test]

@@ -6,7 +6,7 @@ use mavlink::dialects::common::MavMessage;
 use mavlink::{MAVLinkMessageRaw, MAVLinkV2MessageRaw, MavHeader, MavlinkReader, MavlinkVersion, Message};
 use thiserror::Error;
 
-use super::signing::{timestamp, GuardState, Refusal, ReplayGuard, Stamper};
+use super::signing::{timestamp, GuardState, Refusal, Reorder, ReplayGuard, Stamper};
 
 pub use super::protocol::COMPONENT;
 
@@ -57,6 +57,14 @@ impl Codec {
         if let Some(s) = &mut self.signing {
             s.link_id = link_id;
             s.guard = ReplayGuard::from_state(window_s, state);
+        }
+        self
+    }
+
+    /// Every stream's reorder window (`mesh.reorder_frames`, `mesh.reorder_window_s`).
+    pub fn with_reorder(mut self, reorder: Reorder) -> Self {
+        if let Some(s) = &mut self.signing {
+            s.guard = s.guard.clone().with_reorder(reorder);
         }
         self
     }
@@ -184,7 +192,7 @@ mod tests {
         daemon.decode(NOW, &land).unwrap();
         let saved = daemon.guard_changed().expect("accepted something");
         let mut restarted = Codec::new(1, COMPONENT, Some(key)).with_signing_state(0, 5.0, &saved);
-        assert_eq!(restarted.decode(NOW + 2.0, &land).unwrap_err(), WireError::Refused(Refusal::Replay));
+        assert_eq!(restarted.decode(NOW + 2.0, &land).unwrap_err(), WireError::Refused(Refusal::BelowWindow));
     }
 
     #[test]

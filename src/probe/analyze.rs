@@ -3,14 +3,20 @@
 //! S_F(r) = ⟨((F_i − F_j)·r̂_ij)²⟩ per model flown, with its fitted slope; the Eulerian S_U(r)
 //! it implies (S_U ≈ S_F / γ² for a vehicle with linear drag rate γ, when the forces balance the
 //! non-affine part of the drag: m dv/dt = −γ(v − U) + F, per unit mass); and, given the
-//! simulator's ground truth of the same flight, the true Eulerian S_U at the vehicles. Pure:
+//! simulator's ground truth of the same flight, the true Eulerian S_U at the vehicles. Every
+//! S_F and S_U comes with moving-block bootstrap intervals (`bootstrap`), the implied S_U with
+//! its calibration stated (`calibration`), and with a truth the verdict (`verdict`). Pure:
 //! parsed log in, summary out.
 
 use serde::Serialize;
 
+use super::bootstrap::{Bootstrapped, Series, SEED};
+pub use super::calibration::Calibration;
+use super::calibration::{implied, readout, Readout};
 use super::log::{Line, Log};
 use super::snapshot::{snapshot, Models, ModelsError};
-use super::structure::{Bin, Estimate, Structure};
+use super::structure::{Bin, Estimate};
+use super::verdict::{verdict, Verdict, TOLERANCE};
 use crate::formation::Point;
 
 /// Structure-function bins.
@@ -49,6 +55,8 @@ pub struct Phase {
     pub force_ground_mean: Option<f64>,
     /// S_F(r) of the forces of this model, m² s⁻⁴.
     pub s_f: Estimate,
+    /// S_F with its moving-block bootstrap intervals (None: no sample).
+    pub s_f_ci: Option<Bootstrapped>,
     /// The Eulerian S_U(r) that S_F implies, S_F / γ² (m² s⁻²), when γ is known.
     pub s_u_implied: Option<Vec<Bin>>,
 }
@@ -95,7 +103,7 @@ pub fn pair_range(models: &Models) -> (f64, f64) {
 pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis, ModelsError> {
     let models = Models::new(&log.swarm)?;
     let (lo, hi) = pair_range(&models);
-    let mut sf = [Structure::new(lo, hi, BINS), Structure::new(lo, hi, BINS)];
+    let mut sf = [Series::new(lo, hi, BINS), Series::new(lo, hi, BINS)];
     let mut series = Vec::new();
     let mut switches = Vec::new();
     let mut last_model: Option<String> = None;
@@ -124,7 +132,7 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
             let f: Vec<Option<Point<2>>> =
                 s.slots.iter().map(|x| x.force.map(|p| Point::<2>::new(p[0], p[1]))).collect();
             if t - last_switch >= settle_s {
-                sf[k].add(&pos, &f);
+                sf[k].add(t, &pos, &f);
             }
             sq[k].extend(fresh.iter().filter_map(|x| x.force_abs));
             series.push(Sample {
@@ -157,6 +165,7 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
             thrust_sq_mean: mean(sq[k].iter().map(|f| f * f)),
             force_ground_mean: mean(of.iter().filter_map(|s| s.force_ground_mean)),
             s_f: est,
+            s_f_ci: (!sf[k].is_empty()).then(|| sf[k].bootstrap(SEED)),
             s_u_implied: implied,
         }
     };
@@ -182,7 +191,12 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
 /// at the vehicles' true positions (`stencil-sim run --truth` `state` lines: `vehicles[].pos`
 /// NED, `vehicles[].wind` north/east), over simulator times [t0, t1], in the bins `range`.
 pub fn truth_structure(text: &str, window: (f64, f64), range: (f64, f64)) -> Estimate {
-    let mut s = Structure::new(range.0, range.1, BINS);
+    truth_series(text, window, range).estimate()
+}
+
+/// [`truth_structure`] kept state line by state line (for its bootstrap intervals).
+pub fn truth_series(text: &str, window: (f64, f64), range: (f64, f64)) -> Series {
+    let mut s = Series::new(range.0, range.1, BINS);
     for line in text.lines() {
         let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else { continue };
         if v["kind"] != "state" {
@@ -196,15 +210,124 @@ pub fn truth_structure(text: &str, window: (f64, f64), range: (f64, f64)) -> Est
         let xy = |x: &serde_json::Value| Some(Point::<2>::new(x[0].as_f64()?, x[1].as_f64()?));
         let pos: Vec<Option<Point<2>>> = vs.iter().map(|x| xy(&x["pos"])).collect();
         let wind: Vec<Option<Point<2>>> = vs.iter().map(|x| xy(&x["wind"])).collect();
-        s.add(&pos, &wind);
+        s.add(t, &pos, &wind);
     }
-    s.estimate()
+    s
+}
+
+/// The probe's reading of Model B's phase: S_F with intervals, the implied S_U under the
+/// calibration, and with the truth its S_U (intervals), the amplitude readout and the verdict.
+#[derive(Clone, Debug, Serialize)]
+pub struct Reading {
+    pub s_f: Bootstrapped,
+    pub calibration: Option<Calibration>,
+    pub calibration_text: Option<String>,
+    pub s_u_implied: Option<Vec<super::bootstrap::BinCi>>,
+    pub truth: Option<Bootstrapped>,
+    /// S_F / (γ² S_U) of this flight and κ = A γ/|h_X|: what a calibration flight gives.
+    pub readout: Option<Readout>,
+    /// Geometric mean over bins of implied S_U / truth S_U (1: the amplitude read right).
+    pub implied_over_truth: Option<f64>,
+    pub verdict: Option<Verdict>,
+}
+
+/// `h_x` of Model B (for κ and the readout); `gamma` for the readout.
+pub fn reading(
+    a: &Analysis,
+    calibration: Option<Calibration>,
+    truth: Option<&Series>,
+    gamma: Option<f64>,
+    h_x: Option<f64>,
+) -> Option<Reading> {
+    let s_f = a.rigid.s_f_ci.clone()?;
+    let s_u_implied = calibration.as_ref().map(|c| implied(&s_f, c));
+    let truth = truth.filter(|t| !t.is_empty()).map(|t| t.bootstrap(SEED));
+    let readout = truth.as_ref().zip(gamma).and_then(|(t, g)| readout(&s_f, t, g, h_x));
+    let implied_over_truth =
+        s_u_implied.as_ref().zip(truth.as_ref()).and_then(|(u, t)| super::calibration::ratio(u, &t.bins));
+    let verdict = truth.as_ref().and_then(|t| verdict(&s_f, t, TOLERANCE));
+    Some(Reading {
+        calibration_text: calibration.as_ref().map(Calibration::describe),
+        s_f,
+        calibration,
+        s_u_implied,
+        truth,
+        readout,
+        implied_over_truth,
+        verdict,
+    })
+}
+
+/// The reading as printed by `stencil analyze` (and the demo's probe section).
+pub fn reading_lines(r: &Reading) -> Vec<String> {
+    let ci = |i: &super::bootstrap::Interval| format!("[{:.3}, {:.3}]", i.lo, i.hi);
+    let opt = |x: Option<f64>| x.map_or("–".to_string(), |x| format!("{x:.3}"));
+    let b = &r.s_f;
+    let mut out = vec![format!(
+        "probe: Model B S_F slope {} 95 % {} over {} samples ({:.1} s apart); moving-block bootstrap: correlation time {:.1} s, blocks of {} samples ({:.1} s), {:.1} blocks, {} resamples, seed {}",
+        opt(b.slope),
+        b.slope_ci.as_ref().map_or("–".into(), ci),
+        b.samples,
+        b.dt_s,
+        b.correlation_time_s,
+        b.block,
+        b.block_s,
+        b.blocks,
+        b.resamples,
+        b.seed
+    )];
+    let truth_at = |r_: f64| r.truth.as_ref().and_then(|t| super::calibration::same_bin(r_, &t.bins));
+    out.push("  r (m)   pairs   S_F (m² s⁻⁴) [95 %]            implied S_U (m² s⁻²) [95 %]   truth S_U [95 %]".into());
+    for (k, bin) in b.bins.iter().enumerate() {
+        let u = r.s_u_implied.as_ref().and_then(|u| u.get(k));
+        let t = truth_at(bin.r);
+        out.push(format!(
+            "  {:6.2} {:7}  {:.3e} [{:.2e}, {:.2e}]   {}   {}",
+            bin.r,
+            bin.pairs,
+            bin.s,
+            bin.ci.lo,
+            bin.ci.hi,
+            u.map_or("–".into(), |u| format!("{:.3e} [{:.2e}, {:.2e}]", u.s, u.ci.lo, u.ci.hi)),
+            t.map_or("–".into(), |t| format!("{:.3e} [{:.2e}, {:.2e}]", t.s, t.ci.lo, t.ci.hi)),
+        ));
+    }
+    if let Some(c) = &r.calibration_text {
+        out.push(format!("implied S_U: {c}"));
+    }
+    if let Some(t) = &r.truth {
+        out.push(format!(
+            "truth: Eulerian S_U slope {} 95 % {} over {} samples (block {:.1} s)",
+            opt(t.slope),
+            t.slope_ci.as_ref().map_or("–".into(), ci),
+            t.samples,
+            t.block_s
+        ));
+    }
+    if let Some(q) = r.implied_over_truth {
+        out.push(format!("implied S_U / truth S_U = {q:.3} (geometric mean over the bins)"));
+    }
+    if let Some(o) = &r.readout {
+        out.push(format!(
+            "calibration from this flight: A = S_F/(γ² S_U) = {:.4} (--a-sat), κ = A γ/|h_X| = {} s (--kappa), over {} bins",
+            o.a,
+            opt(o.kappa),
+            o.bins
+        ));
+    }
+    if let Some(v) = &r.verdict {
+        out.push(v.to_string());
+    }
+    out
 }
 
 /// summary.json: the analysis, the truth's S_U and their comparison bin by bin (the bins are
 /// the same: both are placed by the pattern's pair distances).
-pub fn summary(a: &Analysis, truth: Option<(&Estimate, (f64, f64))>) -> serde_json::Value {
+pub fn summary(a: &Analysis, truth: Option<(&Estimate, (f64, f64))>, r: Option<&Reading>) -> serde_json::Value {
     let mut v = serde_json::to_value(a).unwrap_or_default();
+    if let Some(r) = r {
+        v["reading"] = serde_json::to_value(r).unwrap_or_default();
+    }
     if let Some((t, window)) = truth {
         let ratio: Vec<serde_json::Value> = a
             .rigid

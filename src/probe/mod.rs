@@ -3,9 +3,14 @@
 //! (`structure`) and the analysis of a recorded flight (`analyze`, `stencil analyze`).
 
 pub mod analyze;
+pub mod bootstrap;
+pub mod calibration;
+#[cfg(test)]
+mod known_slope;
 pub mod log;
 #[cfg(feature = "view")]
 pub mod plots;
 pub mod record;
 pub mod snapshot;
 pub mod structure;
+pub mod verdict;

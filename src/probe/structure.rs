@@ -88,6 +88,24 @@ impl Structure {
         self.samples += any as u64;
     }
 
+    /// Per bin: Σ l², pair count, Σ r (the sums the estimate divides; `bootstrap` resamples them).
+    pub fn sums(&self) -> (&[f64], &[u64], &[f64]) {
+        (&self.sum, &self.count, &self.r_sum)
+    }
+
+    /// Replaces the sums (Σ l², count, Σ r per bin) and the configurations counted.
+    pub fn set_sums(&mut self, sums: &[(f64, u64, f64)], samples: u64) {
+        for (b, (s, c, r)) in sums.iter().enumerate().take(self.sum.len()) {
+            (self.sum[b], self.count[b], self.r_sum[b]) = (*s, *c, *r);
+        }
+        self.samples = samples;
+    }
+
+    /// An empty accumulator with the same bins.
+    pub fn empty_like(&self) -> Self {
+        Self::new(self.r_min, self.r_max, self.sum.len())
+    }
+
     pub fn estimate(&self) -> Estimate {
         let bins: Vec<Bin> = (0..self.sum.len())
             .filter(|&b| self.count[b] > 0)

@@ -375,7 +375,7 @@ fn listen(mut g: Ground, models: Models, wind: Option<PathBuf>, s: &Shared, stop
                 "sample": { "id": sample_id, "point": last_point },
                 "sf": { "floppy": sf[0].estimate(), "rigid": sf[1].estimate() },
                 "wind": wind.as_ref().map(|w| &w.value),
-                "refused_frames": g.refused_frames,
+                "refused_frames": g.refused_frames(),
                 "last_command": last_command,
             });
             let _ = s.frames.send(Arc::new(f.to_string()));

@@ -4,6 +4,9 @@
 //! every wait has a deadline.
 #![allow(dead_code)]
 
+pub mod solo;
+pub mod wait;
+
 use std::io::{BufRead, BufReader};
 use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
@@ -15,6 +18,13 @@ use stencil::formation::{Ghosts, Model, Point, Swarm};
 pub const N: usize = 8;
 pub const RADIUS: f64 = 8.0;
 pub const SIGMA_POS: f64 = 0.02;
+
+/// One flight at a time within a test file: each is N daemons and a simulator, and two cores
+/// running three at once starve their links (the rig's waits are bounded, not endless).
+pub fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static ONE: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    ONE.lock().unwrap_or_else(|e| e.into_inner())
+}
 
 pub struct Procs(pub Vec<Child>);
 impl Drop for Procs {
@@ -52,7 +62,7 @@ pub fn swarm_toml(mesh: &[u16], signing: &str) -> String {
 
 /// The simulator's `[autopilot]` section of the PX4 rig.
 pub const PX4_AUTOPILOT: &str =
-    "[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n[autopilot.params]\nCOM_OF_LOSS_T = 1.0\n";
+    "[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n[autopilot.params]\nCOM_OF_LOSS_T = 1.0\nCOM_OBL_RC_ACT = 5\n";
 
 pub fn sim_toml(truth: &Path) -> String {
     sim_toml_with(truth, PX4_AUTOPILOT, false)
@@ -259,6 +269,28 @@ impl Rig {
 
     pub fn sim_time(&self) -> f64 {
         self.truth().last().map_or(0.0, |s| s.0)
+    }
+
+    /// Lets the swarm fly `secs` of the simulator's time (bounded: 4× that of wall time and
+    /// 10 s more); returns the simulator time reached.
+    pub fn fly_for(&self, secs: f64) -> f64 {
+        let t = self.sim_time() + secs;
+        wait::clock_reaches(t, Duration::from_secs_f64(4.0 * secs + 10.0), || self.sim_time())
+    }
+
+    /// Every daemon's stats once `done` holds for all of them, or after `deadline` (the last
+    /// read: the caller's assertions say what was missing).
+    pub fn stats_when(
+        &self,
+        deadline: Duration,
+        done: impl Fn(usize, &serde_json::Value) -> bool,
+    ) -> Vec<serde_json::Value> {
+        wait::until(
+            deadline,
+            wait::POLL,
+            || (0..N).map(|i| self.stats(i)).collect::<Vec<_>>(),
+            |s| s.iter().enumerate().all(|(i, v)| done(i, v)),
+        )
     }
 }
 

@@ -11,6 +11,7 @@ pub mod control;
 pub mod params;
 pub mod px4;
 pub mod routing;
+pub mod rtl;
 pub mod setpoint;
 pub mod streams;
 pub mod telemetry;

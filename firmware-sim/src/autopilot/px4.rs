@@ -3,6 +3,7 @@
 
 use super::control::{Axis, Gains, Target};
 use super::params::{Encoding, Param, ParamTable};
+use super::rtl::{Rtl, RtlParams};
 use super::telemetry::{self as tm, Snapshot};
 use super::{setpoint, Autopilot, AutopilotConfig, Command, Core, EventKind, Outbox};
 use crate::vehicle::estimate::Estimate;
@@ -22,6 +23,7 @@ pub const MAIN_STABILIZED: u8 = 7;
 /// AUTO sub modes.
 pub const SUB_TAKEOFF: u8 = 2;
 pub const SUB_LOITER: u8 = 3;
+pub const SUB_RTL: u8 = 5;
 pub const SUB_LAND: u8 = 6;
 
 /// PX4's force-arm/disarm magic number (COMPONENT_ARM_DISARM param2).
@@ -38,6 +40,7 @@ pub enum Mode {
     Hold,
     Takeoff,
     Land,
+    Rtl,
 }
 
 impl Mode {
@@ -48,6 +51,7 @@ impl Mode {
             Mode::Hold => "AUTO.LOITER",
             Mode::Takeoff => "AUTO.TAKEOFF",
             Mode::Land => "AUTO.LAND",
+            Mode::Rtl => "AUTO.RTL",
         }
     }
 
@@ -59,6 +63,7 @@ impl Mode {
             Mode::Hold => "Hold",
             Mode::Takeoff => "Takeoff",
             Mode::Land => "Land",
+            Mode::Rtl => "Return",
         }
     }
 
@@ -70,6 +75,7 @@ impl Mode {
             Mode::Hold => (MAIN_AUTO, SUB_LOITER),
             Mode::Takeoff => (MAIN_AUTO, SUB_TAKEOFF),
             Mode::Land => (MAIN_AUTO, SUB_LAND),
+            Mode::Rtl => (MAIN_AUTO, SUB_RTL),
         }
     }
 }
@@ -116,6 +122,13 @@ pub fn default_params(sysid: u8) -> ParamTable {
             Param::real("MPC_Z_VEL_P_ACC", 4.0),
             Param::real("MPC_Z_VEL_I_ACC", 2.0),
             Param::int("NAV_DLL_ACT", 0.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            // RC loss: Return (commander_params.c); also what offboard loss becomes without RC.
+            Param::int("NAV_RCL_ACT", 2.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            Param::real("RTL_RETURN_ALT", 30.0),
+            Param::real("RTL_DESCEND_ALT", 10.0),
+            Param::real("RTL_MIN_DIST", 10.0),
+            Param::int("RTL_CONE_ANG", 45.0, MavParamType::MAV_PARAM_TYPE_INT32),
+            Param::real("NAV_ACC_RAD", 2.0),
             Param::int("MAV_SYS_ID", sysid as f64, MavParamType::MAV_PARAM_TYPE_INT32),
             Param::int("MAV_COMP_ID", 1.0, MavParamType::MAV_PARAM_TYPE_INT32),
             Param::int("SYS_AUTOSTART", 10015.0, MavParamType::MAV_PARAM_TYPE_INT32),
@@ -159,6 +172,19 @@ pub const GCS_RATES: &[(u32, f64)] = &[
     (tm::BATTERY_STATUS, 0.5),
 ];
 
+/// SYS_STATUS present/enabled/health words as PX4 master sends them from a quad without RC
+/// (`mavlink/streams/SYS_STATUS.hpp`, read from SIH "Ready for takeoff"): the attitude estimate
+/// (AHRS, ATTITUDE_STABILIZATION) never reports itself present, so it is in the health word only;
+/// RC is required but missing (enabled, not healthy). Until the estimate is usable, GPS, the local
+/// position estimate and the pre-arm check are unhealthy.
+pub fn sys_status(ready: bool) -> (u32, u32, u32) {
+    const PRESENT: u32 = 0x0300_402f;
+    const ENABLED: u32 = 0x0301_402f;
+    const HEALTH: u32 = 0x1320_c83f;
+    const NOT_READY: u32 = 0x20 | 0x4000 | 0x1000_0000;
+    (PRESENT, ENABLED, if ready { HEALTH } else { HEALTH & !NOT_READY })
+}
+
 /// One emulated PX4.
 #[derive(Debug)]
 pub struct Px4 {
@@ -170,6 +196,7 @@ pub struct Px4 {
     prev_sp: f64,
     takeoff_z: f64,
     gains: Gains,
+    rtl: Option<Rtl>,
 }
 
 impl Px4 {
@@ -187,6 +214,7 @@ impl Px4 {
             prev_sp: f64::NEG_INFINITY,
             takeoff_z: origin.z,
             gains,
+            rtl: None,
         })
     }
 
@@ -202,6 +230,10 @@ impl Px4 {
         if mode != self.mode {
             let from = self.mode.name();
             self.core.event(now, EventKind::Mode { from, to: mode.name(), reason });
+        }
+        if mode == Mode::Rtl && self.mode != Mode::Rtl {
+            let p = self.rtl_params();
+            self.rtl = Some(Rtl::start(&p, self.core.origin, self.core.est.pos));
         }
         if matches!(mode, Mode::Hold | Mode::Posctl | Mode::Land) {
             let e = &self.core.est;
@@ -244,6 +276,7 @@ impl Px4 {
             (MAIN_AUTO, SUB_LOITER) => Mode::Hold,
             (MAIN_AUTO, SUB_TAKEOFF) => Mode::Takeoff,
             (MAIN_AUTO, SUB_LAND) => Mode::Land,
+            (MAIN_AUTO, SUB_RTL) => Mode::Rtl,
             // Manual modes need an RC link, which SITL without a joystick does not have.
             (MAIN_MANUAL | MAIN_ALTCTL | MAIN_ACRO | MAIN_STABILIZED, _) => {
                 return self.refuse_mode("manual mode (no RC)", MavResult::MAV_RESULT_DENIED)
@@ -253,11 +286,15 @@ impl Px4 {
         if mode == self.mode {
             return MavResult::MAV_RESULT_ACCEPTED;
         }
+        // PX4 master (`UserModeIntention::change`) takes any mode while disarmed, OFFBOARD
+        // without a setpoint stream included (arming is then refused in it); armed, the mode
+        // must be able to run. Once armed in OFFBOARD, losing the stream is the failsafe's
+        // (`update`).
         match mode {
-            Mode::Offboard if !self.offboard_signal(now) => {
+            Mode::Offboard if self.core.armed && !self.offboard_signal(now) => {
                 return self.refuse_mode("Offboard", MavResult::MAV_RESULT_TEMPORARILY_REJECTED)
             }
-            Mode::Posctl | Mode::Hold | Mode::Takeoff | Mode::Land if !self.core.ready => {
+            Mode::Posctl | Mode::Hold | Mode::Takeoff | Mode::Land | Mode::Rtl if !self.core.ready => {
                 return self.refuse_mode(mode.px4_name(), MavResult::MAV_RESULT_TEMPORARILY_REJECTED)
             }
             Mode::Takeoff => self.takeoff_z = self.core.origin.z - self.p("MIS_TAKEOFF_ALT"),
@@ -283,6 +320,35 @@ impl Px4 {
                 Some(t)
             }
             _ => None,
+        }
+    }
+
+    fn rtl_params(&self) -> RtlParams {
+        RtlParams {
+            return_alt: self.p("RTL_RETURN_ALT"),
+            descend_alt: self.p("RTL_DESCEND_ALT"),
+            min_dist: self.p("RTL_MIN_DIST"),
+            cone_deg: self.p("RTL_CONE_ANG"),
+            acc_rad: self.p("NAV_ACC_RAD"),
+        }
+    }
+
+    /// The mode offboard loss leads to (failsafe.cpp `checkModeFallback`): COM_OBL_RC_ACT, whose
+    /// manual choices (0–2: Position, Altitude, Stabilized) become NAV_RCL_ACT without RC —
+    /// which the emulation never has. None: stay (NAV_RCL_ACT 0, disabled).
+    fn offboard_loss_mode(&self) -> Option<Mode> {
+        let act = self.p("COM_OBL_RC_ACT") as i64;
+        let rc_loss = |a: i64| match a {
+            0 => None,
+            1 => Some(Mode::Hold),
+            3 => Some(Mode::Land),
+            _ => Some(Mode::Rtl),
+        };
+        match act {
+            0..=2 => rc_loss(self.p("NAV_RCL_ACT") as i64),
+            4 => Some(Mode::Land),
+            5 => Some(Mode::Hold),
+            _ => Some(Mode::Rtl),
         }
     }
 }
@@ -345,9 +411,12 @@ impl Autopilot for Px4 {
 
     fn update(&mut self, now: f64, dt: f64, est: &Estimate) -> Actuation {
         self.core.tick(now, est);
-        // Offboard signal loss → Hold (COM_OBL_RC_ACT without RC degrades to Hold).
-        if self.mode == Mode::Offboard && now - self.last_sp > self.p("COM_OF_LOSS_T") {
-            self.set_mode(now, Mode::Hold, "offboard_loss");
+        // Offboard signal loss (never streamed counts): the failsafe acts only when armed.
+        if self.mode == Mode::Offboard && self.core.armed && now - self.last_sp > self.p("COM_OF_LOSS_T") {
+            if let Some(m) = self.offboard_loss_mode() {
+                self.core.text(MavSeverity::MAV_SEVERITY_CRITICAL, "Failsafe activated: no offboard signal");
+                self.set_mode(now, m, "offboard_loss");
+            }
         }
         if self.mode == Mode::Takeoff && !est.landed && (est.pos.z - self.takeoff_z).abs() < 0.15 {
             self.set_mode(now, Mode::Hold, "takeoff_complete");
@@ -363,7 +432,13 @@ impl Autopilot for Px4 {
         if !self.core.armed {
             return Actuation::OFF;
         }
-        let Some(target) = self.target() else {
+        let (rp, land_speed) = (self.rtl_params(), self.p("MPC_LAND_SPEED"));
+        let target = match (self.mode, self.rtl.as_mut()) {
+            (Mode::Rtl, Some(rtl)) if !est.landed => Some(rtl.step(&rp, est.pos, land_speed)),
+            (Mode::Rtl, _) => None,
+            _ => self.target(),
+        };
+        let Some(target) = target else {
             return self.core.idle();
         };
         let mut g = self.gains;
@@ -409,7 +484,9 @@ impl Autopilot for Px4 {
             system_status: if c.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
             mavlink_version: 3,
         };
-        c.snapshot(now, heartbeat, landed_state, (1 << 24) | (15 << 16) | 0xff)
+        let mut snap = c.snapshot(now, heartbeat, landed_state, (1 << 24) | (15 << 16) | 0xff);
+        snap.sensors = sys_status(c.ready);
+        snap
     }
 
     fn command(&mut self, now: f64, c: &Command) -> MavResult {

@@ -135,16 +135,7 @@ pub fn main(args: Args) -> anyhow::Result<()> {
     }
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
     tracing::info!(vehicles = cfg.vehicles, frame = ?cfg.multicopter.frame, port_base = cfg.endpoints.port_base, "stencil-sim json-physics");
-    let stats = rt.block_on(serve(cfg, ServeOptions { duration: args.duration }, |addrs| {
-        let eps: Vec<_> = addrs
-            .iter()
-            .enumerate()
-            .map(|(i, a)| serde_json::json!({ "instance": i, "addr": a.to_string() }))
-            .collect();
-        println!("{}", serde_json::json!({ "endpoints": eps }));
-        use std::io::Write;
-        let _ = std::io::stdout().flush();
-    }))?;
+    let stats = rt.block_on(serve(cfg, ServeOptions { duration: args.duration }, super::print_endpoints))?;
     println!("{}", serde_json::json!({ "stats": stats }));
     Ok(())
 }

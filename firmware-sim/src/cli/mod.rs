@@ -6,5 +6,17 @@ pub mod experiment;
 pub mod json_physics;
 pub mod merge;
 pub mod procstat;
+pub mod px4_hil;
 pub mod regime;
 pub mod run;
+
+/// Prints the bound endpoints of a firmware backend (`json-physics`, `px4-hil`) as one JSON
+/// line, `{"endpoints": [{"instance": i, "addr": …}, …]}`, and flushes it at once: the scripts
+/// and tests that start the backend read it to know where to point each firmware instance.
+pub fn print_endpoints(addrs: &[std::net::SocketAddr]) {
+    use std::io::Write;
+    let eps: Vec<_> =
+        addrs.iter().enumerate().map(|(i, a)| serde_json::json!({ "instance": i, "addr": a.to_string() })).collect();
+    println!("{}", serde_json::json!({ "endpoints": eps }));
+    let _ = std::io::stdout().flush();
+}

@@ -220,7 +220,7 @@ impl InProcess {
             }
         }
         for bytes in std::mem::take(&mut self.ground_inbox) {
-            self.ground.hear(unix, &bytes);
+            self.ground.hear(t, unix, &bytes);
         }
         self.ticks += 1;
         self.events.extend(self.world.drain_events());

@@ -96,8 +96,9 @@ end = time.time() + 4
 mode = None
 while time.time() < end:
     hb = m.recv_match(type="HEARTBEAT", blocking=True, timeout=0.5)
-    if hb is not None and hb.custom_mode == (4 << 16) | (3 << 24):
-        mode = "AUTO.LOITER"
+    names = {(4 << 16) | (3 << 24): "AUTO.LOITER", (4 << 16) | (5 << 24): "AUTO.RTL"}
+    if hb is not None and hb.custom_mode in names:
+        mode = names[hb.custom_mode]
         break
 out["fallback"] = mode
 print(json.dumps(out))

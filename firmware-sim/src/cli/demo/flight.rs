@@ -14,6 +14,7 @@ use super::processes::{binaries, cpu_of, proc_report, reserve_ports, Children, P
 use super::relay::{Impairment, Relay, RelayCounters};
 use super::swarm_file::{swarm_file, write, MeshPlan, Signing};
 use super::{judge, Args, Law, MeshKind};
+use crate::autopilot::Flavour;
 use crate::sim::config::SimConfig;
 
 /// What one flight left behind for judging.
@@ -111,6 +112,11 @@ pub fn sim_config(a: &Args, truth: &Path) -> Result<SimConfig> {
     cfg.spacing = a.spacing;
     cfg.autopilot.flavour = a.autopilot;
     cfg.autopilot.readiness_delay = cfg.autopilot.readiness_delay.min(2.0);
+    // As docs/deploy.md advises: a drone whose daemon died holds where the survivors expect it
+    // (PX4's default without RC is Return, straight through the ring).
+    if a.autopilot == Flavour::Px4 {
+        cfg.autopilot.params.entry("COM_OBL_RC_ACT".into()).or_insert(5.0);
+    }
     cfg.endpoints.onboard_bind = "127.0.0.1".into();
     cfg.endpoints.onboard_port = 0;
     cfg.endpoints.onboard_remote_port = 0;
@@ -275,7 +281,9 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     });
     let t_switch = truth_time(&truth);
     let unix_switch = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_secs_f64();
-    let o = Command::new(&stencil).args(["mode", "rigid", "--config"]).arg(&swarm_path).output()?;
+    let mut mode = Command::new(&stencil);
+    mode.args(["mode", "rigid", "--config"]).arg(&swarm_path);
+    let o = super::processes::output(mode)?;
     let mode_line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
     println!("  stencil mode rigid: {}", String::from_utf8_lossy(&o.stdout).trim());
     let rigid_s = a.rigid_duration.unwrap_or(a.duration);

@@ -8,9 +8,13 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Result};
 use stencil::ground::Row;
 
+use super::processes::output;
+
 /// One `stencil status --once --json` (empty if it failed or printed nothing usable).
 pub fn status(stencil: &Path, swarm: &Path) -> Vec<Row> {
-    let out = Command::new(stencil).args(["status", "--once", "--json", "--config"]).arg(swarm).output();
+    let mut cmd = Command::new(stencil);
+    cmd.args(["status", "--once", "--json", "--config"]).arg(swarm);
+    let out = output(cmd);
     out.ok().and_then(|o| serde_json::from_slice::<Vec<Row>>(&o.stdout).ok()).unwrap_or_default()
 }
 
@@ -29,7 +33,9 @@ pub fn new_key(stencil: &Path, path: &Path) -> Result<()> {
     if path.exists() {
         std::fs::remove_file(path).map_err(|e| anyhow::anyhow!("removing the old key {}: {e}", path.display()))?;
     }
-    let o = Command::new(stencil).arg("keygen").arg("--out").arg(path).output()?;
+    let mut cmd = Command::new(stencil);
+    cmd.arg("keygen").arg("--out").arg(path);
+    let o = output(cmd)?;
     if !o.status.success() {
         bail!("stencil keygen failed: {}", String::from_utf8_lossy(&o.stderr).trim());
     }
@@ -52,10 +58,9 @@ pub fn swarm_cmd(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration) -> 
 /// failed otherwise (a drone that is not gone refused, or did not get there).
 pub fn swarm_cmd_without(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration, gone: &[u8]) -> Result<bool> {
     let t0 = Instant::now();
-    let o = Command::new(stencil)
-        .args(["swarm", cmd, "--timeout", &format!("{}", timeout.as_secs_f64()), "--config"])
-        .arg(swarm)
-        .output()?;
+    let mut tool = Command::new(stencil);
+    tool.args(["swarm", cmd, "--timeout", &format!("{}", timeout.as_secs_f64()), "--config"]).arg(swarm);
+    let o = output(tool)?;
     let out = String::from_utf8_lossy(&o.stdout);
     let r: serde_json::Value = serde_json::from_str(out.lines().last().unwrap_or("")).unwrap_or_default();
     let missed: Vec<u8> = r["drones"]

@@ -10,6 +10,7 @@ pub mod in_process;
 pub(crate) mod judge;
 mod plots;
 mod probe;
+pub mod probe_flight;
 mod processes;
 mod relay;
 mod report;
@@ -135,6 +136,13 @@ pub struct Args {
     /// fan-out only). For large swarms: a report's sends grow with N, not N².
     #[arg(long, value_name = "HZ")]
     pub mesh_far_rate: Option<f64>,
+    /// Fly the probe flight: 24 drones, R_s = 12 m, 10 s floppy, 300 s rigid where those flags
+    /// are left at their defaults (docs/view.md, "A probe flight").
+    #[arg(long)]
+    pub probe: bool,
+    /// With --in-process: the probe's A_sat from a calibration flight (S_U = S_F/(A_sat γ²)).
+    #[arg(long)]
+    pub probe_a_sat: Option<f64>,
 }
 
 /// `--mesh`.
@@ -193,7 +201,10 @@ fn slots(swarm: &stencil::formation::Swarm<2>, centre: [f64; 2]) -> Vec<stencil:
     swarm.formation(Model::Floppy).reference().iter().map(|r| r + c).collect()
 }
 
-pub fn main(a: Args) -> Result<()> {
+pub fn main(mut a: Args) -> Result<()> {
+    if a.probe {
+        probe_flight::apply(&mut a);
+    }
     if !(5..=254).contains(&a.vehicles) {
         bail!("--vehicles must be 5 … 254 (a ring's Ω needs i±2; MAVLink has 254 vehicle ids), got {}", a.vehicles);
     }
@@ -384,6 +395,8 @@ pub fn main(a: Args) -> Result<()> {
     );
     if !a.in_process {
         probe::analyze_flight(&out, &f, settle_from(&f));
+    } else if let Err(e) = probe_flight::analyze_in_process(&out, &f, settle_from(&f), a.probe_a_sat) {
+        eprintln!("probe: {e:#}");
     }
     let mut ok_all = ok;
     if a.compare {

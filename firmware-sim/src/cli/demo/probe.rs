@@ -58,16 +58,16 @@ pub fn start_ground(stencil: &Path, view: Option<u16>, out: &Path, _flight: &mut
 /// rigid window, into `probe/`; prints its lines. A failure is reported, not fatal.
 pub fn analyze_flight(out: &Path, f: &Flown, settled_from: f64) {
     let Ok((stencil, _)) = super::processes::binaries() else { return };
-    let o = Command::new(&stencil)
-        .arg("analyze")
+    let mut cmd = Command::new(&stencil);
+    cmd.arg("analyze")
         .arg(out.join("flight.jsonl"))
         .arg("--out")
         .arg(out.join("probe"))
         .args(["--gamma", &f.cfg.plant.gamma.to_string()])
         .arg("--truth")
         .arg(out.join("truth.jsonl"))
-        .args(["--truth-window", &format!("{settled_from},{}", f.t_end)])
-        .output();
+        .args(["--truth-window", &format!("{settled_from},{}", f.t_end)]);
+    let o = super::processes::output(cmd);
     match o {
         Ok(o) if o.status.success() => {
             println!("\n---- the swarm as a turbulence probe (stencil analyze flight.jsonl; truth over [{settled_from:.1}, {:.1}] s)", f.t_end);

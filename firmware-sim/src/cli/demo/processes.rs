@@ -12,8 +12,10 @@ use anyhow::{bail, Context, Result};
 use nix::sys::signal::{killpg, Signal};
 use nix::unistd::Pid;
 
-/// Process groups of the demo's live flights, for the signal handler.
+/// Process groups of the demo's live flights and tools, for the signal handler.
 static GROUPS: Mutex<Vec<i32>> = Mutex::new(Vec::new());
+/// Set by the signal handler: the demo is ending with the signal's exit status.
+static ENDING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
 
 /// Installs the SIGINT/SIGTERM handler once: it ends every live group, then exits 130/143.
 pub fn end_children_on_signals() -> Result<()> {
@@ -21,6 +23,7 @@ pub fn end_children_on_signals() -> Result<()> {
     let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("signal handler")?;
     std::thread::spawn(move || {
         if let Some(sig) = signals.forever().next() {
+            ENDING.store(true, std::sync::atomic::Ordering::SeqCst);
             let groups = GROUPS.lock().map(|g| g.clone()).unwrap_or_default();
             for g in &groups {
                 end_group(*g, || reap(*g));
@@ -61,6 +64,33 @@ fn end_group(pgid: i32, mut collect: impl FnMut()) {
         std::thread::sleep(Duration::from_millis(50));
     }
     let _ = killpg(pg, Signal::SIGKILL);
+}
+
+/// Runs a short-lived tool (`stencil swarm …`, `status`, `mode`, `keygen`, `analyze`) to its
+/// end and collects its output, as [`Command::output`] — but in a process group of its own,
+/// registered for the signal handler while it runs: a tool in the demo's own group would
+/// outlive a `kill -TERM` of the demo (the signal reaches the demo alone, and the handler ends
+/// only registered groups). The lock is held from spawn to registration, so a signal arriving
+/// in between waits for the group to be listed.
+pub fn output(mut cmd: Command) -> std::io::Result<std::process::Output> {
+    use std::os::unix::process::CommandExt;
+    use std::process::Stdio;
+    cmd.process_group(0).stdin(Stdio::null()).stdout(Stdio::piped()).stderr(Stdio::piped());
+    let child = {
+        let mut groups = GROUPS.lock().unwrap_or_else(|p| p.into_inner());
+        let child = cmd.spawn()?;
+        groups.push(child.id() as i32);
+        child
+    };
+    let g = child.id() as i32;
+    let out = child.wait_with_output();
+    GROUPS.lock().unwrap_or_else(|p| p.into_inner()).retain(|x| *x != g);
+    // A tool the signal handler ended has failed: do not act on that (the demo would report
+    // the failure and exit 1 before the handler exits 128 + signal, ending the other groups).
+    while ENDING.load(std::sync::atomic::Ordering::SeqCst) {
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    out
 }
 
 /// The children of one flight, in one process group (the first child's id); all ended when

@@ -1,0 +1,139 @@
+//! `stencil-sim demo --probe`: the flight that reads the wind's structure function
+//! (docs/view.md, "A probe flight"; the measurements behind it in docs/results.md, "The swarm
+//! as a probe"). The recipe: more drones on a larger ring (the chords span more of the
+//! inertial range), a short floppy phase, a long rigid window (S_F's bootstrap interval
+//! shrinks as 1/√T), and Model B's gain chosen from the in-process sweep. Flown in-process,
+//! the probe is read from the simulator's truth: the forces the ground would compute (the same
+//! `stencil::probe::snapshot::forces`) at the vehicles' true positions at the status rate, and
+//! the truth's S_U on the same pairs and window, with the same bootstrap and verdict as
+//! `stencil analyze`.
+
+use std::path::Path;
+
+use anyhow::{Context, Result};
+use stencil::config::SwarmFile;
+use stencil::formation::{Model, Point};
+use stencil::probe::analyze::{pair_range, reading, reading_lines, Analysis, Calibration, Phase, BINS};
+use stencil::probe::bootstrap::{Series, SEED};
+use stencil::probe::snapshot::{forces, Models};
+
+use super::flight::Flown;
+use super::Args;
+
+/// The recipe's values, used where the flag was left at the demo's default.
+pub const VEHICLES: usize = 24;
+pub const RADIUS_M: f64 = 12.0;
+pub const H_RIGID: f64 = -0.65;
+pub const FLOPPY_S: f64 = 10.0;
+pub const RIGID_S: f64 = 300.0;
+/// The ground's status rate: the probe samples what a real ground would hear.
+pub const SAMPLE_HZ: f64 = 2.0;
+
+/// Applies the recipe to the demo's arguments (only where they are at the demo's defaults).
+pub fn apply(a: &mut Args) {
+    if a.vehicles == 16 {
+        a.vehicles = VEHICLES;
+    }
+    if a.radius == 8.0 {
+        a.radius = RADIUS_M;
+    }
+    if a.h_rigid == -0.3 {
+        a.h_rigid = H_RIGID;
+    }
+    if a.duration == 30.0 {
+        a.duration = FLOPPY_S;
+    }
+    a.rigid_duration = a.rigid_duration.or(Some(RIGID_S));
+}
+
+/// The probe's two series from a truth file: S_F of Model B's forces at the true positions and
+/// S_U of the true wind, both at `SAMPLE_HZ` over [from, to] (simulator seconds).
+pub fn truth_series(truth: &str, swarm: &SwarmFile, from: f64, to: f64) -> Result<(Series, Series)> {
+    let models = Models::new(swarm)?;
+    let (lo, hi) = pair_range(&models);
+    let (mut sf, mut su) = (Series::new(lo, hi, BINS), Series::new(lo, hi, BINS));
+    let mut next = from;
+    for line in truth.lines() {
+        let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else { continue };
+        let Some(t) = v["t"].as_f64().filter(|_| v["kind"] == "state") else { continue };
+        if t < next - 1e-9 || t > to {
+            continue;
+        }
+        next = t + 1.0 / SAMPLE_HZ;
+        let Some(vs) = v["vehicles"].as_array() else { continue };
+        let xy = |x: &serde_json::Value| Some(Point::<2>::new(x[0].as_f64()?, x[1].as_f64()?));
+        let pos: Vec<Option<Point<2>>> = vs.iter().map(|x| xy(&x["pos"])).collect();
+        let wind: Vec<Option<Point<2>>> = vs.iter().map(|x| xy(&x["wind"])).collect();
+        sf.add(t, &pos, &forces(&models, Model::Rigid, &pos));
+        su.add(t, &pos, &wind);
+    }
+    Ok((sf, su))
+}
+
+/// Reads the probe of an in-process flight from its truth and prints it as the real-time demo
+/// prints `stencil analyze`: intervals, the window study, the implied S_U and the verdict.
+pub fn analyze_in_process(out: &Path, f: &Flown, from: f64, calibration: Option<f64>) -> Result<serde_json::Value> {
+    let text = std::fs::read_to_string(out.join("truth.jsonl")).context("truth.jsonl")?;
+    let swarm = SwarmFile::load(&out.join("swarm.toml"))?;
+    let (sf, su) = truth_series(&text, &swarm, from, f.t_end)?;
+    let gamma = f.cfg.plant.gamma;
+    let rigid =
+        Phase { model: "rigid".into(), s_f: sf.estimate(), s_f_ci: Some(sf.bootstrap(SEED)), ..Default::default() };
+    let a = Analysis {
+        format: "in-process truth".into(),
+        bots: f.cfg.vehicles,
+        status_lines: 0,
+        duration_s: f.t_end,
+        switches: Vec::new(),
+        gamma_per_s: Some(gamma),
+        floppy: Phase::default(),
+        rigid,
+        series: Vec::new(),
+    };
+    let cal = match calibration {
+        Some(a_sat) => Calibration::ASat { a_sat, gamma },
+        None => Calibration::Drag { gamma },
+    };
+    let r = reading(&a, Some(cal), Some(&su), Some(gamma), Some(swarm.rigid.h_x)).context("no rigid samples")?;
+    println!(
+        "\n---- the swarm as a turbulence probe (in-process: forces at the true positions, {SAMPLE_HZ} Hz, rigid window [{from:.1}, {:.1}] s)",
+        f.t_end
+    );
+    for l in reading_lines(&r) {
+        println!("  {l}");
+    }
+    let study = window_study(&sf, &su);
+    for w in &study {
+        println!(
+            "  window {:5.0} s: S_F slope {:.3} [{:.3}, {:.3}] (width {:.3}); truth {:.3}",
+            w["seconds"].as_f64().unwrap_or(0.0),
+            w["slope"].as_f64().unwrap_or(f64::NAN),
+            w["lo"].as_f64().unwrap_or(f64::NAN),
+            w["hi"].as_f64().unwrap_or(f64::NAN),
+            w["width"].as_f64().unwrap_or(f64::NAN),
+            w["truth_slope"].as_f64().unwrap_or(f64::NAN),
+        );
+    }
+    let v = serde_json::json!({ "reading": r, "window_study": study, "window_s": [from, f.t_end] });
+    std::fs::create_dir_all(out.join("probe"))?;
+    std::fs::write(out.join("probe").join("summary.json"), serde_json::to_string_pretty(&v)?)?;
+    Ok(v)
+}
+
+/// S_F's slope interval against the window's length: the first 30, 60, 120, … s of it.
+fn window_study(sf: &Series, su: &Series) -> Vec<serde_json::Value> {
+    let mut out = Vec::new();
+    for secs in [30.0, 60.0, 120.0, 180.0, 240.0, 300.0, 600.0] {
+        let n = (secs * SAMPLE_HZ) as usize;
+        if n > sf.len() {
+            break;
+        }
+        let (b, t) = (sf.prefix(n).bootstrap(SEED), su.prefix(n).estimate());
+        let Some(ci) = b.slope_ci else { continue };
+        out.push(serde_json::json!({
+            "seconds": secs, "slope": b.slope, "lo": ci.lo, "hi": ci.hi, "width": ci.hi - ci.lo,
+            "block_s": b.block_s, "truth_slope": t.slope,
+        }));
+    }
+    out
+}

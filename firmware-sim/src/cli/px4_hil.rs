@@ -1,0 +1,53 @@
+//! `stencil-sim px4-hil`: serves N real PX4 instances (airframe 10016 `none_iris`, `px4 -i i`)
+//! on TCP 4560 + i with 6-DoF multicopters in one shared wind, lock-stepped. The options are
+//! `json-physics`'s (same world); the port base defaults to PX4's 4560 (stride 1). Prints one
+//! JSON line with the listening addresses on stdout, then runs; a JSON line of counters at the end.
+
+use crate::px4_hil::protocol::Home;
+use crate::px4_hil::server::{serve, ServeOptions};
+
+/// Arguments of `stencil-sim px4-hil`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(flatten)]
+    pub world: super::json_physics::Args,
+    /// Home latitude, deg (every instance's; PX4_HOME_LAT must agree).
+    #[arg(long, default_value_t = Home::default().lat)]
+    pub home_lat: f64,
+    /// Home longitude, deg.
+    #[arg(long, default_value_t = Home::default().lon)]
+    pub home_lon: f64,
+    /// Home altitude AMSL, m.
+    #[arg(long, default_value_t = Home::default().alt)]
+    pub home_alt: f64,
+    /// World seconds per wall second once PX4 is lock-stepped (1: real time, for daemons and
+    /// ground tools on the host clock); 0: as fast as the lock-step allows.
+    #[arg(long, default_value_t = 1.0)]
+    pub speed: f64,
+}
+
+pub fn main(args: Args) -> anyhow::Result<()> {
+    let cfg = super::json_physics::config(&args.world)?;
+    let duration = args.world.duration;
+    if duration.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
+        anyhow::bail!("--duration: must be > 0");
+    }
+    let home = Home { lat: args.home_lat, lon: args.home_lon, alt: args.home_alt };
+    if !(home.lat.abs() < 85.0 && home.lon.abs() <= 180.0 && home.alt.is_finite()) {
+        anyhow::bail!("--home-lat/--home-lon/--home-alt: {home:?} is not a place");
+    }
+    if !(args.speed.is_finite() && args.speed >= 0.0) {
+        anyhow::bail!("--speed: must be >= 0 (0: as fast as the lock-step allows), got {}", args.speed);
+    }
+    let opts = ServeOptions {
+        bind: cfg.endpoints.bind.clone(),
+        port_base: args.world.port_base.unwrap_or(4560),
+        duration,
+        home,
+        speed: (args.speed > 0.0).then_some(args.speed),
+    };
+    tracing::info!(vehicles = cfg.vehicles, port_base = opts.port_base, "stencil-sim px4-hil");
+    let stats = serve(&cfg, &opts, super::print_endpoints)?;
+    println!("{}", serde_json::json!({ "stats": stats }));
+    Ok(())
+}
