@@ -446,6 +446,11 @@ pub struct ControlConfig {
     /// size and orientation on autopilots that track commanded velocity (docs/physics.md).
     #[serde(default)]
     pub affine_hold: AffineHold,
+    /// A member farther than this from where the affine map of the other members puts it is
+    /// left out of the force as if missing (`formation::outliers`: one neighbour's bounded say),
+    /// m. Absent: half the smallest distance between two pattern points; `inf` turns it off.
+    #[serde(default)]
+    pub outlier_residual_m: Option<f64>,
 }
 
 /// `control.affine_hold`.
@@ -518,6 +523,7 @@ impl ControlConfig {
             damping: Damping::default(),
             reslot_after_s: default_reslot_after(),
             affine_hold: AffineHold::default(),
+            outlier_residual_m: None,
         }
     }
 
@@ -529,6 +535,11 @@ impl ControlConfig {
         rate("control.damping.rigid", self.damping.rigid, 0.0, 100.0)?;
         rate("control.affine_hold.stiffness", self.affine_hold.stiffness, 0.0, 10.0)?;
         rate("control.affine_hold.damping", self.affine_hold.damping, 0.0, 10.0)?;
+        if let Some(r) = self.outlier_residual_m {
+            if r.is_nan() || r <= 0.0 {
+                return Err(("control.outlier_residual_m", format!("must be > 0 m (inf: off), got {r}")));
+            }
+        }
         if !(self.reslot_after_s == 0.0 || (0.5..=3600.0).contains(&self.reslot_after_s)) {
             return Err((
                 "control.reslot_after_s",

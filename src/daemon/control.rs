@@ -11,6 +11,7 @@ use super::autopilot::{NoOwn, Own};
 use super::flight::Phase;
 use super::settings::Settings;
 use crate::config::daemon::{ControlLaw, Damping};
+use crate::formation::outliers;
 use crate::formation::reslot::{rank, survivors_pattern, MIN_SURVIVORS};
 use crate::formation::swarm::{FloppySpec, RigidSpec};
 use crate::formation::{Ghosts, Model, Pattern, Point, ReducedCache, Swarm};
@@ -38,6 +39,8 @@ pub struct Decided {
     pub held: bool,
     /// Computed with some member missing.
     pub reduced: bool,
+    /// Members left out of the force as outliers (`formation::outliers`).
+    pub outliers: usize,
 }
 
 /// The neighbourhood as the router sees it this tick, in slot order.
@@ -59,6 +62,12 @@ pub struct FormationControl {
     local: usize,
     /// The slots whose positions this slot's force needs in either model (its stencil support).
     support: Vec<usize>,
+    /// The same members as indices into `flying`: those the outlier guard checks.
+    checked: Vec<usize>,
+    /// `control.outlier_residual_m`, and the radius in use (its default follows the pattern
+    /// flown, which changes on a re-slot).
+    outlier_setting: Option<f64>,
+    outlier_radius: f64,
     full: Pattern<2>,
     specs: (FloppySpec, RigidSpec),
     /// Each slot's fixed place in the swarm frame (forming up, position hold).
@@ -89,6 +98,9 @@ impl FormationControl {
         Self {
             slot: s.slot,
             support: support_of(&swarm, &flying, s.slot),
+            checked: support_local(&swarm, s.slot),
+            outlier_setting: s.outlier_residual,
+            outlier_radius: s.outlier_residual.unwrap_or_else(|| outliers::default_radius(&reference)),
             flying,
             local: s.slot,
             full,
@@ -183,6 +195,10 @@ impl FormationControl {
         self.local = rank(&flying, self.slot).expect("this slot flies");
         self.flying = flying;
         self.support = support_of(&self.swarm, &self.flying, self.local);
+        self.checked = support_local(&self.swarm, self.local);
+        self.outlier_radius = self
+            .outlier_setting
+            .unwrap_or_else(|| outliers::default_radius(self.swarm.formation(Model::Floppy).reference()));
         self.caches = [ReducedCache::new(), ReducedCache::new()];
         let fill = self.filled(positions);
         self.swarm.switch(model, &fill);
@@ -249,6 +265,7 @@ impl FormationControl {
 
     fn formation(&mut self, own: Own, members: &Members) -> Decided {
         let local = self.local_positions(members.positions);
+        let (local, outliers) = self.without_outliers(local);
         let bots = &local[..];
         let reduced = bots.iter().any(Option::is_none);
         let model = self.swarm.model();
@@ -288,7 +305,7 @@ impl FormationControl {
         };
         self.last_force = f.as_ref().map_or(f64::NAN, |f| f.norm() / self.mass);
         let d = decide(accel, &OwnState { position_ned: own.pos, velocity_ned: own.vel }, &self.limits);
-        let mut out = Decided { clamped: d.clamped, fenced: d.fenced, reduced, ..Default::default() };
+        let mut out = Decided { clamped: d.clamped, fenced: d.fenced, reduced, outliers, ..Default::default() };
         match d.setpoint {
             Setpoint::Accel(a) => {
                 self.hold_at = None;
@@ -301,6 +318,13 @@ impl FormationControl {
             }
         }
         out
+    }
+
+    /// The members present, the outliers among this slot's support left out. Compared with
+    /// the support only: a long ring bends smoothly, which is affine only locally.
+    fn without_outliers(&self, local: Vec<Option<Point<2>>>) -> (Vec<Option<Point<2>>>, usize) {
+        let reference = self.swarm.formation(Model::Floppy).reference();
+        outliers::reject(reference, &local, &self.checked, self.outlier_radius)
     }
 
     /// Model A's weak hold on the affine mode (`control.affine_hold`, `formation::affine`), as a
@@ -342,11 +366,13 @@ impl FormationControl {
 
 /// The slots (through `flying`) of the support of the flying swarm's bot `local`, both models.
 fn support_of(swarm: &Swarm<2>, flying: &[usize], local: usize) -> Vec<usize> {
-    let mut s: Vec<usize> = [Model::Floppy, Model::Rigid]
-        .iter()
-        .flat_map(|&m| swarm.formation(m).support(local))
-        .map(|j| flying[j])
-        .collect();
+    support_local(swarm, local).into_iter().map(|j| flying[j]).collect()
+}
+
+/// The support of the flying swarm's bot `local` in both models, as indices of the swarm flown.
+fn support_local(swarm: &Swarm<2>, local: usize) -> Vec<usize> {
+    let mut s: Vec<usize> =
+        [Model::Floppy, Model::Rigid].iter().flat_map(|&m| swarm.formation(m).support(local)).collect();
     s.sort_unstable();
     s.dedup();
     s
@@ -411,6 +437,41 @@ mod tests {
         let r =
             c.tick(Phase::Formation, Ok(own_at(me)), None, &Members { positions: &pos, velocities: &vel, others: &[] });
         assert!(r.reduced);
+    }
+
+    /// A neighbour claimed at the origin (a forged report the peer table took) moves the bot
+    /// exactly as much as that neighbour missing would; with the guard off it drives the bot to
+    /// the limit.
+    #[test]
+    fn a_neighbour_claimed_far_off_its_place_counts_as_missing() {
+        let ring = Pattern::ring(8, 5.0).unwrap();
+        let me = ring.points()[0] + Point::<2>::new(0.2, 0.1);
+        let vel = vec![Some(Point::<2>::zeros()); 8];
+        let mut pos: Vec<Option<Point<2>>> = ring.points().iter().map(|p| Some(*p)).collect();
+        pos[0] = Some(me);
+        let accel = |c: &mut FormationControl, pos: &[Option<Point<2>>]| {
+            let d = c.tick(
+                Phase::Formation,
+                Ok(own_at(me)),
+                None,
+                &Members { positions: pos, velocities: &vel, others: &[] },
+            );
+            match d.target {
+                Some(Target::Accel(a)) => (a, d.outliers),
+                other => panic!("{other:?}"),
+            }
+        };
+        let mut missing = pos.clone();
+        missing[1] = None;
+        let (a_missing, _) = accel(&mut control(), &missing);
+        pos[1] = Some(Point::<2>::new(1e-45, 1e-45));
+        let (a_forged, n) = accel(&mut control(), &pos);
+        assert_eq!((a_forged, n), (a_missing, 1));
+        let mut off = control();
+        off.outlier_radius = f64::INFINITY;
+        let (a_unguarded, n) = accel(&mut off, &pos);
+        assert_eq!(n, 0);
+        assert!(a_unguarded[0].hypot(a_unguarded[1]) > 10.0 * a_missing[0].hypot(a_missing[1]), "{a_unguarded:?}");
     }
 
     /// Model B's ghost fit with `mesh.far`: the support (i±1 … i±4) reports every 50 ms, the

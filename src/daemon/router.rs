@@ -168,8 +168,9 @@ impl Daemon {
         st.fcu_flavour = self.autopilot.flavour().map(|f| format!("{f:?}"));
         let r = self.peers.rejects();
         st.mesh_rejected_reports =
-            r.non_finite + r.out_of_order + r.outside_fence + r.jumps + r.too_fast + r.quarantined;
+            r.non_finite + r.out_of_order + r.outside_fence + r.jumps + r.too_fast + r.quarantined + r.wrong_source;
         st.mesh_quarantines = r.quarantines;
+        st.mesh_wrong_source = r.wrong_source;
         st.phase = self.flight.phase().name().into();
         &mut self.stats
     }
@@ -264,7 +265,7 @@ impl Daemon {
             Inbound::State(r) if member => {
                 let report =
                     Report { position: r.position, velocity: r.velocity, measured_at: now, sent_ms: r.time_boot_ms };
-                if let Err(why) = self.peers.update(sysid, report) {
+                if let Err(why) = self.peers.update_from(sysid, report, Some(from)) {
                     tracing::debug!(%why, "neighbour report refused");
                 }
             }
@@ -434,6 +435,7 @@ impl Daemon {
         st.setpoints_fenced += d.fenced as u64;
         st.hold_ticks += (d.held && phase == Phase::Formation) as u64;
         st.reduced_ticks += d.reduced as u64;
+        st.outliers_left_out += d.outliers as u64;
         let Some(target) = d.target else { return Vec::new() };
         st.setpoints_sent += 1;
         vec![Out::Fcu(match target {

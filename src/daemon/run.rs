@@ -16,8 +16,10 @@ use super::latency::Latency;
 use super::pace::{Pace, STATS_HZ, STATUS_HZ, WATCHDOG_HZ};
 use super::router::{Daemon, Out};
 use super::settings::Settings;
+use super::stats::ByteRates;
 use crate::config::SwarmFile;
 use crate::fcu::link::{Link, LinkError};
+use crate::mesh::admission::{Admission, Budgets};
 use crate::mesh::signing::GuardState;
 use crate::mesh::socket::MeshSocket;
 use crate::mesh::wire::{Codec, COMPONENT};
@@ -91,7 +93,9 @@ impl Clock for SystemClock {
 /// Mesh datagrams read per drain, at most: a flood waits in the kernel buffer (and is dropped
 /// there) instead of starving the control loop and the shutdown signal.
 fn max_reads(bots: usize) -> usize {
-    4 * bots + 64
+    // Everything a flood can queue in the kernel's buffer (≈ 1 MB of small datagrams), so that
+    // reports never wait behind it for a later tick; `Admission` decides what is decoded.
+    (64 * bots).max(8192)
 }
 
 /// The signing state file of one daemon, and what it held.
@@ -137,6 +141,7 @@ pub async fn run(
     let fcu_cfg = file.fcu.clone().expect("checked by Settings");
     let sysid = settings.sysid;
     let control_rate = settings.control_rate;
+    let roster = settings.roster.clone();
     let mut daemon = Daemon::new(settings, swarm).map_err(DaemonError::Settings)?;
 
     let key = file.mesh_key()?;
@@ -183,9 +188,11 @@ pub async fn run(
     // at 50 resets a second doubled the daemon's wake-ups.
     let (mut watchdog, mut status, mut stats_tick) = (tick(WATCHDOG_HZ), tick(STATUS_HZ), tick(STATS_HZ));
     let mut latency = Latency::default();
-    let mut mesh_in = MeshIn { max_reads: max_reads(bots), buf: vec![0u8; 2048] };
+    let admission = Admission::new(&roster, Budgets::for_swarm(bots, mesh_cfg.rate_hz), clock.now());
+    let mut mesh_in = MeshIn { max_reads: max_reads(bots), buf: vec![0u8; 2048], admission };
     let mut fcu_seq = 0u8;
     let (mut tick_sum, mut ticks) = (0.0f64, 0u64);
+    let mut byte_rates = ByteRates::default();
     let deadline = opts.duration;
     tokio::pin!(shutdown);
 
@@ -235,6 +242,7 @@ pub async fn run(
             _ = stats_tick.tick() => {
                 daemon.counters_mut().sense_to_setpoint = latency.summary();
                 daemon.counters_mut().fcu_foreign_datagrams = link.foreign();
+                byte_rates.update(clock.now(), daemon.counters_mut());
                 write_stats(&opts.stats, &mut daemon);
                 save_state(&state_file, &mut codec);
                 if deadline.is_some_and(|d| clock.now() >= d) {
@@ -244,7 +252,7 @@ pub async fn run(
             }
             _ = &mut shutdown => break,
         };
-        let mut sent = 0usize;
+        let (mut sent, mut bytes) = (0usize, 0usize);
         for o in outs {
             match o {
                 Out::Fcu(m) => {
@@ -258,28 +266,35 @@ pub async fn run(
                         latency.record(read.elapsed().as_secs_f64() * 1e6);
                     }
                 }
-                Out::Mesh(m) => sent += mesh.fan_out(&codec.encode(clock.unix(), &m)),
+                Out::Mesh(m) => {
+                    let frame = codec.encode(clock.unix(), &m);
+                    let k = mesh.fan_out(&frame);
+                    (sent, bytes) = (sent + k, bytes + k * frame.len());
+                }
                 Out::Peers(slots, m) => {
                     let frame = codec.encode(clock.unix(), &m);
                     for to in slots.iter().filter_map(|&s| mesh_cfg.send_to.get(s)) {
                         mesh.send_to(&frame, *to);
-                        sent += 1;
+                        (sent, bytes) = (sent + 1, bytes + frame.len());
                     }
                 }
                 Out::Reply(to, m) => {
-                    mesh.send_to(&codec.encode(clock.unix(), &m), to);
-                    sent += 1;
+                    let frame = codec.encode(clock.unix(), &m);
+                    mesh.send_to(&frame, to);
+                    (sent, bytes) = (sent + 1, bytes + frame.len());
                 }
                 Out::Subscribers(m) => {
                     let frame = codec.encode(clock.unix(), &m);
                     for to in daemon.charge_subscribers(frame.len()) {
                         mesh.send_to(&frame, to);
-                        sent += 1;
+                        (sent, bytes) = (sent + 1, bytes + frame.len());
                     }
                 }
             }
         }
-        daemon.counters_mut().mesh_out += sent as u64;
+        let st = daemon.counters_mut();
+        st.mesh_out += sent as u64;
+        st.mesh_bytes_out += bytes as u64;
     }
     daemon.counters_mut().sense_to_setpoint = latency.summary();
     write_stats(&opts.stats, &mut daemon);
@@ -292,6 +307,7 @@ pub async fn run(
 struct MeshIn {
     max_reads: usize,
     buf: Vec<u8>,
+    admission: Admission,
 }
 
 impl MeshIn {
@@ -307,11 +323,18 @@ impl MeshIn {
     ) -> Vec<Out> {
         let unix = clock.unix();
         let mut out = Vec::new();
-        for _ in 0..self.max_reads {
-            let Some((n, from)) = mesh.try_recv(&mut self.buf) else { return out };
-            out.extend(daemon.on_datagram(arrived, unix, codec, from, &self.buf[..n]));
+        for k in 0..=self.max_reads {
+            if k == self.max_reads {
+                daemon.counters_mut().mesh_reads_deferred += 1;
+                break;
+            }
+            let Some((n, from)) = mesh.try_recv(&mut self.buf) else { break };
+            daemon.counters_mut().mesh_bytes_in += n as u64;
+            if self.admission.admit(arrived, from, &self.buf[..n]) {
+                out.extend(daemon.on_datagram(arrived, unix, codec, from, &self.buf[..n]));
+            }
         }
-        daemon.counters_mut().mesh_reads_deferred += 1;
+        daemon.counters_mut().mesh_flood_dropped = self.admission.dropped();
         out
     }
 }

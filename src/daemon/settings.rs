@@ -31,6 +31,8 @@ pub struct Settings {
     pub reslot_after: f64,
     /// Model A's hold on the affine mode.
     pub affine_hold: crate::config::daemon::AffineHold,
+    /// `control.outlier_residual_m` (None: half the pattern's smallest spacing).
+    pub outlier_residual: Option<f64>,
     /// The models' specs and the ring's radius (a ring re-slots into a ring), for re-slotting.
     pub floppy: FloppySpec,
     pub rigid: RigidSpec,
@@ -74,6 +76,7 @@ impl Settings {
             damping: control.damping,
             reslot_after: control.reslot_after_s,
             affine_hold: control.affine_hold,
+            outlier_residual: control.outlier_residual_m,
             floppy: f.floppy.clone(),
             rigid: f.rigid.clone(),
             ring_radius: match f.pattern {

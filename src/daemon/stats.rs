@@ -24,6 +24,8 @@ pub struct Stats {
     pub stale_neighbour_events: u64,
     /// Ticks computed with a reduced Ω (some member missing).
     pub reduced_ticks: u64,
+    /// Members left out of a tick's force as outliers, summed over ticks (`formation::outliers`).
+    pub outliers_left_out: u64,
     /// Re-slots (the flying set changed), the slots flying now, and the UNIX times of each.
     pub reslots: u64,
     pub flying_slots: usize,
@@ -31,6 +33,13 @@ pub struct Stats {
     pub mesh_in: u64,
     /// Mesh datagrams sent (reports, heartbeats, relays, requests, replies).
     pub mesh_out: u64,
+    /// Mesh bytes (MAVLink frames, UDP payload: add 28 B per datagram for IPv4 and UDP)
+    /// received (all read, dropped ones too) and sent, and their rates over the last stats
+    /// interval, B/s: the radio budget of docs/deploy.md, measured.
+    pub mesh_bytes_in: u64,
+    pub mesh_bytes_out: u64,
+    pub mesh_bytes_in_per_s: f64,
+    pub mesh_bytes_out_per_s: f64,
     /// `mesh.far`: peers served every report now (they hold a lease), peers this daemon needs
     /// at the full rate, and the requests for it received and sent.
     pub mesh_full_rate_peers: usize,
@@ -45,6 +54,8 @@ pub struct Stats {
     pub mesh_rejected_reports: u64,
     /// Roster ids quarantined for repeated implausible reports (src/mesh/peers.rs).
     pub mesh_quarantines: u64,
+    /// Reports of a fresh neighbour from another address than its own (src/mesh/peers.rs).
+    pub mesh_wrong_source: u64,
     /// Commands taken (first copy), copies answered from memory, commands malformed.
     pub commands_taken: u64,
     pub commands_duplicate: u64,
@@ -58,6 +69,8 @@ pub struct Stats {
     pub gcs_commands_refused: u64,
     /// Mesh datagrams left in the socket for the next tick (reads per tick are bounded).
     pub mesh_reads_deferred: u64,
+    /// Mesh datagrams dropped unread by the flood budgets (`mesh::admission`).
+    pub mesh_flood_dropped: u64,
     /// Status subscriptions refused (too many subscribers, or not a ground id).
     pub subscribers_refused: u64,
     pub fcu_link_losses: u64,
@@ -85,4 +98,40 @@ pub struct Stats {
     pub tick_us_max: f64,
     /// Sense-to-setpoint latency of the live loop (LOCAL_POSITION_NED read → setpoint written).
     pub sense_to_setpoint: LatencySummary,
+}
+
+/// The mesh's byte rates between two stats writes.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct ByteRates {
+    at: Option<f64>,
+    bytes_in: u64,
+    bytes_out: u64,
+}
+
+impl ByteRates {
+    /// Sets `st`'s rates from its byte counters at `now` (s); the first call only remembers.
+    pub fn update(&mut self, now: f64, st: &mut Stats) {
+        if let Some(at) = self.at.filter(|&at| now > at) {
+            st.mesh_bytes_in_per_s = (st.mesh_bytes_in - self.bytes_in) as f64 / (now - at);
+            st.mesh_bytes_out_per_s = (st.mesh_bytes_out - self.bytes_out) as f64 / (now - at);
+        }
+        *self = Self { at: Some(now), bytes_in: st.mesh_bytes_in, bytes_out: st.mesh_bytes_out };
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rates_are_the_bytes_between_two_writes_over_their_interval() {
+        let (mut r, mut st) = (ByteRates::default(), Stats::default());
+        st.mesh_bytes_in = 1000;
+        r.update(10.0, &mut st);
+        assert_eq!(st.mesh_bytes_in_per_s, 0.0, "nothing to compare with yet");
+        st.mesh_bytes_in += 3000;
+        st.mesh_bytes_out += 500;
+        r.update(12.0, &mut st);
+        assert_eq!((st.mesh_bytes_in_per_s, st.mesh_bytes_out_per_s), (1500.0, 250.0));
+    }
 }

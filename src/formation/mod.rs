@@ -14,6 +14,7 @@ pub mod force;
 pub mod ghosts;
 pub mod harmonic;
 pub mod neighbourhood;
+pub mod outliers;
 pub mod pattern;
 pub mod projection;
 #[cfg(test)]

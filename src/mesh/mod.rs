@@ -5,8 +5,10 @@
 //! ↔ messages, signing), [`signing`] (the replay policy), [`peers`] (the latest believable
 //! report of every roster member), [`mode`] (agreeing on floppy/rigid), [`commands`]
 //! (at-most-once delivery, the relay budget), [`subscribers`] (ground stations' status
-//! subscriptions), [`rates`] (who gets every report, `mesh.far`). The shell: [`socket`] (UDP fan-out / broadcast).
+//! subscriptions), [`rates`] (who gets every report, `mesh.far`), [`admission`] (which waiting datagrams
+//! are decoded: flood isolation). The shell: [`socket`] (UDP fan-out / broadcast).
 
+pub mod admission;
 pub mod commands;
 pub mod mode;
 pub mod peers;

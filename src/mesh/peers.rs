@@ -7,10 +7,14 @@
 //! (or goes missing when that is stale). A roster id whose reports keep failing (a forger
 //! sharing the id, or a broken sender) is quarantined: nothing from it is taken for a while
 //! and its slot counts as missing (reduced Ω), which moves no one. A peer that went stale may
-//! start a new clock (a restarted daemon). Pure: times are passed in (seconds on the daemon's
-//! monotonic clock).
+//! start a new clock (a restarted daemon). While a peer is fresh its reports are taken only from
+//! the address its last good one came from: on an open mesh a forger sending under a member's id
+//! from elsewhere is refused without a strike, so its flood can neither move the member's place
+//! nor get the member itself quarantined (a relay forwarding every member from one address is
+//! one source per id too). Pure: times are passed in (seconds on the daemon's monotonic clock).
 
 use std::collections::HashMap;
+use std::net::SocketAddr;
 
 use thiserror::Error;
 
@@ -71,6 +75,8 @@ pub enum Rejected {
     TooFast { sysid: u8 },
     #[error("system id {sysid}: quarantined after repeated implausible reports")]
     Quarantined { sysid: u8 },
+    #[error("system id {sysid}: from {from}, while its reports come from elsewhere")]
+    WrongSource { sysid: u8, from: SocketAddr },
 }
 
 /// Implausible reports (not merely old ones: radios reorder) within [`STRIKE_WINDOW_S`] that
@@ -95,6 +101,8 @@ pub struct RejectCounts {
     pub quarantined: u64,
     /// Quarantines begun.
     pub quarantines: u64,
+    /// Reports of a fresh peer from another address than its own.
+    pub wrong_source: u64,
 }
 
 /// One roster id's recent implausible reports.
@@ -115,6 +123,8 @@ pub struct Peers<const D: usize> {
     plausible: Plausibility,
     rejects: RejectCounts,
     strikes: Vec<Strikes>,
+    /// Where each slot's last good report came from.
+    sources: Vec<Option<SocketAddr>>,
 }
 
 impl<const D: usize> Peers<D> {
@@ -129,6 +139,7 @@ impl<const D: usize> Peers<D> {
             plausible,
             rejects: RejectCounts::default(),
             strikes: vec![Strikes::default(); n],
+            sources: vec![None; n],
         }
     }
 
@@ -147,12 +158,24 @@ impl<const D: usize> Peers<D> {
         self.rejects
     }
 
-    /// Takes a report if it is from the roster and believable (see the module's doc).
+    /// Takes a report if it is from the roster and believable, whatever address it came from.
     pub fn update(&mut self, sysid: u8, report: Report<D>) -> Result<usize, Rejected> {
+        self.update_from(sysid, report, None)
+    }
+
+    /// Takes a report heard from `from` if it is from the roster, from the peer's own address
+    /// while the peer is fresh, and believable (see the module's doc).
+    pub fn update_from(&mut self, sysid: u8, report: Report<D>, from: Option<SocketAddr>) -> Result<usize, Rejected> {
         let Some(slot) = self.slot_of(sysid) else {
             self.rejects.unknown_system += 1;
             return Err(Rejected::UnknownSystem { sysid });
         };
+        if let (Some(from), Some(own)) = (from, self.sources[slot]) {
+            if from != own && self.fresh(slot, report.measured_at).is_some() {
+                self.rejects.wrong_source += 1;
+                return Err(Rejected::WrongSource { sysid, from });
+            }
+        }
         let verdict = self.judge(slot, sysid, &report);
         if let Err(e) = &verdict {
             let c = &mut self.rejects;
@@ -164,6 +187,7 @@ impl<const D: usize> Peers<D> {
                 Rejected::Jump { .. } => &mut c.jumps,
                 Rejected::TooFast { .. } => &mut c.too_fast,
                 Rejected::Quarantined { .. } => &mut c.quarantined,
+                Rejected::WrongSource { .. } => &mut c.wrong_source,
             } += 1;
             if self.is_strike(slot, e, &report) {
                 self.strike(slot, report.measured_at);
@@ -171,6 +195,9 @@ impl<const D: usize> Peers<D> {
             return Err(e.clone());
         }
         self.latest[slot] = Some(report);
+        if from.is_some() {
+            self.sources[slot] = from;
+        }
         Ok(slot)
     }
 
@@ -182,7 +209,7 @@ impl<const D: usize> Peers<D> {
             Rejected::OutOfOrder { .. } => {
                 self.latest[slot].is_some_and(|h| h.sent_ms.abs_diff(r.sent_ms) > CLOCK_FORGED_MS)
             }
-            Rejected::UnknownSystem { .. } | Rejected::Quarantined { .. } => false,
+            Rejected::UnknownSystem { .. } | Rejected::Quarantined { .. } | Rejected::WrongSource { .. } => false,
         }
     }
 
@@ -196,6 +223,7 @@ impl<const D: usize> Peers<D> {
             s.quarantined_until = now + QUARANTINE_S;
             s.count = 0;
             self.latest[slot] = None;
+            self.sources[slot] = None;
             self.rejects.quarantines += 1;
         }
     }
@@ -287,6 +315,30 @@ mod tests {
         p.set_stale_after(2, 2.0);
         assert_eq!(p.positions_at(10.25)[2], Some(Point::<2>::new(5.0, 0.0)), "a far peer's threshold");
         assert!(p.stale(10.25).is_empty());
+    }
+
+    /// A forger under a fresh member's id from another address changes nothing, not even
+    /// the member's strikes; once the member is stale, a report from anywhere starts afresh.
+    #[test]
+    fn a_fresh_peer_is_heard_only_from_its_own_address() {
+        let (own, forger): (SocketAddr, SocketAddr) =
+            ("10.0.0.2:15000".parse().unwrap(), "10.0.0.66:4000".parse().unwrap());
+        let mut p = Peers::<2>::new(&[1, 2], 0.5, REAL);
+        assert_eq!(p.update_from(2, rep(1.0, 0.0, 5.0), Some(own)), Ok(1));
+        for k in 0..50 {
+            let t = 5.01 + 0.001 * k as f64;
+            let forged = Report { sent_ms: u32::MAX, ..rep(f64::NAN, 0.0, t) };
+            assert_eq!(p.update_from(2, forged, Some(forger)), Err(Rejected::WrongSource { sysid: 2, from: forger }));
+            assert_eq!(
+                p.update_from(2, rep(1.2, 0.0, t), Some(forger)),
+                Err(Rejected::WrongSource { sysid: 2, from: forger })
+            );
+        }
+        assert!(!p.quarantined(1, 5.1), "the forger's flood is no strike against the member");
+        assert_eq!(p.update_from(2, rep(1.05, 0.0, 5.1), Some(own)), Ok(1));
+        assert_eq!(p.rejects().wrong_source, 100);
+        assert_eq!(p.update_from(2, rep(3.0, 0.0, 6.0), Some(forger)), Ok(1), "stale: a restarted peer may move");
+        assert_eq!(p.update_from(2, rep(3.0, 0.0, 6.1), Some(own)), Err(Rejected::WrongSource { sysid: 2, from: own }));
     }
 
     #[test]
