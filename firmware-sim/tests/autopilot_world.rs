@@ -197,5 +197,5 @@ fn vehicles_can_fly_in_a_saved_dns_flow() {
     assert!(speeds.iter().all(|s| s.is_finite() && *s < 10.0), "{speeds:?}");
     assert!(truth.windows(2).any(|p| p[0].wind != p[1].wind), "the DNS wind varies in space");
     cfg.wind = WindConfig::Dns { state: dir.path().join("missing.state"), box_m: 200.0, u_rms_m_s: 1.5, frozen: true };
-    assert!(World::new(&cfg, 1).err().unwrap().contains("missing.state"));
+    assert!(World::new(&cfg, 1).err().unwrap().to_string().contains("missing.state"));
 }

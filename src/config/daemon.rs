@@ -2,8 +2,10 @@
 //! Optional for `stencil forces` and `stencil check`; the daemon requires what it uses.
 
 use std::net::SocketAddr;
+use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
 
 /// Slot ↔ MAVLink system id. Default: slot i is system id i + 1 (as `stencil-sim run`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -18,28 +20,43 @@ impl Roster {
     }
 
     /// `ground`: the ground stations' ids, which no vehicle may use.
-    pub fn validate(&self, bots: usize, ground: &[u8]) -> Result<(), String> {
+    pub fn validate(&self, bots: usize, ground: &[u8]) -> Result<(), RosterError> {
         if bots > 254 {
-            return Err(format!(
-                "a MAVLink swarm has at most 254 vehicles (system ids 1–254; 0 is the broadcast id, 255 the ground's), got {bots}"
-            ));
+            return Err(RosterError::TooMany(bots));
         }
         if self.system_ids.len() != bots {
-            return Err(format!("lists {} system ids for {bots} slots", self.system_ids.len()));
+            return Err(RosterError::Count { ids: self.system_ids.len(), bots });
         }
-        if let Some(id) = self.system_ids.iter().find(|&&id| id == 0) {
-            return Err(format!("system id {id} is the broadcast id, not a vehicle"));
+        if let Some(&id) = self.system_ids.iter().find(|&&id| id == 0) {
+            return Err(RosterError::Broadcast(id));
         }
-        if let Some(id) = self.system_ids.iter().find(|id| ground.contains(id)) {
-            return Err(format!("system id {id} is a ground station's (mesh.ground_ids), not a vehicle"));
+        if let Some(&id) = self.system_ids.iter().find(|id| ground.contains(id)) {
+            return Err(RosterError::Ground(id));
         }
         let mut seen = self.system_ids.clone();
         seen.sort_unstable();
         if let Some(w) = seen.windows(2).find(|w| w[0] == w[1]) {
-            return Err(format!("system id {} appears twice", w[0]));
+            return Err(RosterError::Twice(w[0]));
         }
         Ok(())
     }
+}
+
+/// Why a roster cannot name the swarm's vehicles (`roster.system_ids`).
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+pub enum RosterError {
+    #[error(
+        "a MAVLink swarm has at most 254 vehicles (system ids 1–254; 0 is the broadcast id, 255 the ground's), got {0}"
+    )]
+    TooMany(usize),
+    #[error("lists {ids} system ids for {bots} slots")]
+    Count { ids: usize, bots: usize },
+    #[error("system id {0} is the broadcast id, not a vehicle")]
+    Broadcast(u8),
+    #[error("system id {0} is a ground station's (mesh.ground_ids), not a vehicle")]
+    Ground(u8),
+    #[error("system id {0} appears twice")]
+    Twice(u8),
 }
 
 /// How daemons hear each other.
@@ -355,10 +372,10 @@ impl MeshConfig {
     pub fn key(&self, base: &std::path::Path) -> Result<Option<[u8; 32]>, (&'static str, String)> {
         match (&self.key_hex, &self.key_file) {
             (Some(_), Some(_)) => Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into())),
-            (Some(hex), None) => parse_key(hex).map(Some).map_err(|m| ("mesh.key_hex", m)),
+            (Some(hex), None) => parse_key(hex).map(Some).map_err(|e| ("mesh.key_hex", e.to_string())),
             (None, Some(rel)) => {
                 let path = base.join(rel);
-                let text = read_small(&path, 256).map_err(|m| ("mesh.key_file", m))?;
+                let text = read_small(&path, 256).map_err(|e| ("mesh.key_file", e.to_string()))?;
                 parse_key(text.trim()).map(Some).map_err(|m| ("mesh.key_file", format!("{}: {m}", path.display())))
             }
             (None, None) => Ok(None),
@@ -367,30 +384,50 @@ impl MeshConfig {
 }
 
 /// A small text file, refused (without echoing it) if it is larger than `max` bytes.
-pub fn read_small(path: &std::path::Path, max: u64) -> Result<String, String> {
+pub fn read_small(path: &std::path::Path, max: u64) -> Result<String, ReadError> {
     use std::io::Read;
-    let f = std::fs::File::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let io = |error| ReadError::Io { path: path.into(), error };
+    let f = std::fs::File::open(path).map_err(io)?;
     let mut text = String::new();
-    f.take(max + 1).read_to_string(&mut text).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    f.take(max + 1).read_to_string(&mut text).map_err(io)?;
     if text.len() as u64 > max {
-        return Err(format!("{} is larger than {max} bytes", path.display()));
+        return Err(ReadError::TooLarge { path: path.into(), max });
     }
     Ok(text)
 }
 
+/// Why [`read_small`] read nothing.
+#[derive(Debug, Error)]
+pub enum ReadError {
+    #[error("cannot read {path}: {error}")]
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{path} is larger than {max} bytes")]
+    TooLarge { path: PathBuf, max: u64 },
+}
+
 /// 64 hexadecimal digits → 32 bytes, refused if the key is weak ([`key_weakness`]).
-pub fn parse_key(hex: &str) -> Result<[u8; 32], String> {
+pub fn parse_key(hex: &str) -> Result<[u8; 32], KeyError> {
     if hex.len() != 64 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
-        return Err("must be 64 hexadecimal digits (32 bytes)".into());
+        return Err(KeyError::NotHex);
     }
     let mut key = [0u8; 32];
     for (i, k) in key.iter_mut().enumerate() {
-        *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|e| e.to_string())?;
+        *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|_| KeyError::NotHex)?;
     }
     match key_weakness(&key) {
-        Some(why) => Err(format!("is a weak key ({why}): make a random one with `stencil keygen`")),
+        Some(why) => Err(KeyError::Weak(why)),
         None => Ok(key),
     }
+}
+
+/// Why a signing key is refused.
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+pub enum KeyError {
+    #[error("must be 64 hexadecimal digits (32 bytes)")]
+    NotHex,
+    /// The key is one `stencil keygen` would never make (the reason).
+    #[error("is a weak key ({0}): make a random one with `stencil keygen`")]
+    Weak(String),
 }
 
 /// Why a 32-byte key is not one `stencil keygen` would make: all zeros (MAVLink's unset key),
@@ -596,16 +633,21 @@ fn default_readiness_rate() -> f64 {
 }
 
 /// Message ids of `names` (ardupilotmega dialect); the first unknown name is the error.
-pub fn message_ids(names: &[String]) -> Result<Vec<u32>, String> {
+pub fn message_ids(names: &[String]) -> Result<Vec<u32>, UnknownMessage> {
     use mavlink::Message;
     names
         .iter()
         .map(|n| {
             mavlink::dialects::ardupilotmega::MavMessage::message_id_from_name(n)
-                .ok_or_else(|| format!("{n:?} is not a MAVLink message name"))
+                .ok_or_else(|| UnknownMessage(n.clone()))
         })
         .collect()
 }
+
+/// A name that is no message of the ardupilotmega dialect.
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+#[error("{0:?} is not a MAVLink message name")]
+pub struct UnknownMessage(pub String);
 
 /// A geodetic point: degrees, degrees, metres above mean sea level.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -644,7 +686,7 @@ impl FcuConfig {
         if !(self.readiness_rate_hz == 0.0 || (0.2..=50.0).contains(&self.readiness_rate_hz)) {
             return Err(("fcu.readiness_rate_hz", format!("must be 0 or 0.2 … 50, got {}", self.readiness_rate_hz)));
         }
-        let ids = message_ids(&self.unused_streams).map_err(|e| ("fcu.unused_streams", e))?;
+        let ids = message_ids(&self.unused_streams).map_err(|e| ("fcu.unused_streams", e.to_string()))?;
         // The daemon's own inputs cannot be turned off.
         const NEEDED: [(u32, &str); 6] = [
             (0, "HEARTBEAT"),

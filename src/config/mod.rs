@@ -12,7 +12,10 @@ use crate::setpoint::Limits;
 
 pub mod daemon;
 
-pub use daemon::{ControlConfig, ControlLaw, Damping, FarRate, FcuConfig, GeoPoint, MeshConfig, Roster};
+pub use daemon::{
+    ControlConfig, ControlLaw, Damping, FarRate, FcuConfig, GeoPoint, KeyError, MeshConfig, ReadError, Roster,
+    RosterError, UnknownMessage,
+};
 
 /// Largest |h_X| a swarm file may give, s⁻² per unit mass (kg s⁻²).
 pub const MAX_ABS_H_X: f64 = 1e6;
@@ -21,16 +24,36 @@ pub const MAX_FILE_BYTES: u64 = 4 << 20;
 /// Largest ring a swarm file may describe (the stencil's set-up is O(N²) in memory and time).
 pub const MAX_BOTS: usize = 65_536;
 
+/// What is wrong with a swarm file, naming the file and the field (or section); also what the
+/// daemon finds missing in it for its slot ([`crate::daemon::settings::Settings::from_file`]).
 #[derive(Debug, Error)]
 pub enum ConfigError {
-    #[error("cannot read {path}: {source}")]
-    Read { path: PathBuf, source: std::io::Error },
+    #[error(transparent)]
+    Read(#[from] ReadError),
     #[error("{path}: {message}")]
     Parse { path: PathBuf, message: String },
     #[error("{path}: field `{field}`: {source}")]
     Invalid { path: PathBuf, field: &'static str, source: FormationError },
     #[error("{path}: field `{field}`: {message}")]
     Field { path: PathBuf, field: &'static str, message: String },
+    #[error("{path}: field `roster.system_ids`: {error}")]
+    Roster { path: PathBuf, error: RosterError },
+    #[error("{path}: the daemon needs {} [{section}] section", article(section))]
+    MissingSection { path: PathBuf, section: &'static str },
+    #[error("{path}: --slot {slot}: the swarm has {bots} slots")]
+    NoSlot { path: PathBuf, slot: usize, bots: usize },
+    /// The daemon flies one altitude; the pattern has `dimension` coordinates.
+    #[error("the daemon flies 2-D patterns (a formation at one altitude), not {dimension}-D ones")]
+    NotPlanar { dimension: usize },
+}
+
+/// "an [fcu]", "a [mesh]".
+fn article(word: &str) -> &'static str {
+    if word.starts_with(['a', 'e', 'f', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    }
 }
 
 /// The whole swarm file.
@@ -128,8 +151,7 @@ impl AnySwarm {
 impl SwarmFile {
     /// Reads and parses a swarm file (no validation of the physics yet: see [`SwarmFile::build`]).
     pub fn load(path: &Path) -> Result<Self, ConfigError> {
-        let text = daemon::read_small(path, MAX_FILE_BYTES)
-            .map_err(|message| ConfigError::Parse { path: path.into(), message })?;
+        let text = daemon::read_small(path, MAX_FILE_BYTES)?;
         Self::parse(&text, path)
     }
 
@@ -192,7 +214,9 @@ impl SwarmFile {
     fn validate_daemon_sections(&self, bots: usize) -> Result<(), ConfigError> {
         if self.has_daemon_sections() {
             let ground = self.mesh.as_ref().map_or(vec![255], |m| m.ground_ids.clone());
-            self.roster(bots).validate(bots, &ground).map_err(|m| self.field("roster.system_ids", m))?;
+            self.roster(bots)
+                .validate(bots, &ground)
+                .map_err(|error| ConfigError::Roster { path: self.path.clone(), error })?;
         }
         if let Some(l) = &self.limits {
             l.validate().map_err(|e| self.field("limits", e.to_string()))?;
@@ -289,7 +313,7 @@ impl SwarmFile {
             (None, Some(rel)) => {
                 let path = self.path.parent().unwrap_or(Path::new(".")).join(rel);
                 let text =
-                    daemon::read_small(&path, MAX_FILE_BYTES).map_err(|message| self.field("pattern.file", message))?;
+                    daemon::read_small(&path, MAX_FILE_BYTES).map_err(|e| self.field("pattern.file", e.to_string()))?;
                 // The message only, never the file's text: `file` may name any file.
                 let pf: PointsFile = toml::from_str(&text).map_err(|e| {
                     let line = e.span().map(|s| text[..s.start].lines().count().max(1));

@@ -17,7 +17,7 @@ use super::flight::{Flight, Phase};
 use super::gcs;
 use super::settings::Settings;
 use super::stats::Stats;
-use crate::config::AnySwarm;
+use crate::config::{AnySwarm, ConfigError};
 use crate::formation::{Model, Point};
 use crate::mesh::commands::{Budget, Recent};
 use crate::mesh::mode::{ModeAgreement, Outcome};
@@ -89,9 +89,10 @@ struct Rates {
 const NEAR_HYSTERESIS: f64 = 1.2;
 
 impl Daemon {
-    pub fn new(s: Settings, swarm: AnySwarm) -> Result<Self, String> {
-        let AnySwarm::D2(swarm) = swarm else {
-            return Err("the daemon flies 2-D patterns (a formation at one altitude)".into());
+    pub fn new(s: Settings, swarm: AnySwarm) -> Result<Self, ConfigError> {
+        let swarm = match swarm {
+            AnySwarm::D2(swarm) => swarm,
+            other => return Err(ConfigError::NotPlanar { dimension: other.dimension() }),
         };
         let model = swarm.model();
         let n = s.roster.len();

@@ -26,8 +26,6 @@ use crate::mesh::wire::{Codec, COMPONENT};
 pub enum DaemonError {
     #[error(transparent)]
     Config(#[from] crate::config::ConfigError),
-    #[error("{0}")]
-    Settings(String),
     #[error(transparent)]
     Link(#[from] LinkError),
     #[error("mesh socket {addr}: {source}")]
@@ -131,13 +129,13 @@ pub async fn run(
 ) -> Result<(), DaemonError> {
     let swarm = file.build()?;
     let bots = swarm.len();
-    let mut settings = Settings::from_file(&file, bots, opts.slot).map_err(DaemonError::Settings)?;
+    let mut settings = Settings::from_file(&file, bots, opts.slot)?;
     settings.unix_at_zero = clock.unix() - clock.now();
     let mesh_cfg = file.mesh.clone().expect("checked by Settings");
     let fcu_cfg = file.fcu.clone().expect("checked by Settings");
     let sysid = settings.sysid;
     let control_rate = settings.control_rate;
-    let mut daemon = Daemon::new(settings, swarm).map_err(DaemonError::Settings)?;
+    let mut daemon = Daemon::new(settings, swarm)?;
 
     let key = file.mesh_key()?;
     let (state_file, mut codec) = match key {

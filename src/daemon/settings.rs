@@ -1,7 +1,7 @@
 //! What the swarm file says, for one daemon's slot: read once at start-up.
 
 use crate::config::daemon::{ControlLaw, Damping};
-use crate::config::{GeoPoint, PatternSpec, SwarmFile};
+use crate::config::{ConfigError, GeoPoint, PatternSpec, SwarmFile};
 use crate::formation::swarm::{FloppySpec, RigidSpec};
 use crate::mesh::peers::Plausibility;
 use crate::setpoint::Limits;
@@ -47,13 +47,17 @@ pub struct Settings {
 
 impl Settings {
     /// Everything the daemon needs from the swarm file; names the missing section.
-    pub fn from_file(f: &SwarmFile, bots: usize, slot: usize) -> Result<Self, String> {
+    pub fn from_file(f: &SwarmFile, bots: usize, slot: usize) -> Result<Self, ConfigError> {
         let roster = f.roster(bots).system_ids;
-        let sysid = *roster.get(slot).ok_or_else(|| format!("--slot {slot}: the swarm has {bots} slots"))?;
-        let limits = f.limits.clone().ok_or("the daemon needs a [limits] section")?;
-        let control = f.control.clone().ok_or("the daemon needs a [control] section")?;
-        let mesh = f.mesh.clone().ok_or("the daemon needs a [mesh] section")?;
-        let fcu = f.fcu.clone().ok_or("the daemon needs an [fcu] section")?;
+        let sysid = *roster.get(slot).ok_or_else(|| ConfigError::NoSlot { path: f.path.clone(), slot, bots })?;
+        let missing = |section| ConfigError::MissingSection { path: f.path.clone(), section };
+        let limits = f.limits.clone().ok_or_else(|| missing("limits"))?;
+        let control = f.control.clone().ok_or_else(|| missing("control"))?;
+        let mesh = f.mesh.clone().ok_or_else(|| missing("mesh"))?;
+        let fcu = f.fcu.clone().ok_or_else(|| missing("fcu"))?;
+        let unused_streams = crate::config::daemon::message_ids(&fcu.unused_streams).map_err(|e| {
+            ConfigError::Field { path: f.path.clone(), field: "fcu.unused_streams", message: e.to_string() }
+        })?;
         Ok(Self {
             slot,
             sysid,
@@ -80,7 +84,7 @@ impl Settings {
                 PatternSpec::Ring { radius, .. } => Some(radius),
                 PatternSpec::Points { .. } => None,
             },
-            unused_streams: crate::config::daemon::message_ids(&fcu.unused_streams)?,
+            unused_streams,
             readiness_rate: fcu.readiness_rate_hz,
             accept_gcs_commands: fcu.accept_gcs_commands,
             unix_at_zero: 0.0,

@@ -40,7 +40,36 @@ pub enum Endpoint {
 #[error("link {spec:?}: {why} (expected udpin:HOST:PORT, udpout:HOST:PORT, tcpout:HOST:PORT, tcpin:HOST:PORT or serial:DEVICE:BAUD; MAVSDK's udp://, udpin://, udpout://, tcp://, tcpout://, serial:// too)")]
 pub struct EndpointError {
     pub spec: String,
-    pub why: String,
+    pub why: Why,
+}
+
+/// What is wrong with a link address.
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+pub enum Why {
+    #[error("no scheme")]
+    NoScheme,
+    #[error("unknown scheme")]
+    UnknownScheme,
+    #[error("udpbcast is not supported: give the autopilot's own address with udpout")]
+    Broadcast,
+    #[error("serial needs DEVICE:BAUD")]
+    NoBaud,
+    #[error("the baud rate is not a number")]
+    BaudNotANumber,
+    #[error("no serial device")]
+    NoDevice,
+    #[error("the baud rate must be 300 … 12 000 000")]
+    BaudRange,
+    #[error("needs HOST:PORT")]
+    NoPort,
+    #[error("{0:?} is not a port (1 … 65535)")]
+    BadPort(String),
+    #[error("port 0 is not a port an autopilot listens on")]
+    PortZero,
+    #[error("{0:?} is not an IP address to listen on")]
+    NotListenAddress(String),
+    #[error("{0:?} is not a host name or IP address")]
+    NotHost(String),
 }
 
 /// Serial speeds a UART can be asked for, baud.
@@ -48,44 +77,47 @@ const BAUD: std::ops::RangeInclusive<u32> = 300..=12_000_000;
 
 impl Endpoint {
     pub fn parse(spec: &str) -> Result<Self, EndpointError> {
-        let err = |why: &str| EndpointError { spec: spec.to_string(), why: why.to_string() };
-        let (scheme, rest) = spec.split_once(':').ok_or_else(|| err("no scheme"))?;
+        Self::parse_why(spec).map_err(|why| EndpointError { spec: spec.to_string(), why })
+    }
+
+    fn parse_why(spec: &str) -> Result<Self, Why> {
+        let (scheme, rest) = spec.split_once(':').ok_or(Why::NoScheme)?;
         let rest = rest.strip_prefix("//").unwrap_or(rest);
         match scheme {
-            "udpin" | "udp" => listen(rest).map(Endpoint::UdpIn).map_err(|w| err(&w)),
-            "tcpin" => listen(rest).map(Endpoint::TcpIn).map_err(|w| err(&w)),
-            "udpout" => remote(rest).map(|(host, port)| Endpoint::UdpOut { host, port }).map_err(|w| err(&w)),
-            "tcpout" | "tcp" => remote(rest).map(|(host, port)| Endpoint::TcpOut { host, port }).map_err(|w| err(&w)),
+            "udpin" | "udp" => listen(rest).map(Endpoint::UdpIn),
+            "tcpin" => listen(rest).map(Endpoint::TcpIn),
+            "udpout" => remote(rest).map(|(host, port)| Endpoint::UdpOut { host, port }),
+            "tcpout" | "tcp" => remote(rest).map(|(host, port)| Endpoint::TcpOut { host, port }),
             "serial" => {
-                let (path, baud) = rest.rsplit_once(':').ok_or_else(|| err("serial needs DEVICE:BAUD"))?;
-                let baud: u32 = baud.parse().map_err(|_| err("the baud rate is not a number"))?;
+                let (path, baud) = rest.rsplit_once(':').ok_or(Why::NoBaud)?;
+                let baud: u32 = baud.parse().map_err(|_| Why::BaudNotANumber)?;
                 if path.is_empty() {
-                    return Err(err("no serial device"));
+                    return Err(Why::NoDevice);
                 }
                 if !BAUD.contains(&baud) {
-                    return Err(err("the baud rate must be 300 … 12 000 000"));
+                    return Err(Why::BaudRange);
                 }
                 Ok(Endpoint::Serial { path: path.to_string(), baud })
             }
-            "udpbcast" => Err(err("udpbcast is not supported: give the autopilot's own address with udpout")),
-            _ => Err(err("unknown scheme")),
+            "udpbcast" => Err(Why::Broadcast),
+            _ => Err(Why::UnknownScheme),
         }
     }
 }
 
 /// `HOST:PORT` to listen on: an IP literal (or empty for all interfaces, or `localhost`).
-fn listen(s: &str) -> Result<SocketAddr, String> {
+fn listen(s: &str) -> Result<SocketAddr, Why> {
     let (host, port) = split_port(s)?;
     let ip: IpAddr = match host {
         "" => IpAddr::from([0, 0, 0, 0]),
         "localhost" => IpAddr::from([127, 0, 0, 1]),
-        h => h.trim_matches(['[', ']']).parse().map_err(|_| format!("{h:?} is not an IP address to listen on"))?,
+        h => h.trim_matches(['[', ']']).parse().map_err(|_| Why::NotListenAddress(h.to_string()))?,
     };
     Ok(SocketAddr::new(ip, port))
 }
 
 /// `HOST:PORT` of the other end: a name or an IP literal.
-fn remote(s: &str) -> Result<(String, u16), String> {
+fn remote(s: &str) -> Result<(String, u16), Why> {
     let (host, port) = split_port(s)?;
     let host = host.trim_matches(['[', ']']);
     let name_ok = !host.is_empty()
@@ -95,16 +127,16 @@ fn remote(s: &str) -> Result<(String, u16), String> {
                 .split('.')
                 .all(|l| !l.is_empty() && l.len() <= 63 && l.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-')));
     if !name_ok {
-        return Err(format!("{host:?} is not a host name or IP address"));
+        return Err(Why::NotHost(host.to_string()));
     }
     Ok((host.to_string(), port))
 }
 
-fn split_port(s: &str) -> Result<(&str, u16), String> {
-    let (host, port) = s.rsplit_once(':').ok_or("needs HOST:PORT")?;
-    let port: u16 = port.parse().map_err(|_| format!("{port:?} is not a port (1 … 65535)"))?;
+fn split_port(s: &str) -> Result<(&str, u16), Why> {
+    let (host, port) = s.rsplit_once(':').ok_or(Why::NoPort)?;
+    let port: u16 = port.parse().map_err(|_| Why::BadPort(port.to_string()))?;
     if port == 0 {
-        return Err("port 0 is not a port an autopilot listens on".into());
+        return Err(Why::PortZero);
     }
     Ok((host, port))
 }

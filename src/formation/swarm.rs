@@ -26,15 +26,20 @@ impl std::fmt::Display for Model {
 }
 
 impl std::str::FromStr for Model {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownModel;
+    fn from_str(s: &str) -> Result<Self, UnknownModel> {
         match s {
             "floppy" | "a" | "A" => Ok(Model::Floppy),
             "rigid" | "b" | "B" => Ok(Model::Rigid),
-            _ => Err(format!("unknown model {s:?}: expected floppy or rigid")),
+            _ => Err(UnknownModel(s.to_string())),
         }
     }
 }
+
+/// A name that is no model.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown model {0:?}: expected floppy or rigid")]
+pub struct UnknownModel(pub String);
 
 /// Model A parameters.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

@@ -114,17 +114,22 @@ impl Request {
 }
 
 impl std::str::FromStr for Request {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
+    type Err = UnknownRequest;
+    fn from_str(s: &str) -> Result<Self, UnknownRequest> {
         match s {
             "arm" => Ok(Request::Arm),
             "takeoff" => Ok(Request::Takeoff),
             "start" => Ok(Request::Start),
             "land" => Ok(Request::Land),
-            _ => Err(format!("unknown flight command {s:?}: arm, takeoff, start or land")),
+            _ => Err(UnknownRequest(s.to_string())),
         }
     }
 }
+
+/// A name that is no flight command (`stencil swarm NAME`).
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("unknown flight command {0:?}: arm, takeoff, start or land")]
+pub struct UnknownRequest(pub String);
 
 /// Who issued a command and its identifier there: the key of at-most-once delivery. Relays
 /// keep it, so every copy of one command has the same key however it travelled.

@@ -99,9 +99,9 @@ struct Commander {
 }
 
 impl Commander {
-    fn run(&self, command: &str) -> Result<(bool, Value), String> {
-        let mut g = Ground::new(self.daemons.clone(), self.roster.clone(), Some(self.key))
-            .map_err(|e| format!("socket: {e}"))?;
+    fn run(&self, command: &str) -> Result<(bool, Value), CommandError> {
+        let mut g =
+            Ground::new(self.daemons.clone(), self.roster.clone(), Some(self.key)).map_err(CommandError::Socket)?;
         match command {
             "floppy" | "rigid" => {
                 let model = if command == "rigid" { Model::Rigid } else { Model::Floppy };
@@ -112,9 +112,18 @@ impl Commander {
                 let r = g.flight(Request::Land, Duration::from_secs(3));
                 Ok((r.accepted.len() == self.roster.len(), serde_json::to_value(&r).unwrap_or_default()))
             }
-            other => Err(format!("unknown command {other:?} (floppy, rigid, land)")),
+            other => Err(CommandError::Unknown(other.to_string())),
         }
     }
+}
+
+/// Why a command from the page was not sent.
+#[derive(Debug, thiserror::Error)]
+enum CommandError {
+    #[error("socket: {0}")]
+    Socket(std::io::Error),
+    #[error("unknown command {0:?} (floppy, rigid, land)")]
+    Unknown(String),
 }
 
 /// Serves the view until Ctrl-C (or `shutdown` resolves).
@@ -248,7 +257,7 @@ async fn command(State(s): State<Arc<Shared>>, headers: HeaderMap, Json(body): J
     let r = tokio::task::spawn_blocking(move || c.run(&cmd)).await;
     let (ok, detail) = match r {
         Ok(Ok(v)) => v,
-        Ok(Err(e)) => return (StatusCode::BAD_REQUEST, e).into_response(),
+        Ok(Err(e)) => return (StatusCode::BAD_REQUEST, e.to_string()).into_response(),
         Err(e) => return (StatusCode::INTERNAL_SERVER_ERROR, e.to_string()).into_response(),
     };
     let unix = unix_now();

@@ -215,7 +215,12 @@ pub struct ArduPilot {
 }
 
 impl ArduPilot {
-    pub fn new(cfg: &AutopilotConfig, index: usize, links: usize, origin: Vector3<f64>) -> Result<Self, String> {
+    pub fn new(
+        cfg: &AutopilotConfig,
+        index: usize,
+        links: usize,
+        origin: Vector3<f64>,
+    ) -> Result<Self, super::AutopilotError> {
         let mut core = Core::new(cfg, index, default_params((index + 1) as u8), RATES, RATES, links, origin)?;
         core.streamable = Some((STREAMABLE, no_ap_message));
         Ok(Self {

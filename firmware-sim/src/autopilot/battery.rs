@@ -52,21 +52,24 @@ impl Default for BatteryConfig {
 }
 
 impl BatteryConfig {
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), BatteryError> {
         let ok = (1..=14).contains(&self.cells)
             && self.capacity_ah > 0.0
             && self.capacity_ah <= 1000.0
             && (0.0..=1.0).contains(&self.resistance_ohm)
             && (0.0..=1.0).contains(&self.initial_charge)
             && [self.avionics_a, self.idle_a, self.hover_a].iter().all(|a| (0.0..=500.0).contains(a));
-        ok.then_some(()).ok_or_else(|| {
-            format!(
-                "[autopilot.battery] out of range: cells 1–14, capacity_ah in (0, 1000], resistance_ohm 0–1, \
-                 initial_charge 0–1, currents 0–500 A (got {self:?})"
-            )
-        })
+        ok.then_some(()).ok_or(BatteryError(*self))
     }
 }
+
+/// A battery configuration out of range (the configuration as given).
+#[derive(Clone, Copy, Debug, PartialEq, thiserror::Error)]
+#[error(
+    "[autopilot.battery] out of range: cells 1–14, capacity_ah in (0, 1000], resistance_ohm 0–1, \
+     initial_charge 0–1, currents 0–500 A (got {0:?})"
+)]
+pub struct BatteryError(pub BatteryConfig);
 
 /// The pack's state.
 #[derive(Clone, Copy, Debug, PartialEq)]

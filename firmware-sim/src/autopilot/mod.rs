@@ -26,12 +26,24 @@ use streams::StreamSet;
 use telemetry::{Home, Snapshot};
 
 /// Which autopilot is emulated.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Flavour {
     #[default]
     Px4,
     Ardupilot,
+}
+
+impl Flavour {
+    pub const ALL: [Flavour; 2] = [Flavour::Px4, Flavour::Ardupilot];
+
+    /// The name in configs and on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Flavour::Px4 => "px4",
+            Flavour::Ardupilot => "ardupilot",
+        }
+    }
 }
 
 /// Autopilot options (config `[autopilot]`).
@@ -182,11 +194,24 @@ pub fn new(
     index: usize,
     links: usize,
     origin: nalgebra::Vector3<f64>,
-) -> Result<Box<dyn Autopilot>, String> {
+) -> Result<Box<dyn Autopilot>, AutopilotError> {
     Ok(match cfg.flavour {
         Flavour::Px4 => Box::new(px4::Px4::new(cfg, index, links, origin)?),
         Flavour::Ardupilot => Box::new(ardupilot::ArduPilot::new(cfg, index, links, origin)?),
     })
+}
+
+/// Why an autopilot cannot be made from its configuration (`[autopilot]`).
+#[derive(Debug, thiserror::Error)]
+pub enum AutopilotError {
+    #[error("vehicle index {0}: MAVLink system ids end at 255")]
+    Index(usize),
+    #[error(transparent)]
+    Battery(#[from] battery::BatteryError),
+    #[error("unknown parameter {name} for {flavour:?}")]
+    UnknownParam { name: String, flavour: Flavour },
+    #[error("unknown stream {0}")]
+    UnknownStream(String),
 }
 
 /// What both flavours share: identity, parameters, streams, arming, estimate, events.
@@ -253,9 +278,9 @@ impl Core {
         gcs: &[(u32, f64)],
         links: usize,
         origin: nalgebra::Vector3<f64>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, AutopilotError> {
         if index >= 255 {
-            return Err(format!("vehicle index {index}: MAVLink system ids end at 255"));
+            return Err(AutopilotError::Index(index));
         }
         cfg.battery.validate()?;
         for (name, &v) in &cfg.params {
@@ -265,13 +290,13 @@ impl Core {
                 continue;
             }
             if !params.set(name, v) {
-                return Err(format!("unknown parameter {name} for {:?}", cfg.flavour));
+                return Err(AutopilotError::UnknownParam { name: name.clone(), flavour: cfg.flavour });
             }
         }
         let mut streams: Vec<StreamSet> =
             (0..links).map(|l| StreamSet::new(if l == 0 { onboard } else { gcs })).collect();
         for (name, &hz) in &cfg.rates {
-            let id = telemetry::id_of(name).ok_or_else(|| format!("unknown stream {name}"))?;
+            let id = telemetry::id_of(name).ok_or_else(|| AutopilotError::UnknownStream(name.clone()))?;
             if let Some(s) = streams.first_mut() {
                 s.set_rate(id, hz, 0.0);
             }

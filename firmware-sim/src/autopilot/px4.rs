@@ -200,7 +200,12 @@ pub struct Px4 {
 }
 
 impl Px4 {
-    pub fn new(cfg: &AutopilotConfig, index: usize, links: usize, origin: Vector3<f64>) -> Result<Self, String> {
+    pub fn new(
+        cfg: &AutopilotConfig,
+        index: usize,
+        links: usize,
+        origin: Vector3<f64>,
+    ) -> Result<Self, super::AutopilotError> {
         let mut core =
             Core::new(cfg, index, default_params((index + 1) as u8), ONBOARD_RATES, GCS_RATES, links, origin)?;
         core.battery_per_cell = true;

@@ -10,6 +10,18 @@ pub mod px4_hil;
 pub mod regime;
 pub mod run;
 
+/// `--autopilot px4|ardupilot`: the library's [`Flavour`](crate::autopilot::Flavour) on the
+/// command line (clap stays in the shell).
+impl clap::ValueEnum for crate::autopilot::Flavour {
+    fn value_variants<'a>() -> &'a [Self] {
+        &Self::ALL
+    }
+
+    fn to_possible_value(&self) -> Option<clap::builder::PossibleValue> {
+        Some(clap::builder::PossibleValue::new(self.name()))
+    }
+}
+
 /// Prints the bound endpoints of a firmware backend (`json-physics`, `px4-hil`) as one JSON
 /// line, `{"endpoints": [{"instance": i, "addr": …}, …]}`, and flushes it at once: the scripts
 /// and tests that start the backend read it to know where to point each firmware instance.

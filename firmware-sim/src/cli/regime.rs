@@ -80,8 +80,10 @@ fn parse_param(s: &str) -> Result<(String, f64), String> {
 /// `AXIS=v1,v2,…`.
 fn parse_axis(s: &str) -> Result<(Axis, Vec<f64>), String> {
     let (name, values) = s.split_once('=').ok_or_else(|| format!("{s:?}: expected AXIS=v1,v2,…"))?;
-    let axis = <Axis as clap::ValueEnum>::from_str(name.trim(), true)
-        .map_err(|_| format!("{name:?}: axes are wind, length, radius, vehicles, tau, sigma, gain, damping, affine"))?;
+    let axis = Axis::ALL.into_iter().find(|a| a.name().eq_ignore_ascii_case(name.trim())).ok_or_else(|| {
+        let names: Vec<&str> = Axis::ALL.iter().map(|a| a.name()).collect();
+        format!("{name:?}: axes are {}", names.join(", "))
+    })?;
     let values = values
         .split(',')
         .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
@@ -126,7 +128,7 @@ pub fn config(a: &Args) -> Result<Config> {
     if c.map[0].0 == c.map[1].0 {
         bail!("the map's two axes must differ");
     }
-    c.validate().map_err(anyhow::Error::msg)?;
+    c.validate()?;
     Ok(c)
 }
 
@@ -184,10 +186,7 @@ fn demo_args(c: &Config, p: &Conditions, seed: u64) -> DemoArgs {
         demo: DemoArgs,
     }
     let s = |v: f64| v.to_string();
-    let autopilot = match c.autopilot {
-        crate::autopilot::Flavour::Px4 => "px4",
-        crate::autopilot::Flavour::Ardupilot => "ardupilot",
-    };
+    let autopilot = c.autopilot.name();
     let argv = [
         "regime".to_string(),
         "--vehicles".into(),
@@ -277,7 +276,7 @@ fn metrics(swarm: &Swarm<2>, model: Model, slots: &[Point<2>], f: &Flight, t0: f
 
 /// The shares of the wind at the fixed slots over `[t0, t1]`, sampled every 0.25 s.
 fn shares(cfg: &crate::sim::config::SimConfig, slots: &[Point<2>], t0: f64, t1: f64) -> Result<share::Instant> {
-    let mut w = wind_field(&cfg.wind).map_err(anyhow::Error::msg)?;
+    let mut w = wind_field(&cfg.wind)?;
     let dt = 0.05;
     let mut u = vec![Point::<2>::zeros(); slots.len()];
     let mut out = Vec::new();

@@ -38,18 +38,37 @@ impl Shard {
 }
 
 impl std::str::FromStr for Shard {
-    type Err = String;
+    type Err = ShardError;
 
     /// `I/N` with 0 ≤ I < N.
-    fn from_str(s: &str) -> Result<Self, String> {
-        let (i, n) = s.split_once('/').ok_or_else(|| format!("shard {s:?}: expected I/N, e.g. 0/4"))?;
-        let parse = |v: &str| v.trim().parse::<usize>().map_err(|e| format!("shard {s:?}: {e}"));
+    fn from_str(s: &str) -> Result<Self, ShardError> {
+        let err = |why| ShardError { spec: s.to_string(), why };
+        let (i, n) = s.split_once('/').ok_or_else(|| err(ShardWhy::Form))?;
+        let parse = |v: &str| v.trim().parse::<usize>().map_err(|e| err(ShardWhy::Number(e)));
         let (index, count) = (parse(i)?, parse(n)?);
         if count == 0 || index >= count {
-            return Err(format!("shard {s:?}: need 0 ≤ I < N (shards are numbered from 0)"));
+            return Err(err(ShardWhy::Range));
         }
         Ok(Self { index, count })
     }
+}
+
+/// A `--shard` that is not `I/N` with 0 ≤ I < N.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("shard {spec:?}: {why}")]
+pub struct ShardError {
+    pub spec: String,
+    pub why: ShardWhy,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum ShardWhy {
+    #[error("expected I/N, e.g. 0/4")]
+    Form,
+    #[error("{0}")]
+    Number(std::num::ParseIntError),
+    #[error("need 0 ≤ I < N (shards are numbered from 0)")]
+    Range,
 }
 
 /// Runs every job (in parallel) and summarises.

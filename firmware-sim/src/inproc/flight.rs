@@ -21,7 +21,7 @@ use std::net::SocketAddr;
 
 use mavlink::dialects::ardupilotmega as apm;
 use mavlink::MavHeader;
-use stencil::config::SwarmFile;
+use stencil::config::{ConfigError, SwarmFile};
 use stencil::daemon::pace::{Every, Pace, STATUS_HZ, WATCHDOG_HZ};
 use stencil::daemon::{Daemon, Out, Settings};
 use stencil::formation::Point;
@@ -32,7 +32,7 @@ use super::ground::{Ground, Script};
 use crate::autopilot::{Event, Outbox};
 use crate::sim::config::SimConfig;
 use crate::sim::truth::VehicleTruth;
-use crate::sim::world::World;
+use crate::sim::world::{World, WorldError};
 
 /// The signing clock at simulator time 0: 2027-01-01T00:00:00Z, s. Any fixed epoch after the
 /// MAVLink signing epoch (2015) does; fixed, so a flight repeats bit for bit.
@@ -47,9 +47,9 @@ const FCU_ADDR: ([u8; 4], u16) = ([127, 0, 0, 1], 14_540);
 #[derive(Debug, thiserror::Error)]
 pub enum InProcessError {
     #[error("the simulator: {0}")]
-    World(String),
+    World(WorldError),
     #[error("the swarm file: {0}")]
-    Swarm(String),
+    Swarm(ConfigError),
     #[error("the swarm file has {swarm} slots, the simulator {sim} vehicles")]
     Size { swarm: usize, sim: usize },
 }
@@ -105,12 +105,14 @@ impl InProcess {
         script: Script,
     ) -> Result<Self, InProcessError> {
         let world = World::new(sim, 1).map_err(InProcessError::World)?;
-        let swarm = file.build().map_err(|e| InProcessError::Swarm(e.to_string()))?;
+        let swarm = file.build().map_err(InProcessError::Swarm)?;
         let n = swarm.len();
         if n != world.len() {
             return Err(InProcessError::Size { swarm: n, sim: world.len() });
         }
-        let mesh = file.mesh.clone().ok_or_else(|| InProcessError::Swarm("no [mesh] section".into()))?;
+        let mesh = file.mesh.clone().ok_or_else(|| {
+            InProcessError::Swarm(ConfigError::MissingSection { path: file.path.clone(), section: "mesh" })
+        })?;
         let mut nodes = Vec::with_capacity(n);
         for slot in 0..n {
             let mut s = Settings::from_file(file, n, slot).map_err(InProcessError::Swarm)?;

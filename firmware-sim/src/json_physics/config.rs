@@ -1,19 +1,13 @@
 //! Typed, validated configuration of `stencil-sim json-physics` (TOML; every field has a default).
 
 use crate::multicopter::{ImuParams, MulticopterParams};
+pub use crate::sim::config::ConfigError;
 use crate::sim::config::{TruthConfig, WindConfig};
 use serde::{Deserialize, Serialize};
-use std::path::PathBuf;
 
-/// Errors in a configuration.
-#[derive(Debug, thiserror::Error)]
-pub enum ConfigError {
-    #[error("reading {0}: {1}")]
-    Io(PathBuf, std::io::Error),
-    #[error("parsing {0}: {1}")]
-    Toml(PathBuf, toml::de::Error),
-    #[error("invalid json-physics configuration: {0}")]
-    Invalid(String),
+/// A value out of range in the json-physics configuration.
+fn invalid(message: String) -> ConfigError {
+    ConfigError::Invalid { what: "json-physics configuration", message }
 }
 
 /// Where the instances' sockets are: instance i on `bind:port_base + port_stride·i` (ArduPilot:
@@ -75,13 +69,12 @@ impl Default for JsonPhysicsConfig {
 
 impl JsonPhysicsConfig {
     pub fn from_file(path: &std::path::Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io(path.into(), e))?;
-        toml::from_str(&text).map_err(|e| ConfigError::Toml(path.into(), e))
+        crate::sim::config::read_toml(path)
     }
 
     /// Checks every range once; everything downstream relies on them.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let bad = |m: String| Err(ConfigError::Invalid(m));
+        let bad = |m: String| Err(invalid(m));
         if self.vehicles == 0 || self.vehicles > 254 {
             return bad(format!("vehicles = {} (1..=254)", self.vehicles));
         }
@@ -97,7 +90,7 @@ impl JsonPhysicsConfig {
         if !(self.stall_timeout_s.is_finite() && self.stall_timeout_s > 0.0) {
             return bad(format!("stall_timeout_s = {} (> 0)", self.stall_timeout_s));
         }
-        self.multicopter.validate().map_err(|e| ConfigError::Invalid(e.to_string()))?;
+        self.multicopter.validate().map_err(|e| invalid(e.to_string()))?;
         for (n, v) in [("gyro_noise", self.imu.gyro_noise), ("accel_noise", self.imu.accel_noise)] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(format!("imu.{n} = {v} (finite, ≥ 0)"));
@@ -116,7 +109,7 @@ impl JsonPhysicsConfig {
         }
         match &self.wind {
             WindConfig::Synthetic { params, .. } => {
-                params.validate().map_err(|e| ConfigError::Invalid(format!("wind.params: {e}")))?
+                params.validate().map_err(|e| invalid(format!("wind.params: {e}")))?
             }
             WindConfig::Dns { box_m, u_rms_m_s, .. } if !(*box_m > 0.0 && *u_rms_m_s > 0.0) => {
                 return bad(format!("wind: box_m = {box_m}, u_rms_m_s = {u_rms_m_s} (both > 0)"));

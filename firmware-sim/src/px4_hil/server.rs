@@ -21,7 +21,7 @@ pub enum ServeError {
     #[error("ground truth {0}: {1}")]
     Truth(std::path::PathBuf, std::io::Error),
     #[error("wind: {0}")]
-    Wind(String),
+    Wind(crate::sim::world::WindError),
     #[error(transparent)]
     Vehicle(#[from] crate::multicopter::ParamError),
 }

@@ -59,7 +59,7 @@ impl Default for Conditions {
 }
 
 /// A swept parameter.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Axis {
     Wind,
@@ -74,6 +74,33 @@ pub enum Axis {
 }
 
 impl Axis {
+    pub const ALL: [Axis; 9] = [
+        Axis::Wind,
+        Axis::Length,
+        Axis::Radius,
+        Axis::Vehicles,
+        Axis::Tau,
+        Axis::Sigma,
+        Axis::Gain,
+        Axis::Damping,
+        Axis::Affine,
+    ];
+
+    /// The name on the command line (`--x wind=…`) and in the configuration.
+    pub fn name(self) -> &'static str {
+        match self {
+            Axis::Wind => "wind",
+            Axis::Length => "length",
+            Axis::Radius => "radius",
+            Axis::Vehicles => "vehicles",
+            Axis::Tau => "tau",
+            Axis::Sigma => "sigma",
+            Axis::Gain => "gain",
+            Axis::Damping => "damping",
+            Axis::Affine => "affine",
+        }
+    }
+
     pub fn get(self, c: &Conditions) -> f64 {
         match self {
             Axis::Wind => c.wind_rms_m_s,
@@ -116,6 +143,21 @@ impl Axis {
             Axis::Affine => "Model A affine damping (1/s)",
         }
     }
+}
+
+/// A sweep that cannot be flown.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+pub enum SweepError {
+    #[error("realisations must be ≥ 1")]
+    NoRealisations,
+    #[error("each phase must be ≥ 5 s (floppy {floppy_s} s, rigid {rigid_s} s)")]
+    ShortPhase { floppy_s: f64, rigid_s: f64 },
+    #[error("a point outside what can be flown: {0:?}")]
+    Unflyable(Conditions),
+    #[error(
+        "{vehicles} vehicles on a ring of {radius_m} m are {spacing_m:.2} m apart; the limits need ≥ {MIN_SLOT_SPACING_M} m (a larger radius or fewer vehicles)"
+    )]
+    Crowded { vehicles: usize, radius_m: f64, spacing_m: f64 },
 }
 
 /// A sweep.
@@ -208,12 +250,12 @@ impl Config {
     }
 
     /// Refuses points the flights cannot fly.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SweepError> {
         if self.realisations == 0 {
-            return Err("realisations must be ≥ 1".into());
+            return Err(SweepError::NoRealisations);
         }
         if !(self.floppy_s >= 5.0 && self.rigid_s >= 5.0) {
-            return Err("each phase must be ≥ 5 s".into());
+            return Err(SweepError::ShortPhase { floppy_s: self.floppy_s, rigid_s: self.rigid_s });
         }
         for c in self.points() {
             let ok = (5..=254).contains(&c.vehicles)
@@ -226,14 +268,11 @@ impl Config {
                 && c.damping_per_s >= 0.0
                 && c.affine_damping_per_s >= 0.0;
             if !ok {
-                return Err(format!("a point outside what can be flown: {c:?}"));
+                return Err(SweepError::Unflyable(c));
             }
             let spacing = 2.0 * c.radius_m * (std::f64::consts::PI / c.vehicles as f64).sin();
             if spacing < MIN_SLOT_SPACING_M {
-                return Err(format!(
-                    "{} vehicles on a ring of {} m are {spacing:.2} m apart; the limits need ≥ {MIN_SLOT_SPACING_M} m (a larger radius or fewer vehicles)",
-                    c.vehicles, c.radius_m
-                ));
+                return Err(SweepError::Crowded { vehicles: c.vehicles, radius_m: c.radius_m, spacing_m: spacing });
             }
         }
         Ok(())
@@ -449,7 +488,7 @@ mod tests {
         assert!(bad.validate().is_err());
         let mut dense = c.clone();
         dense.lines.push((Axis::Radius, vec![4.0]));
-        assert!(dense.validate().unwrap_err().contains("apart"));
+        assert!(dense.validate().unwrap_err().to_string().contains("apart"));
         assert!(Config::full().validate().is_ok());
     }
 

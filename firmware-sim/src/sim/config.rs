@@ -6,15 +6,30 @@ use crate::vehicle::PlantConfig;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
-/// Errors in a configuration.
+/// Errors in a configuration file: `stencil-sim run`'s ([`SimConfig`]) and `json-physics`'s
+/// (`crate::json_physics::config`), which share its sections.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
     #[error("reading {0}: {1}")]
     Io(PathBuf, std::io::Error),
     #[error("parsing {0}: {1}")]
     Toml(PathBuf, toml::de::Error),
-    #[error("invalid configuration: {0}")]
-    Invalid(String),
+    /// `what`: which configuration ("configuration", "json-physics configuration").
+    #[error("invalid {what}: {message}")]
+    Invalid { what: &'static str, message: String },
+}
+
+impl ConfigError {
+    /// A value out of range in `stencil-sim run`'s configuration.
+    pub fn invalid(message: String) -> Self {
+        Self::Invalid { what: "configuration", message }
+    }
+}
+
+/// Reads and parses a TOML configuration file (no validation).
+pub fn read_toml<T: serde::de::DeserializeOwned>(path: &std::path::Path) -> Result<T, ConfigError> {
+    let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io(path.into(), e))?;
+    toml::from_str(&text).map_err(|e| ConfigError::Toml(path.into(), e))
 }
 
 /// The wind the vehicles fly in. The synthetic turbulent and DNS fields plug in here.
@@ -147,13 +162,12 @@ impl Default for SimConfig {
 
 impl SimConfig {
     pub fn from_file(path: &std::path::Path) -> Result<Self, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|e| ConfigError::Io(path.into(), e))?;
-        toml::from_str(&text).map_err(|e| ConfigError::Toml(path.into(), e))
+        read_toml(path)
     }
 
     /// Checks ranges once; everything downstream may rely on them.
     pub fn validate(&self) -> Result<(), ConfigError> {
-        let bad = |m: String| Err(ConfigError::Invalid(m));
+        let bad = |m: String| Err(ConfigError::invalid(m));
         if self.vehicles == 0 || self.vehicles > 254 {
             return bad(format!("vehicles = {} (1..=254: one MAVLink system id each)", self.vehicles));
         }
@@ -192,7 +206,7 @@ impl SimConfig {
             }
         }
         if let WindConfig::Synthetic { params, .. } = &self.wind {
-            params.validate().map_err(|e| ConfigError::Invalid(format!("wind.params: {e}")))?;
+            params.validate().map_err(|e| ConfigError::invalid(format!("wind.params: {e}")))?;
         }
         if let WindConfig::Dns { box_m, u_rms_m_s, .. } = &self.wind {
             if !(box_m.is_finite() && *box_m > 0.0 && u_rms_m_s.is_finite() && *u_rms_m_s > 0.0) {

@@ -26,7 +26,7 @@ pub enum RunError {
     #[error("ground truth {0}: {1}")]
     Truth(std::path::PathBuf, std::io::Error),
     #[error("{0}")]
-    World(String),
+    World(crate::sim::world::WorldError),
 }
 
 /// How to run.

@@ -6,24 +6,44 @@ use super::truth::VehicleTruth;
 use crate::autopilot::{self, Autopilot, Event, Outbox};
 use crate::vehicle::estimate::Estimator;
 use crate::vehicle::{Actuation, Plant};
+use crate::wind::dns::state_file::StateFileError;
 use crate::wind::{Synthetic, Uniform, WindField};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::MavHeader;
 use nalgebra::{Vector2, Vector3};
+use std::path::PathBuf;
 use stencil::formation::Point;
 
+/// Why the configured wind field cannot be made.
+#[derive(Debug, thiserror::Error)]
+pub enum WindError {
+    #[error("wind.params: {0}")]
+    Params(crate::wind::synthetic::ParamError),
+    #[error("wind.state {path}: {error}")]
+    State { path: PathBuf, error: StateFileError },
+}
+
+/// Why the world cannot be built.
+#[derive(Debug, thiserror::Error)]
+pub enum WorldError {
+    #[error(transparent)]
+    Wind(#[from] WindError),
+    #[error(transparent)]
+    Autopilot(#[from] autopilot::AutopilotError),
+}
+
 /// The wind field a configuration names.
-pub fn wind_field(cfg: &WindConfig) -> Result<Box<dyn WindField>, String> {
+pub fn wind_field(cfg: &WindConfig) -> Result<Box<dyn WindField>, WindError> {
     Ok(match cfg {
         WindConfig::Uniform { velocity } => {
             Box::new(Uniform { velocity: Point::<2>::new(velocity[0], velocity[1]), time: 0.0 })
         }
         WindConfig::Synthetic { params, realisation } => {
-            Box::new(Synthetic::new(params, *realisation).map_err(|e| format!("wind.params: {e}"))?)
+            Box::new(Synthetic::new(params, *realisation).map_err(WindError::Params)?)
         }
         WindConfig::Dns { state, box_m, u_rms_m_s, frozen } => {
             let dns = crate::wind::dns::state_file::load(state, None)
-                .map_err(|e| format!("wind.state {}: {e}", state.display()))?;
+                .map_err(|error| WindError::State { path: state.clone(), error })?;
             let u_rms = (2.0 * dns.energy()).sqrt();
             let scale = crate::wind::dns::SiScale::matching(*box_m, *u_rms_m_s, u_rms);
             let evolution =
@@ -56,7 +76,7 @@ pub struct World {
 
 impl World {
     /// `links` MAVLink links per vehicle (1: onboard only, 2: onboard + GCS).
-    pub fn new(cfg: &SimConfig, links: usize) -> Result<Self, String> {
+    pub fn new(cfg: &SimConfig, links: usize) -> Result<Self, WorldError> {
         let n = cfg.vehicles;
         let mut plants = Vec::with_capacity(n);
         let mut estimators = Vec::with_capacity(n);
