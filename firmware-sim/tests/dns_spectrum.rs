@@ -1,6 +1,6 @@
 //! The Fig. S7 experiment end to end on a small state.
 
-use stencil_sim::experiments::dns_spectrum::{run, Args};
+use stencil_sim::experiments::dns_spectrum::{run, Params};
 use stencil_sim::wind::dns::spectrum::{energy_spectrum, fit_slope};
 use stencil_sim::wind::dns::{state_file, Dns, DnsParams};
 
@@ -14,7 +14,7 @@ fn dns_spectrum_writes_figure_files_and_the_fitted_slope() {
     state_file::save(&d, &state).unwrap();
     let out = dir.path().join("out");
     let args =
-        Args { state: state.clone(), out: out.clone(), samples: 1, interval: 1.0, k_lo: Some(2), k_hi: Some(12) };
+        Params { state: state.clone(), out: out.clone(), samples: 1, interval: 1.0, k_lo: Some(2), k_hi: Some(12) };
     let summary = run(&args).unwrap();
     let want = fit_slope(&energy_spectrum(&d), 2, 12).unwrap();
     let got = summary["slope"].as_f64().unwrap();
@@ -26,7 +26,7 @@ fn dns_spectrum_writes_figure_files_and_the_fitted_slope() {
         assert!(m.len() > 40, "{f} is {} bytes", m.len());
     }
     // Averaging over later samples advances the flow.
-    let args2 = Args { samples: 3, interval: 0.5, out: dir.path().join("out2"), ..args };
+    let args2 = Params { samples: 3, interval: 0.5, out: dir.path().join("out2"), ..args };
     let s2 = run(&args2).unwrap();
     assert!((s2["time_end"].as_f64().unwrap() - 1.0).abs() < 1e-9);
 }

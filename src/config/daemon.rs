@@ -7,6 +7,21 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+/// A field of the daemon's sections out of range, and why (the swarm file's path is added by
+/// [`crate::config::SwarmFile`]).
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+#[error("field `{field}`: {message}")]
+pub struct FieldError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl FieldError {
+    fn new(field: &'static str, message: String) -> Self {
+        Self { field, message }
+    }
+}
+
 /// Slot ↔ MAVLink system id. Default: slot i is system id i + 1 (as `stencil-sim run`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -204,11 +219,11 @@ impl FarRate {
         crate::separation::safety_distance(min_separation) + max_accel * h * h
     }
 
-    fn validate(&self, mesh: &MeshConfig) -> Result<(), (&'static str, String)> {
+    fn validate(&self, mesh: &MeshConfig) -> Result<(), FieldError> {
         rate("mesh.far.rate_hz", self.rate_hz, 0.1, mesh.rate_hz / 2.0)?;
         let ratio = mesh.rate_hz / self.rate_hz;
         if (ratio - ratio.round()).abs() > 1e-6 {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.far.rate_hz",
                 format!("mesh.rate_hz ({}) must be a whole multiple of it, got {}", mesh.rate_hz, self.rate_hz),
             ));
@@ -221,13 +236,13 @@ impl FarRate {
         rate("mesh.far.heartbeat_hz", self.heartbeat_hz, 0.1, status)?;
         let ratio = status / self.heartbeat_hz;
         if (ratio - ratio.round()).abs() > 1e-6 {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.far.heartbeat_hz",
                 format!("the status rate ({status} Hz) must be a whole multiple of it, got {}", self.heartbeat_hz),
             ));
         }
         if mesh.shared_port || mesh.send_to.iter().any(is_group) {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.far",
                 "needs a fan-out mesh (one unicast address per slot in mesh.send_to): on a multicast or broadcast mesh every daemon hears every report anyway".into(),
             ));
@@ -235,7 +250,7 @@ impl FarRate {
         let mut seen = mesh.send_to.clone();
         seen.sort_unstable();
         if let Some(w) = seen.windows(2).find(|w| w[0] == w[1]) {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.far",
                 format!("mesh.send_to lists {} twice: it must list each slot's address once", w[0]),
             ));
@@ -324,24 +339,36 @@ impl MeshConfig {
         }
     }
 
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         rate("mesh.rate_hz", self.rate_hz, 1.0, 200.0)?;
         rate("mesh.stale_after_s", self.stale_after_s, 0.01, 60.0)?;
         if self.send_to.is_empty() || self.send_to.len() > 256 {
-            return Err(("mesh.send_to", format!("needs 1 … 256 addresses, got {}", self.send_to.len())));
+            return Err(FieldError::new(
+                "mesh.send_to",
+                format!("needs 1 … 256 addresses, got {}", self.send_to.len()),
+            ));
         }
         if let Some(a) = self.send_to.iter().find(|a| a.port() == 0 || a.ip().is_unspecified()) {
-            return Err(("mesh.send_to", format!("{a} is not an address a peer listens on (port 0 or 0.0.0.0)")));
+            return Err(FieldError::new(
+                "mesh.send_to",
+                format!("{a} is not an address a peer listens on (port 0 or 0.0.0.0)"),
+            ));
         }
         if self.shared_port && !self.send_to.iter().all(is_group) {
-            return Err(("mesh.shared_port", "needs multicast or broadcast addresses in mesh.send_to".into()));
+            return Err(FieldError::new(
+                "mesh.shared_port",
+                "needs multicast or broadcast addresses in mesh.send_to".into(),
+            ));
         }
         rate("mesh.signing_window_s", self.signing_window_s, 0.5, 600.0)?;
         if self.reorder_frames > 4096 {
-            return Err(("mesh.reorder_frames", format!("at most 4096 frames, got {}", self.reorder_frames)));
+            return Err(FieldError::new(
+                "mesh.reorder_frames",
+                format!("at most 4096 frames, got {}", self.reorder_frames),
+            ));
         }
         if !(0.0..=self.signing_window_s).contains(&self.reorder_window_s) {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.reorder_window_s",
                 format!(
                     "must be within 0 … mesh.signing_window_s ({} s), got {}",
@@ -350,33 +377,37 @@ impl MeshConfig {
             ));
         }
         if self.ground_ids.is_empty() {
-            return Err(("mesh.ground_ids", "is empty: no ground station could land the swarm".into()));
+            return Err(FieldError::new("mesh.ground_ids", "is empty: no ground station could land the swarm".into()));
         }
         if self.ground_ids.contains(&0) {
-            return Err(("mesh.ground_ids", "0 is the broadcast id, not a ground station".into()));
+            return Err(FieldError::new("mesh.ground_ids", "0 is the broadcast id, not a ground station".into()));
         }
         if self.key_hex.is_some() && self.key_file.is_some() {
-            return Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into()));
+            return Err(FieldError::new("mesh.key_file", "give `key_hex` or `key_file`, not both".into()));
         }
         if let Some(far) = &self.far {
             far.validate(self)?;
         }
         if let Some(k) = self.link_kbps.filter(|k| !(k.is_finite() && *k > 0.0)) {
-            return Err(("mesh.link_kbps", format!("must be a positive number of kbit/s, got {k}")));
+            return Err(FieldError::new("mesh.link_kbps", format!("must be a positive number of kbit/s, got {k}")));
         }
         Ok(())
     }
 
     /// The decoded signing key: `key_hex`, or the contents of `key_file` (relative to `base`,
     /// the swarm file's folder).
-    pub fn key(&self, base: &std::path::Path) -> Result<Option<[u8; 32]>, (&'static str, String)> {
+    pub fn key(&self, base: &std::path::Path) -> Result<Option<[u8; 32]>, FieldError> {
         match (&self.key_hex, &self.key_file) {
-            (Some(_), Some(_)) => Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into())),
-            (Some(hex), None) => parse_key(hex).map(Some).map_err(|e| ("mesh.key_hex", e.to_string())),
+            (Some(_), Some(_)) => {
+                Err(FieldError::new("mesh.key_file", "give `key_hex` or `key_file`, not both".into()))
+            }
+            (Some(hex), None) => parse_key(hex).map(Some).map_err(|e| FieldError::new("mesh.key_hex", e.to_string())),
             (None, Some(rel)) => {
                 let path = base.join(rel);
-                let text = read_small(&path, 256).map_err(|e| ("mesh.key_file", e.to_string()))?;
-                parse_key(text.trim()).map(Some).map_err(|m| ("mesh.key_file", format!("{}: {m}", path.display())))
+                let text = read_small(&path, 256).map_err(|e| FieldError::new("mesh.key_file", e.to_string()))?;
+                parse_key(text.trim())
+                    .map(Some)
+                    .map_err(|m| FieldError::new("mesh.key_file", format!("{}: {m}", path.display())))
             }
             (None, None) => Ok(None),
         }
@@ -558,7 +589,7 @@ impl ControlConfig {
         }
     }
 
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         rate("control.rate_hz", self.rate_hz, 1.0, 500.0)?;
         rate("control.mass_kg", self.mass_kg, 1e-3, 1e3)?;
         rate("control.forming_tolerance_m", self.forming_tolerance_m, 0.01, 100.0)?;
@@ -567,13 +598,13 @@ impl ControlConfig {
         rate("control.affine_hold.stiffness", self.affine_hold.stiffness, 0.0, 10.0)?;
         rate("control.affine_hold.damping", self.affine_hold.damping, 0.0, 10.0)?;
         if !(self.reslot_after_s == 0.0 || (0.5..=3600.0).contains(&self.reslot_after_s)) {
-            return Err((
+            return Err(FieldError::new(
                 "control.reslot_after_s",
                 format!("must be 0 (never) or 0.5 … 3600 s, got {}", self.reslot_after_s),
             ));
         }
         if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= 100_000.0) {
-            return Err((
+            return Err(FieldError::new(
                 "control.centre",
                 format!("must be finite and within 100 km of the origin, got {:?}", self.centre),
             ));
@@ -680,13 +711,17 @@ impl FcuConfig {
         }
     }
 
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         rate("fcu.heartbeat_timeout_s", self.heartbeat_timeout_s, 0.1, 60.0)?;
-        crate::fcu::endpoint::Endpoint::parse(&self.link).map_err(|e| ("fcu.link", e.to_string()))?;
+        crate::fcu::endpoint::Endpoint::parse(&self.link).map_err(|e| FieldError::new("fcu.link", e.to_string()))?;
         if !(self.readiness_rate_hz == 0.0 || (0.2..=50.0).contains(&self.readiness_rate_hz)) {
-            return Err(("fcu.readiness_rate_hz", format!("must be 0 or 0.2 … 50, got {}", self.readiness_rate_hz)));
+            return Err(FieldError::new(
+                "fcu.readiness_rate_hz",
+                format!("must be 0 or 0.2 … 50, got {}", self.readiness_rate_hz),
+            ));
         }
-        let ids = message_ids(&self.unused_streams).map_err(|e| ("fcu.unused_streams", e.to_string()))?;
+        let ids =
+            message_ids(&self.unused_streams).map_err(|e| FieldError::new("fcu.unused_streams", e.to_string()))?;
         // The daemon's own inputs cannot be turned off.
         const NEEDED: [(u32, &str); 6] = [
             (0, "HEARTBEAT"),
@@ -697,22 +732,25 @@ impl FcuConfig {
             (242, "HOME_POSITION"),
         ];
         if let Some((_, n)) = NEEDED.iter().find(|(id, _)| ids.contains(id)) {
-            return Err(("fcu.unused_streams", format!("{n} is what the daemon flies by; it cannot be turned off")));
+            return Err(FieldError::new(
+                "fcu.unused_streams",
+                format!("{n} is what the daemon flies by; it cannot be turned off"),
+            ));
         }
         if let Some(o) = &self.swarm_origin {
             let ok = (-90.0..=90.0).contains(&o.lat) && (-180.0..=180.0).contains(&o.lon) && o.alt.is_finite();
             if !ok {
-                return Err(("fcu.swarm_origin", format!("{o:?} is not a latitude/longitude/altitude")));
+                return Err(FieldError::new("fcu.swarm_origin", format!("{o:?} is not a latitude/longitude/altitude")));
             }
         }
         Ok(())
     }
 }
 
-fn rate(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), (&'static str, String)> {
+fn rate(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), FieldError> {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err((field, format!("must be between {lo} and {hi}, got {v}")))
+        Err(FieldError::new(field, format!("must be between {lo} and {hi}, got {v}")))
     }
 }

@@ -13,8 +13,8 @@ use crate::setpoint::Limits;
 pub mod daemon;
 
 pub use daemon::{
-    ControlConfig, ControlLaw, Damping, FarRate, FcuConfig, GeoPoint, KeyError, MeshConfig, ReadError, Roster,
-    RosterError, UnknownMessage,
+    ControlConfig, ControlLaw, Damping, FarRate, FcuConfig, FieldError, GeoPoint, KeyError, MeshConfig, ReadError,
+    Roster, RosterError, UnknownMessage,
 };
 
 /// Largest |h_X| a swarm file may give, s⁻² per unit mass (kg s⁻²).
@@ -194,7 +194,7 @@ impl SwarmFile {
     pub fn mesh_key(&self) -> Result<Option<[u8; 32]>, ConfigError> {
         let Some(mesh) = &self.mesh else { return Ok(None) };
         let base = self.path.parent().unwrap_or(Path::new("."));
-        mesh.key(base).map_err(|(field, message)| self.field(field, message))
+        mesh.key(base).map_err(|e| self.field(e.field, e.message))
     }
 
     /// The roster, explicit or the default slot i ↔ system id i + 1.
@@ -226,8 +226,8 @@ impl SwarmFile {
             self.control.as_ref().map(ControlConfig::validate),
             self.fcu.as_ref().map(FcuConfig::validate),
         ];
-        if let Some((field, message)) = checks.into_iter().flatten().find_map(Result::err) {
-            return Err(self.field(field, message));
+        if let Some(e) = checks.into_iter().flatten().find_map(Result::err) {
+            return Err(self.field(e.field, e.message));
         }
         self.mesh_key().map(|_| ())
     }

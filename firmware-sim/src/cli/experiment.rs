@@ -394,7 +394,7 @@ pub fn main(a: Args) -> anyhow::Result<()> {
                 "dns-spectrum is one integration of one flow in time; it has no independent jobs to shard"
             );
             let state = a.state.clone().context("dns-spectrum needs --state FILE (stencil-sim dns spinup)")?;
-            let args = experiments::dns_spectrum::Args {
+            let args = experiments::dns_spectrum::Params {
                 state,
                 out: out.clone(),
                 samples: a.samples,
