@@ -32,8 +32,8 @@ pub enum ConfigError {
     Read(#[from] ReadError),
     #[error("{path}: {message}")]
     Parse { path: PathBuf, message: String },
-    #[error("{path}: field `{field}`: {source}")]
-    Invalid { path: PathBuf, field: &'static str, source: FormationError },
+    #[error("{path}: field `{field}`: {error}")]
+    Invalid { path: PathBuf, field: &'static str, error: FormationError },
     #[error("{path}: field `{field}`: {message}")]
     Field { path: PathBuf, field: &'static str, message: String },
     #[error("{path}: field `roster.system_ids`: {error}")]
@@ -347,8 +347,8 @@ impl SwarmFile {
         Ok(Swarm::from_formations(floppy, rigid, self.swarm.model, &self.rigid))
     }
 
-    fn invalid(&self, field: &'static str, source: FormationError) -> ConfigError {
-        ConfigError::Invalid { path: self.path.clone(), field, source }
+    fn invalid(&self, field: &'static str, error: FormationError) -> ConfigError {
+        ConfigError::Invalid { path: self.path.clone(), field, error }
     }
 
     fn field(&self, field: &'static str, message: String) -> ConfigError {

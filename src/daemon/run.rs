@@ -28,10 +28,10 @@ pub enum DaemonError {
     Config(#[from] crate::config::ConfigError),
     #[error(transparent)]
     Link(#[from] LinkError),
-    #[error("mesh socket {addr}: {source}")]
-    Mesh { addr: SocketAddr, source: std::io::Error },
-    #[error("state directory {path}: {source} (the signed mesh keeps its replay state there; set mesh.state_dir or --state-dir)")]
-    StateDir { path: PathBuf, source: std::io::Error },
+    #[error("mesh socket {addr}: {error}")]
+    Mesh { addr: SocketAddr, error: std::io::Error },
+    #[error("state directory {path}: {error} (the signed mesh keeps its replay state there; set mesh.state_dir or --state-dir)")]
+    StateDir { path: PathBuf, error: std::io::Error },
     #[error("state file {path}: {message}")]
     StateFile { path: PathBuf, message: String },
 }
@@ -99,13 +99,13 @@ struct StateFile {
 
 impl StateFile {
     fn open(dir: PathBuf, sysid: u8) -> Result<(Self, GuardState), DaemonError> {
-        std::fs::create_dir_all(&dir).map_err(|source| DaemonError::StateDir { path: dir.clone(), source })?;
+        std::fs::create_dir_all(&dir).map_err(|error| DaemonError::StateDir { path: dir.clone(), error })?;
         let path = dir.join(format!("signing-{sysid}.json"));
         let state = match std::fs::read_to_string(&path) {
             Ok(text) => serde_json::from_str(&text)
                 .map_err(|e| DaemonError::StateFile { path: path.clone(), message: e.to_string() })?,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => GuardState::default(),
-            Err(source) => return Err(DaemonError::StateDir { path, source }),
+            Err(error) => return Err(DaemonError::StateDir { path, error }),
         };
         let me = Self { path };
         me.save(&state)?;
@@ -117,7 +117,7 @@ impl StateFile {
         let text = serde_json::to_string(state).expect("plain data serialises");
         std::fs::write(&tmp, text)
             .and_then(|_| std::fs::rename(&tmp, &self.path))
-            .map_err(|source| DaemonError::StateDir { path: self.path.clone(), source })
+            .map_err(|error| DaemonError::StateDir { path: self.path.clone(), error })
     }
 }
 
@@ -163,7 +163,7 @@ pub async fn run(
     let mut link = Link::open(&link_spec).await?;
     let bind = opts.mesh_bind.unwrap_or(mesh_cfg.bind);
     let mesh = MeshSocket::bind(bind, &mesh_cfg.send_to, mesh_cfg.shared_port)
-        .map_err(|source| DaemonError::Mesh { addr: bind, source })?;
+        .map_err(|error| DaemonError::Mesh { addr: bind, error })?;
     let fcu_local = link.local_addr();
     tracing::info!(sysid, slot = opts.slot, link = %link_spec, ?fcu_local, mesh = ?mesh.local_addr().ok(), signed = key.is_some(), "stencil daemon up");
 

@@ -100,3 +100,24 @@ impl Settings {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    const RING: &str = "[swarm]\nmodel = \"rigid\"\n[pattern]\nshape = \"ring\"\nbots = 8\nradius = 5.0\n[floppy]\nh_x = -1.0\nneighbours = 4\n[rigid]\nh_x = -1.0\n";
+    const SECTIONS: &str = "[limits]\nmax_horizontal_accel = 3.0\naltitude = 10.0\ngeofence_radius = 100.0\n[mesh]\nbind = \"127.0.0.1:15000\"\nsend_to = [\"127.0.0.1:15001\"]\n[control]\nmass_kg = 1.5\n";
+
+    fn error(text: &str, slot: usize) -> String {
+        let f = SwarmFile::parse(text, Path::new("ring.toml")).unwrap();
+        Settings::from_file(&f, 8, slot).unwrap_err().to_string()
+    }
+
+    #[test]
+    fn the_missing_section_and_a_slot_beyond_the_swarm_are_named_with_the_file() {
+        assert_eq!(error(RING, 0), "ring.toml: the daemon needs a [limits] section");
+        assert_eq!(error(&format!("{RING}{SECTIONS}"), 0), "ring.toml: the daemon needs an [fcu] section");
+        assert_eq!(error(RING, 8), "ring.toml: --slot 8: the swarm has 8 slots");
+    }
+}

@@ -23,8 +23,8 @@ pub enum LinkError {
     Spec(#[from] EndpointError),
     #[error("link {0:?}: the name resolves to no address")]
     Unresolved(String),
-    #[error("link {spec}: {source}")]
-    Io { spec: String, source: io::Error },
+    #[error("link {spec}: {error}")]
+    Io { spec: String, error: io::Error },
 }
 
 /// One autopilot link.
@@ -44,7 +44,7 @@ pub enum Link {
 
 impl Link {
     pub async fn open(spec: &str) -> Result<Self, LinkError> {
-        let io_err = |source| LinkError::Io { spec: spec.to_string(), source };
+        let io_err = |error| LinkError::Io { spec: spec.to_string(), error };
         match Endpoint::parse(spec)? {
             Endpoint::UdpIn(addr) => {
                 let sock = UdpSocket::bind(addr).await.map_err(io_err)?;
