@@ -2,8 +2,25 @@
 //! Optional for `stencil forces` and `stencil check`; the daemon requires what it uses.
 
 use std::net::SocketAddr;
+use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
+use thiserror::Error;
+
+/// A field of the daemon's sections out of range, and why (the swarm file's path is added by
+/// [`crate::config::SwarmFile`]).
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+#[error("field `{field}`: {message}")]
+pub struct FieldError {
+    pub field: &'static str,
+    pub message: String,
+}
+
+impl FieldError {
+    fn new(field: &'static str, message: String) -> Self {
+        Self { field, message }
+    }
+}
 
 /// Slot ↔ MAVLink system id. Default: slot i is system id i + 1 (as `stencil-sim run`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -18,28 +35,43 @@ impl Roster {
     }
 
     /// `ground`: the ground stations' ids, which no vehicle may use.
-    pub fn validate(&self, bots: usize, ground: &[u8]) -> Result<(), String> {
+    pub fn validate(&self, bots: usize, ground: &[u8]) -> Result<(), RosterError> {
         if bots > 254 {
-            return Err(format!(
-                "a MAVLink swarm has at most 254 vehicles (system ids 1–254; 0 is the broadcast id, 255 the ground's), got {bots}"
-            ));
+            return Err(RosterError::TooMany(bots));
         }
         if self.system_ids.len() != bots {
-            return Err(format!("lists {} system ids for {bots} slots", self.system_ids.len()));
+            return Err(RosterError::Count { ids: self.system_ids.len(), bots });
         }
-        if let Some(id) = self.system_ids.iter().find(|&&id| id == 0) {
-            return Err(format!("system id {id} is the broadcast id, not a vehicle"));
+        if let Some(&id) = self.system_ids.iter().find(|&&id| id == 0) {
+            return Err(RosterError::Broadcast(id));
         }
-        if let Some(id) = self.system_ids.iter().find(|id| ground.contains(id)) {
-            return Err(format!("system id {id} is a ground station's (mesh.ground_ids), not a vehicle"));
+        if let Some(&id) = self.system_ids.iter().find(|id| ground.contains(id)) {
+            return Err(RosterError::Ground(id));
         }
         let mut seen = self.system_ids.clone();
         seen.sort_unstable();
         if let Some(w) = seen.windows(2).find(|w| w[0] == w[1]) {
-            return Err(format!("system id {} appears twice", w[0]));
+            return Err(RosterError::Twice(w[0]));
         }
         Ok(())
     }
+}
+
+/// Why a roster cannot name the swarm's vehicles (`roster.system_ids`).
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+pub enum RosterError {
+    #[error(
+        "a MAVLink swarm has at most 254 vehicles (system ids 1–254; 0 is the broadcast id, 255 the ground's), got {0}"
+    )]
+    TooMany(usize),
+    #[error("lists {ids} system ids for {bots} slots")]
+    Count { ids: usize, bots: usize },
+    #[error("system id {0} is the broadcast id, not a vehicle")]
+    Broadcast(u8),
+    #[error("system id {0} is a ground station's (mesh.ground_ids), not a vehicle")]
+    Ground(u8),
+    #[error("system id {0} appears twice")]
+    Twice(u8),
 }
 
 /// How daemons hear each other.
@@ -187,11 +219,11 @@ impl FarRate {
         crate::separation::safety_distance(min_separation) + max_accel * h * h
     }
 
-    fn validate(&self, mesh: &MeshConfig) -> Result<(), (&'static str, String)> {
+    fn validate(&self, mesh: &MeshConfig) -> Result<(), FieldError> {
         rate("mesh.far.rate_hz", self.rate_hz, 0.1, mesh.rate_hz / 2.0)?;
         let ratio = mesh.rate_hz / self.rate_hz;
         if (ratio - ratio.round()).abs() > 1e-6 {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.far.rate_hz",
                 format!("mesh.rate_hz ({}) must be a whole multiple of it, got {}", mesh.rate_hz, self.rate_hz),
             ));
@@ -204,13 +236,13 @@ impl FarRate {
         rate("mesh.far.heartbeat_hz", self.heartbeat_hz, 0.1, status)?;
         let ratio = status / self.heartbeat_hz;
         if (ratio - ratio.round()).abs() > 1e-6 {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.far.heartbeat_hz",
                 format!("the status rate ({status} Hz) must be a whole multiple of it, got {}", self.heartbeat_hz),
             ));
         }
         if mesh.shared_port || mesh.send_to.iter().any(is_group) {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.far",
                 "needs a fan-out mesh (one unicast address per slot in mesh.send_to): on a multicast or broadcast mesh every daemon hears every report anyway".into(),
             ));
@@ -218,7 +250,7 @@ impl FarRate {
         let mut seen = mesh.send_to.clone();
         seen.sort_unstable();
         if let Some(w) = seen.windows(2).find(|w| w[0] == w[1]) {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.far",
                 format!("mesh.send_to lists {} twice: it must list each slot's address once", w[0]),
             ));
@@ -307,24 +339,36 @@ impl MeshConfig {
         }
     }
 
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         rate("mesh.rate_hz", self.rate_hz, 1.0, 200.0)?;
         rate("mesh.stale_after_s", self.stale_after_s, 0.01, 60.0)?;
         if self.send_to.is_empty() || self.send_to.len() > 256 {
-            return Err(("mesh.send_to", format!("needs 1 … 256 addresses, got {}", self.send_to.len())));
+            return Err(FieldError::new(
+                "mesh.send_to",
+                format!("needs 1 … 256 addresses, got {}", self.send_to.len()),
+            ));
         }
         if let Some(a) = self.send_to.iter().find(|a| a.port() == 0 || a.ip().is_unspecified()) {
-            return Err(("mesh.send_to", format!("{a} is not an address a peer listens on (port 0 or 0.0.0.0)")));
+            return Err(FieldError::new(
+                "mesh.send_to",
+                format!("{a} is not an address a peer listens on (port 0 or 0.0.0.0)"),
+            ));
         }
         if self.shared_port && !self.send_to.iter().all(is_group) {
-            return Err(("mesh.shared_port", "needs multicast or broadcast addresses in mesh.send_to".into()));
+            return Err(FieldError::new(
+                "mesh.shared_port",
+                "needs multicast or broadcast addresses in mesh.send_to".into(),
+            ));
         }
         rate("mesh.signing_window_s", self.signing_window_s, 0.5, 600.0)?;
         if self.reorder_frames > 4096 {
-            return Err(("mesh.reorder_frames", format!("at most 4096 frames, got {}", self.reorder_frames)));
+            return Err(FieldError::new(
+                "mesh.reorder_frames",
+                format!("at most 4096 frames, got {}", self.reorder_frames),
+            ));
         }
         if !(0.0..=self.signing_window_s).contains(&self.reorder_window_s) {
-            return Err((
+            return Err(FieldError::new(
                 "mesh.reorder_window_s",
                 format!(
                     "must be within 0 … mesh.signing_window_s ({} s), got {}",
@@ -333,33 +377,37 @@ impl MeshConfig {
             ));
         }
         if self.ground_ids.is_empty() {
-            return Err(("mesh.ground_ids", "is empty: no ground station could land the swarm".into()));
+            return Err(FieldError::new("mesh.ground_ids", "is empty: no ground station could land the swarm".into()));
         }
         if self.ground_ids.contains(&0) {
-            return Err(("mesh.ground_ids", "0 is the broadcast id, not a ground station".into()));
+            return Err(FieldError::new("mesh.ground_ids", "0 is the broadcast id, not a ground station".into()));
         }
         if self.key_hex.is_some() && self.key_file.is_some() {
-            return Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into()));
+            return Err(FieldError::new("mesh.key_file", "give `key_hex` or `key_file`, not both".into()));
         }
         if let Some(far) = &self.far {
             far.validate(self)?;
         }
         if let Some(k) = self.link_kbps.filter(|k| !(k.is_finite() && *k > 0.0)) {
-            return Err(("mesh.link_kbps", format!("must be a positive number of kbit/s, got {k}")));
+            return Err(FieldError::new("mesh.link_kbps", format!("must be a positive number of kbit/s, got {k}")));
         }
         Ok(())
     }
 
     /// The decoded signing key: `key_hex`, or the contents of `key_file` (relative to `base`,
     /// the swarm file's folder).
-    pub fn key(&self, base: &std::path::Path) -> Result<Option<[u8; 32]>, (&'static str, String)> {
+    pub fn key(&self, base: &std::path::Path) -> Result<Option<[u8; 32]>, FieldError> {
         match (&self.key_hex, &self.key_file) {
-            (Some(_), Some(_)) => Err(("mesh.key_file", "give `key_hex` or `key_file`, not both".into())),
-            (Some(hex), None) => parse_key(hex).map(Some).map_err(|m| ("mesh.key_hex", m)),
+            (Some(_), Some(_)) => {
+                Err(FieldError::new("mesh.key_file", "give `key_hex` or `key_file`, not both".into()))
+            }
+            (Some(hex), None) => parse_key(hex).map(Some).map_err(|e| FieldError::new("mesh.key_hex", e.to_string())),
             (None, Some(rel)) => {
                 let path = base.join(rel);
-                let text = read_small(&path, 256).map_err(|m| ("mesh.key_file", m))?;
-                parse_key(text.trim()).map(Some).map_err(|m| ("mesh.key_file", format!("{}: {m}", path.display())))
+                let text = read_small(&path, 256).map_err(|e| FieldError::new("mesh.key_file", e.to_string()))?;
+                parse_key(text.trim())
+                    .map(Some)
+                    .map_err(|m| FieldError::new("mesh.key_file", format!("{}: {m}", path.display())))
             }
             (None, None) => Ok(None),
         }
@@ -367,30 +415,50 @@ impl MeshConfig {
 }
 
 /// A small text file, refused (without echoing it) if it is larger than `max` bytes.
-pub fn read_small(path: &std::path::Path, max: u64) -> Result<String, String> {
+pub fn read_small(path: &std::path::Path, max: u64) -> Result<String, ReadError> {
     use std::io::Read;
-    let f = std::fs::File::open(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let io = |error| ReadError::Io { path: path.into(), error };
+    let f = std::fs::File::open(path).map_err(io)?;
     let mut text = String::new();
-    f.take(max + 1).read_to_string(&mut text).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    f.take(max + 1).read_to_string(&mut text).map_err(io)?;
     if text.len() as u64 > max {
-        return Err(format!("{} is larger than {max} bytes", path.display()));
+        return Err(ReadError::TooLarge { path: path.into(), max });
     }
     Ok(text)
 }
 
+/// Why [`read_small`] read nothing.
+#[derive(Debug, Error)]
+pub enum ReadError {
+    #[error("cannot read {path}: {error}")]
+    Io { path: PathBuf, error: std::io::Error },
+    #[error("{path} is larger than {max} bytes")]
+    TooLarge { path: PathBuf, max: u64 },
+}
+
 /// 64 hexadecimal digits → 32 bytes, refused if the key is weak ([`key_weakness`]).
-pub fn parse_key(hex: &str) -> Result<[u8; 32], String> {
+pub fn parse_key(hex: &str) -> Result<[u8; 32], KeyError> {
     if hex.len() != 64 || !hex.bytes().all(|b| b.is_ascii_hexdigit()) {
-        return Err("must be 64 hexadecimal digits (32 bytes)".into());
+        return Err(KeyError::NotHex);
     }
     let mut key = [0u8; 32];
     for (i, k) in key.iter_mut().enumerate() {
-        *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|e| e.to_string())?;
+        *k = u8::from_str_radix(&hex[2 * i..2 * i + 2], 16).map_err(|_| KeyError::NotHex)?;
     }
     match key_weakness(&key) {
-        Some(why) => Err(format!("is a weak key ({why}): make a random one with `stencil keygen`")),
+        Some(why) => Err(KeyError::Weak(why)),
         None => Ok(key),
     }
+}
+
+/// Why a signing key is refused.
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+pub enum KeyError {
+    #[error("must be 64 hexadecimal digits (32 bytes)")]
+    NotHex,
+    /// The key is one `stencil keygen` would never make (the reason).
+    #[error("is a weak key ({0}): make a random one with `stencil keygen`")]
+    Weak(String),
 }
 
 /// Why a 32-byte key is not one `stencil keygen` would make: all zeros (MAVLink's unset key),
@@ -527,7 +595,7 @@ impl ControlConfig {
         }
     }
 
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         rate("control.rate_hz", self.rate_hz, 1.0, 500.0)?;
         rate("control.mass_kg", self.mass_kg, 1e-3, 1e3)?;
         rate("control.forming_tolerance_m", self.forming_tolerance_m, 0.01, 100.0)?;
@@ -537,17 +605,17 @@ impl ControlConfig {
         rate("control.affine_hold.damping", self.affine_hold.damping, 0.0, 10.0)?;
         if let Some(r) = self.outlier_residual_m {
             if r.is_nan() || r <= 0.0 {
-                return Err(("control.outlier_residual_m", format!("must be > 0 m (inf: off), got {r}")));
+                return Err(FieldError::new("control.outlier_residual_m", format!("must be > 0 m (inf: off), got {r}")));
             }
         }
         if !(self.reslot_after_s == 0.0 || (0.5..=3600.0).contains(&self.reslot_after_s)) {
-            return Err((
+            return Err(FieldError::new(
                 "control.reslot_after_s",
                 format!("must be 0 (never) or 0.5 … 3600 s, got {}", self.reslot_after_s),
             ));
         }
         if !self.centre.iter().all(|c| c.is_finite() && c.abs() <= 100_000.0) {
-            return Err((
+            return Err(FieldError::new(
                 "control.centre",
                 format!("must be finite and within 100 km of the origin, got {:?}", self.centre),
             ));
@@ -607,16 +675,21 @@ fn default_readiness_rate() -> f64 {
 }
 
 /// Message ids of `names` (ardupilotmega dialect); the first unknown name is the error.
-pub fn message_ids(names: &[String]) -> Result<Vec<u32>, String> {
+pub fn message_ids(names: &[String]) -> Result<Vec<u32>, UnknownMessage> {
     use mavlink::Message;
     names
         .iter()
         .map(|n| {
             mavlink::dialects::ardupilotmega::MavMessage::message_id_from_name(n)
-                .ok_or_else(|| format!("{n:?} is not a MAVLink message name"))
+                .ok_or_else(|| UnknownMessage(n.clone()))
         })
         .collect()
 }
+
+/// A name that is no message of the ardupilotmega dialect.
+#[derive(Clone, Debug, Error, PartialEq, Eq)]
+#[error("{0:?} is not a MAVLink message name")]
+pub struct UnknownMessage(pub String);
 
 /// A geodetic point: degrees, degrees, metres above mean sea level.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -649,13 +722,17 @@ impl FcuConfig {
         }
     }
 
-    pub fn validate(&self) -> Result<(), (&'static str, String)> {
+    pub fn validate(&self) -> Result<(), FieldError> {
         rate("fcu.heartbeat_timeout_s", self.heartbeat_timeout_s, 0.1, 60.0)?;
-        crate::fcu::endpoint::Endpoint::parse(&self.link).map_err(|e| ("fcu.link", e.to_string()))?;
+        crate::fcu::endpoint::Endpoint::parse(&self.link).map_err(|e| FieldError::new("fcu.link", e.to_string()))?;
         if !(self.readiness_rate_hz == 0.0 || (0.2..=50.0).contains(&self.readiness_rate_hz)) {
-            return Err(("fcu.readiness_rate_hz", format!("must be 0 or 0.2 … 50, got {}", self.readiness_rate_hz)));
+            return Err(FieldError::new(
+                "fcu.readiness_rate_hz",
+                format!("must be 0 or 0.2 … 50, got {}", self.readiness_rate_hz),
+            ));
         }
-        let ids = message_ids(&self.unused_streams).map_err(|e| ("fcu.unused_streams", e))?;
+        let ids =
+            message_ids(&self.unused_streams).map_err(|e| FieldError::new("fcu.unused_streams", e.to_string()))?;
         // The daemon's own inputs cannot be turned off.
         const NEEDED: [(u32, &str); 6] = [
             (0, "HEARTBEAT"),
@@ -666,22 +743,25 @@ impl FcuConfig {
             (242, "HOME_POSITION"),
         ];
         if let Some((_, n)) = NEEDED.iter().find(|(id, _)| ids.contains(id)) {
-            return Err(("fcu.unused_streams", format!("{n} is what the daemon flies by; it cannot be turned off")));
+            return Err(FieldError::new(
+                "fcu.unused_streams",
+                format!("{n} is what the daemon flies by; it cannot be turned off"),
+            ));
         }
         if let Some(o) = &self.swarm_origin {
             let ok = (-90.0..=90.0).contains(&o.lat) && (-180.0..=180.0).contains(&o.lon) && o.alt.is_finite();
             if !ok {
-                return Err(("fcu.swarm_origin", format!("{o:?} is not a latitude/longitude/altitude")));
+                return Err(FieldError::new("fcu.swarm_origin", format!("{o:?} is not a latitude/longitude/altitude")));
             }
         }
         Ok(())
     }
 }
 
-fn rate(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), (&'static str, String)> {
+fn rate(field: &'static str, v: f64, lo: f64, hi: f64) -> Result<(), FieldError> {
     if v.is_finite() && (lo..=hi).contains(&v) {
         Ok(())
     } else {
-        Err((field, format!("must be between {lo} and {hi}, got {v}")))
+        Err(FieldError::new(field, format!("must be between {lo} and {hi}, got {v}")))
     }
 }

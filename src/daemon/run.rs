@@ -28,14 +28,12 @@ use crate::mesh::wire::{Codec, COMPONENT};
 pub enum DaemonError {
     #[error(transparent)]
     Config(#[from] crate::config::ConfigError),
-    #[error("{0}")]
-    Settings(String),
     #[error(transparent)]
     Link(#[from] LinkError),
-    #[error("mesh socket {addr}: {source}")]
-    Mesh { addr: SocketAddr, source: std::io::Error },
-    #[error("state directory {path}: {source} (the signed mesh keeps its replay state there; set mesh.state_dir or --state-dir)")]
-    StateDir { path: PathBuf, source: std::io::Error },
+    #[error("mesh socket {addr}: {error}")]
+    Mesh { addr: SocketAddr, error: std::io::Error },
+    #[error("state directory {path}: {error} (the signed mesh keeps its replay state there; set mesh.state_dir or --state-dir)")]
+    StateDir { path: PathBuf, error: std::io::Error },
     #[error("state file {path}: {message}")]
     StateFile { path: PathBuf, message: String },
 }
@@ -105,13 +103,13 @@ struct StateFile {
 
 impl StateFile {
     fn open(dir: PathBuf, sysid: u8) -> Result<(Self, GuardState), DaemonError> {
-        std::fs::create_dir_all(&dir).map_err(|source| DaemonError::StateDir { path: dir.clone(), source })?;
+        std::fs::create_dir_all(&dir).map_err(|error| DaemonError::StateDir { path: dir.clone(), error })?;
         let path = dir.join(format!("signing-{sysid}.json"));
         let state = match std::fs::read_to_string(&path) {
             Ok(text) => serde_json::from_str(&text)
                 .map_err(|e| DaemonError::StateFile { path: path.clone(), message: e.to_string() })?,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => GuardState::default(),
-            Err(source) => return Err(DaemonError::StateDir { path, source }),
+            Err(error) => return Err(DaemonError::StateDir { path, error }),
         };
         let me = Self { path };
         me.save(&state)?;
@@ -123,7 +121,7 @@ impl StateFile {
         let text = serde_json::to_string(state).expect("plain data serialises");
         std::fs::write(&tmp, text)
             .and_then(|_| std::fs::rename(&tmp, &self.path))
-            .map_err(|source| DaemonError::StateDir { path: self.path.clone(), source })
+            .map_err(|error| DaemonError::StateDir { path: self.path.clone(), error })
     }
 }
 
@@ -135,14 +133,14 @@ pub async fn run(
 ) -> Result<(), DaemonError> {
     let swarm = file.build()?;
     let bots = swarm.len();
-    let mut settings = Settings::from_file(&file, bots, opts.slot).map_err(DaemonError::Settings)?;
+    let mut settings = Settings::from_file(&file, bots, opts.slot)?;
     settings.unix_at_zero = clock.unix() - clock.now();
     let mesh_cfg = file.mesh.clone().expect("checked by Settings");
     let fcu_cfg = file.fcu.clone().expect("checked by Settings");
     let sysid = settings.sysid;
     let control_rate = settings.control_rate;
     let roster = settings.roster.clone();
-    let mut daemon = Daemon::new(settings, swarm).map_err(DaemonError::Settings)?;
+    let mut daemon = Daemon::new(settings, swarm)?;
 
     let key = file.mesh_key()?;
     let (state_file, mut codec) = match key {
@@ -170,7 +168,7 @@ pub async fn run(
     let mut link = Link::open(&link_spec).await?;
     let bind = opts.mesh_bind.unwrap_or(mesh_cfg.bind);
     let mesh = MeshSocket::bind(bind, &mesh_cfg.send_to, mesh_cfg.shared_port)
-        .map_err(|source| DaemonError::Mesh { addr: bind, source })?;
+        .map_err(|error| DaemonError::Mesh { addr: bind, error })?;
     let fcu_local = link.local_addr();
     tracing::info!(sysid, slot = opts.slot, link = %link_spec, ?fcu_local, mesh = ?mesh.local_addr().ok(), signed = key.is_some(), "stencil daemon up");
 
