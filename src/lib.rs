@@ -10,6 +10,7 @@
 //! - [`fcu`]: PX4/ArduPilot conventions and the autopilot link's shell.
 //! - [`separation`]: keeping clear of other vehicles (a setpoint filter).
 //! - [`setpoint`]: force → bounded acceleration setpoint (limits, geofence, altitude hold).
+//! - `plot` (feature `plot`): the pictures' common parts, for `stencil analyze` and the demo.
 
 pub mod config;
 pub mod daemon;
@@ -20,6 +21,8 @@ pub mod fuzzing;
 pub mod ground;
 pub mod inspect;
 pub mod mesh;
+#[cfg(feature = "plot")]
+pub mod plot;
 pub mod probe;
 pub mod separation;
 pub mod setpoint;

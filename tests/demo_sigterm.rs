@@ -1,7 +1,7 @@
 //! `kill -TERM` of a running `stencil-sim demo` leaves nothing behind: the demo starts the
 //! simulator and its daemons in one process group of their own, and every ground tool it runs
 //! (`stencil swarm …`, `status`, `mode`) in a group of its own, and ends them all on SIGINT and
-//! SIGTERM (firmware-sim/src/cli/demo/processes.rs). Checked from /proc process by process, not
+//! SIGTERM (firmware-sim/src/demo/processes.rs). Checked from /proc process by process, not
 //! by group: every descendant of the demo seen before the signal, and any process naming the
 //! demo's output folder, is gone after it (bounded waits throughout).
 

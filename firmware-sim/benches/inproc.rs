@@ -3,28 +3,21 @@
 //! mesh, the synthetic wind), from formation reached. Simulated seconds per wall second =
 //! 10 s / the median (docs/performance.md, "In-process flights"; target ≥ 20× on 2 cores).
 
-use clap::Parser;
 use criterion::{criterion_group, criterion_main, BatchSize, Criterion};
-use stencil_sim::cli::demo::{in_process, Args, Law};
-
-#[derive(Parser)]
-struct Cli {
-    #[command(flatten)]
-    demo: Args,
-}
+use stencil_sim::demo::{in_process, Law, Options};
 
 /// Simulated seconds measured per iteration.
 const FLOWN_S: f64 = 10.0;
 
 fn formation_flight(c: &mut Criterion) {
     let out = std::env::temp_dir().join(format!("stencil-bench-inproc-{}", std::process::id()));
-    let cli = Cli::parse_from(["bench", "--vehicles", "16", "--duration", "60"]);
+    let demo = Options { vehicles: 16, duration: 60.0, ..Options::default() };
     let mut g = c.benchmark_group("inproc");
     g.sample_size(10);
     g.bench_function("16_drones_10_simulated_s_in_formation", |b| {
         b.iter_batched(
             || {
-                let (mut f, _) = in_process::prepare(&cli.demo, Law::Stencil, &out, None).expect("the demo's flight");
+                let (mut f, _) = in_process::prepare(&demo, Law::Stencil, &out, None).expect("the demo's flight");
                 while f.ground().milestones.t_floppy.is_none() {
                     assert!(!f.done() && f.time() < 200.0, "the swarm reached formation");
                     f.step();

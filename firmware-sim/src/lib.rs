@@ -1,15 +1,17 @@
 //! stencil-sim: the turbulent-wind plant, simulated autopilots, and the paper's experiments.
 //!
 //! Pure cores (`wind`, `plant`, autopilot state machines) with thin shells (`cli`, the
-//! async endpoint runner) around them.
+//! async endpoint runner) around them; `demo` is the localhost swarm demo as a library.
 
 pub mod autopilot;
 pub mod cli;
+pub mod demo;
 pub mod experiments;
 pub mod inproc;
 pub mod json_physics;
 pub mod multicopter;
 pub mod plant;
+pub mod procstat;
 pub mod px4_hil;
 pub mod regime;
 pub mod sim;

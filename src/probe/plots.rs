@@ -9,53 +9,26 @@ use plotters::prelude::*;
 
 use super::analyze::Analysis;
 use super::structure::{Bin, Estimate};
-
-type Res = Result<(), Box<dyn std::error::Error>>;
-
-/// A tick label with three significant digits (log axes otherwise print 0.7000000000000001).
-fn sig(v: &f64) -> String {
-    if *v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
-    format!("{v:.digits$}")
-}
+use crate::plot::{
+    self, legend_upper_left, sig, svg_and_png, DrawResult as Res, Figure, BLUE, GREEN, GREY, ORANGE, PURPLE,
+};
 
 /// One labelled series of points.
 type Series = (String, RGBColor, Vec<(f64, f64)>);
 
-const BLUE: RGBColor = RGBColor(31, 119, 180);
-const ORANGE: RGBColor = RGBColor(255, 127, 14);
-const GREEN: RGBColor = RGBColor(44, 160, 44);
-const PURPLE: RGBColor = RGBColor(148, 103, 189);
-const GREY: RGBColor = RGBColor(120, 120, 120);
-
-macro_rules! svg_and_png {
-    ($path:expr, $size:expr, |$root:ident| $body:expr) => {{
-        let run = || -> Res {
-            {
-                let $root = SVGBackend::new($path, $size).into_drawing_area();
-                $root.fill(&WHITE)?;
-                $body?;
-                $root.present()?;
-            }
-            let png = $path.with_extension("png");
-            let $root = BitMapBackend::new(&png, $size).into_drawing_area();
-            $root.fill(&WHITE)?;
-            $body?;
-            $root.present()?;
-            Ok(())
-        };
-        run()
-    }};
-}
-
 /// X(t) from the ground's hearing of the mesh.
 pub fn x_of_t(path: &Path, a: &Analysis) -> Res {
-    fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, a: &Analysis) -> Res
+    svg_and_png(path, (900, 450), &XOfT(a))
+}
+
+struct XOfT<'a>(&'a Analysis);
+
+impl Figure for XOfT<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Res
     where
         DB::ErrorType: 'static,
     {
+        let a = self.0;
         let pts = |f: &dyn Fn(&super::analyze::Sample) -> Option<f64>| -> Vec<(f64, f64)> {
             a.series.iter().filter_map(|s| f(s).filter(|x| *x > 0.0).map(|x| (s.t, x))).collect()
         };
@@ -69,45 +42,36 @@ pub fn x_of_t(path: &Path, a: &Analysis) -> Res {
         let t1 = all.iter().map(|p| p.0).fold(1.0, f64::max);
         let lo = all.iter().map(|p| p.1).fold(f64::MAX, f64::min).min(1.0) / 2.0;
         let hi = all.iter().map(|p| p.1).fold(1e-6, f64::max) * 2.0;
-        let mut c = ChartBuilder::on(root)
-            .caption("pattern error X(t) from the recorded flight", ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(t0..t1, (lo..hi).log_scale())?;
-        c.configure_mesh()
-            .x_desc("t since the recording started, s")
-            .y_desc("X, m² per bot (log scale)")
-            .y_label_formatter(&sig)
-            .draw()?;
+        let caption = "pattern error X(t) from the recorded flight";
+        let axes = ("t since the recording started, s", "X, m² per bot (log scale)");
+        let mut c = plot::time_log_chart(root, caption, ((t0, t1), (lo, hi)), axes)?;
         for (label, col, p) in series {
-            c.draw_series(LineSeries::new(p, col.stroke_width(2)))?
-                .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2)));
+            plot::labelled_line(&mut c, p, col, label.into())?;
         }
         for (k, (t, m)) in a.switches.iter().enumerate() {
-            let s = c.draw_series(DashedLineSeries::new(vec![(*t, lo), (*t, hi)], 6, 4, BLACK.stroke_width(2)))?;
-            if k == 0 {
-                s.label(format!("switch → {m} (t = {t:.1} s)"))
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK.stroke_width(2)));
-            }
+            let label = (k == 0).then(|| format!("switch → {m} (t = {t:.1} s)"));
+            plot::switch_marker(&mut c, *t, (lo, hi), label)?;
         }
-        c.configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.9))
-            .draw()?;
-        Ok(())
+        legend_upper_left(&mut c)
     }
-    svg_and_png!(path, (900, 450), |root| draw(&root, a))
 }
 
 /// S_F(r) of both models, the implied and the true S_U, and r^(2/3).
 pub fn structure(path: &Path, a: &Analysis, truth: Option<&Estimate>) -> Res {
-    fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, a: &Analysis, truth: Option<&Estimate>) -> Res
+    svg_and_png(path, (1000, 450), &Structure { a, truth })
+}
+
+struct Structure<'a> {
+    a: &'a Analysis,
+    truth: Option<&'a Estimate>,
+}
+
+impl Figure for Structure<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Res
     where
         DB::ErrorType: 'static,
     {
+        let (a, truth) = (self.a, self.truth);
         let (left, right) = root.split_horizontally(500);
         let pts = |b: &[Bin]| -> Vec<(f64, f64)> { b.iter().filter(|b| b.s > 0.0).map(|b| (b.r, b.s)).collect() };
         let panel = |area: &DrawingArea<DB, Shift>, title: &str, ylabel: &str, series: Vec<Series>| -> Res {
@@ -141,12 +105,7 @@ pub fn structure(path: &Path, a: &Analysis, truth: Option<&Estimate>) -> Res {
                         .legend(move |(x, y)| Circle::new((x + 10, y), 4, col.filled()));
                 }
             }
-            c.configure_series_labels()
-                .position(SeriesLabelPosition::UpperLeft)
-                .border_style(BLACK)
-                .background_style(WHITE.mix(0.9))
-                .draw()?;
-            Ok(())
+            legend_upper_left(&mut c)
         };
         let slope = |e: &Estimate| e.slope.map_or("–".into(), |s| format!("{s:.2}"));
         let guide = |e: &Estimate| -> Vec<(f64, f64)> {
@@ -182,5 +141,4 @@ pub fn structure(path: &Path, a: &Analysis, truth: Option<&Estimate>) -> Res {
         panel(&right, "Eulerian S_U(r)", "S_U, m² s⁻² (log)", s)?;
         Ok(())
     }
-    svg_and_png!(path, (1000, 450), |root| draw(&root, a, truth))
 }

@@ -5,7 +5,6 @@ pub mod dns;
 pub mod experiment;
 pub mod json_physics;
 pub mod merge;
-pub mod procstat;
 pub mod px4_hil;
 pub mod regime;
 pub mod run;

@@ -8,13 +8,12 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context as _, Result};
-use clap::Parser;
 use stencil::config::{AnySwarm, SwarmFile};
 use stencil::formation::{Model, Point, Swarm};
 
-use super::demo::in_process::prepare_with;
-use super::demo::{flight, judge, Args as DemoArgs, Law};
 use super::experiment::go;
+use crate::demo::in_process::prepare_with;
+use crate::demo::{judge, sim_config, Law, Options as DemoArgs};
 use crate::experiments::batch::{Batch, Shard};
 use crate::experiments::{Context, ExperimentError};
 use crate::regime::{self, share, Axis, Conditions, Config, Judged, Metrics, Outcome, Summary};
@@ -176,48 +175,25 @@ fn nan() -> Metrics {
     }
 }
 
-/// The demo's arguments for one point.
+/// The demo's options for one point.
 fn demo_args(c: &Config, p: &Conditions, seed: u64) -> DemoArgs {
-    #[derive(Parser)]
-    struct Cli {
-        #[command(flatten)]
-        demo: DemoArgs,
+    DemoArgs {
+        vehicles: p.vehicles,
+        radius: p.radius_m,
+        speed: p.wind_rms_m_s,
+        wind_seed: seed,
+        duration: c.floppy_s,
+        rigid_duration: Some(c.rigid_s),
+        h_floppy: -0.5 * p.gain,
+        h_rigid: -0.3 * p.gain,
+        damping_floppy: p.damping_per_s,
+        damping_rigid: p.damping_per_s,
+        affine_c: p.affine_damping_per_s,
+        autopilot: c.autopilot,
+        in_process: true,
+        unsigned: true,
+        ..DemoArgs::default()
     }
-    let s = |v: f64| v.to_string();
-    let autopilot = match c.autopilot {
-        crate::autopilot::Flavour::Px4 => "px4",
-        crate::autopilot::Flavour::Ardupilot => "ardupilot",
-    };
-    let argv = [
-        "regime".to_string(),
-        "--vehicles".into(),
-        p.vehicles.to_string(),
-        "--radius".into(),
-        s(p.radius_m),
-        "--speed".into(),
-        s(p.wind_rms_m_s),
-        "--wind-seed".into(),
-        seed.to_string(),
-        "--duration".into(),
-        s(c.floppy_s),
-        "--rigid-duration".into(),
-        s(c.rigid_s),
-        "--h-floppy".into(),
-        s(-0.5 * p.gain),
-        "--h-rigid".into(),
-        s(-0.3 * p.gain),
-        "--damping-floppy".into(),
-        s(p.damping_per_s),
-        "--damping-rigid".into(),
-        s(p.damping_per_s),
-        "--affine-c".into(),
-        s(p.affine_damping_per_s),
-        "--autopilot".into(),
-        autopilot.into(),
-        "--in-process".into(),
-        "--unsigned".into(),
-    ];
-    Cli::parse_from(argv).demo
 }
 
 /// One flight of `law` in-process; its samples, milestones and clamped share.
@@ -295,7 +271,7 @@ fn shares(cfg: &crate::sim::config::SimConfig, slots: &[Point<2>], t0: f64, t1: 
 
 fn fly_job(c: &Config, p: &Conditions, seed: u64, dir: &Path) -> Result<Outcome> {
     let a = demo_args(c, p, seed);
-    let mut cfg = flight::sim_config(&a, &dir.join("truth.jsonl"))?;
+    let mut cfg = sim_config::sim_config(&a, &dir.join("truth.jsonl"))?;
     cfg.truth.path = None;
     cfg.wind = regime::wind::field(p.wind_rms_m_s, p.l_over_r * p.radius_m, p.radius_m, seed);
     cfg.plant.tau = p.tau_s;
@@ -308,7 +284,7 @@ fn fly_job(c: &Config, p: &Conditions, seed: u64, dir: &Path) -> Result<Outcome>
     let hold = fly(&a, Law::PositionHold, &dir.join("hold"), Some(st.t_end), &cfg)?;
     let (_, any) = SwarmFile::open(&dir.join("stencil").join("swarm.toml"))?;
     let AnySwarm::D2(swarm) = any else { bail!("a 2-D ring") };
-    let centre = flight::grid_centre(p.vehicles, a.spacing);
+    let centre = sim_config::grid_centre(p.vehicles, a.spacing);
     let centre = Point::<2>::new(centre[0], centre[1]);
     let slots: Vec<Point<2>> = swarm.formation(Model::Floppy).reference().iter().map(|r| r + centre).collect();
     // Windows: A from the later formation to the switch; B settled, 10 s after the switch (or

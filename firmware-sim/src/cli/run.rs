@@ -170,7 +170,7 @@ pub fn config(args: &RunArgs) -> anyhow::Result<SimConfig> {
 
 /// CPU time (user + system) of this process, s, and peak resident memory, bytes (Linux /proc).
 fn cpu_and_rss() -> (Option<f64>, Option<u64>) {
-    (super::procstat::cpu_seconds("self"), super::procstat::memory_bytes("self", "VmHWM"))
+    (crate::procstat::cpu_seconds("self"), crate::procstat::memory_bytes("self", "VmHWM"))
 }
 
 pub fn main(args: Args) -> anyhow::Result<()> {

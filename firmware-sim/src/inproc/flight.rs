@@ -330,7 +330,7 @@ impl InProcess {
 }
 
 /// A truth sample's horizontal positions, velocities and accelerations, in slot order (the
-/// judge's [`crate::cli::demo`] samples, built without the text round trip: serde_json writes
+/// samples of [`crate::demo::judge`], built without the text round trip: serde_json writes
 /// an f64 so that it reads back the same).
 pub fn horizontal(s: &TruthSample) -> (Vec<Point<2>>, Vec<Point<2>>, Vec<Point<2>>) {
     let xy = |v: [f64; 3]| Point::<2>::new(v[0], v[1]);

@@ -4,13 +4,13 @@
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
 use stencil::config::{ControlConfig, FarRate, FcuConfig, GeoPoint, MeshConfig, PatternSpec, SwarmFile, SwarmSection};
 use stencil::formation::swarm::{FloppySpec, RigidSpec};
 use stencil::formation::Model;
 use stencil::setpoint::Limits;
 
-use super::{Args, Law};
+use super::error::{DemoError, Result};
+use super::options::{Law, Options};
 
 /// Where the daemons bind and send.
 pub struct MeshPlan {
@@ -27,7 +27,7 @@ pub struct Signing {
 
 /// The swarm file of a ring of `--vehicles` on the planned mesh, flying `law` around `centre`.
 pub fn swarm_file(
-    a: &Args,
+    a: &Options,
     law: Law,
     mesh: &MeshPlan,
     signing: Option<&Signing>,
@@ -70,7 +70,7 @@ pub fn swarm_file(
 /// the daemons would refuse fails here, before anything starts.
 pub fn write(file: &SwarmFile, path: &Path) -> Result<()> {
     let text = format!("# Written by `stencil-sim demo`.\n{}", toml::to_string(file)?);
-    std::fs::write(path, text).with_context(|| format!("writing {}", path.display()))?;
-    SwarmFile::open(path).with_context(|| format!("the demo's own swarm file {}", path.display()))?;
+    std::fs::write(path, text).map_err(|e| DemoError::at(format!("writing {}", path.display()), e))?;
+    SwarmFile::open(path).map_err(|e| DemoError::config(format!("the demo's own swarm file {}", path.display()), e))?;
     Ok(())
 }

@@ -10,15 +10,15 @@
 
 use std::path::Path;
 
-use anyhow::{Context, Result};
 use stencil::config::SwarmFile;
 use stencil::formation::{Model, Point};
 use stencil::probe::analyze::{pair_range, reading, reading_lines, Analysis, Calibration, Phase, BINS};
 use stencil::probe::bootstrap::{Series, SEED};
 use stencil::probe::snapshot::{forces, Models};
 
-use super::flight::Flown;
-use super::Args;
+use super::error::{DemoError, Result};
+use super::flown::Flown;
+use super::options::Options;
 
 /// The recipe's values, used where the flag was left at the demo's default.
 pub const VEHICLES: usize = 24;
@@ -29,18 +29,19 @@ pub const RIGID_S: f64 = 300.0;
 /// The ground's status rate: the probe samples what a real ground would hear.
 pub const SAMPLE_HZ: f64 = 2.0;
 
-/// Applies the recipe to the demo's arguments (only where they are at the demo's defaults).
-pub fn apply(a: &mut Args) {
-    if a.vehicles == 16 {
+/// Applies the recipe to the demo's options (only where they are at the demo's defaults).
+pub fn apply(a: &mut Options) {
+    let d = Options::default();
+    if a.vehicles == d.vehicles {
         a.vehicles = VEHICLES;
     }
-    if a.radius == 8.0 {
+    if a.radius == d.radius {
         a.radius = RADIUS_M;
     }
-    if a.h_rigid == -0.3 {
+    if a.h_rigid == d.h_rigid {
         a.h_rigid = H_RIGID;
     }
-    if a.duration == 30.0 {
+    if a.duration == d.duration {
         a.duration = FLOPPY_S;
     }
     a.rigid_duration = a.rigid_duration.or(Some(RIGID_S));
@@ -49,7 +50,7 @@ pub fn apply(a: &mut Args) {
 /// The probe's two series from a truth file: S_F of Model B's forces at the true positions and
 /// S_U of the true wind, both at `SAMPLE_HZ` over [from, to] (simulator seconds).
 pub fn truth_series(truth: &str, swarm: &SwarmFile, from: f64, to: f64) -> Result<(Series, Series)> {
-    let models = Models::new(swarm)?;
+    let models = Models::new(swarm).map_err(DemoError::lib)?;
     let (lo, hi) = pair_range(&models);
     let (mut sf, mut su) = (Series::new(lo, hi, BINS), Series::new(lo, hi, BINS));
     let mut next = from;
@@ -73,8 +74,8 @@ pub fn truth_series(truth: &str, swarm: &SwarmFile, from: f64, to: f64) -> Resul
 /// Reads the probe of an in-process flight from its truth and prints it as the real-time demo
 /// prints `stencil analyze`: intervals, the window study, the implied S_U and the verdict.
 pub fn analyze_in_process(out: &Path, f: &Flown, from: f64, calibration: Option<f64>) -> Result<serde_json::Value> {
-    let text = std::fs::read_to_string(out.join("truth.jsonl")).context("truth.jsonl")?;
-    let swarm = SwarmFile::load(&out.join("swarm.toml"))?;
+    let text = std::fs::read_to_string(out.join("truth.jsonl")).map_err(|e| DemoError::at("truth.jsonl", e))?;
+    let swarm = SwarmFile::load(&out.join("swarm.toml")).map_err(DemoError::lib)?;
     let (sf, su) = truth_series(&text, &swarm, from, f.t_end)?;
     let gamma = f.cfg.plant.gamma;
     let rigid =
@@ -94,7 +95,8 @@ pub fn analyze_in_process(out: &Path, f: &Flown, from: f64, calibration: Option<
         Some(a_sat) => Calibration::ASat { a_sat, gamma },
         None => Calibration::Drag { gamma },
     };
-    let r = reading(&a, Some(cal), Some(&su), Some(gamma), Some(swarm.rigid.h_x)).context("no rigid samples")?;
+    let r = reading(&a, Some(cal), Some(&su), Some(gamma), Some(swarm.rigid.h_x))
+        .ok_or_else(|| DemoError::Flight("no rigid samples".into()))?;
     println!(
         "\n---- the swarm as a turbulence probe (in-process: forces at the true positions, {SAMPLE_HZ} Hz, rigid window [{from:.1}, {:.1}] s)",
         f.t_end

@@ -1,14 +1,16 @@
 //! The demo as the operator flies it: the real `stencil` ground tools as child processes,
-//! their JSON output read into the ground station's typed rows.
+//! their JSON output read into the ground station's typed rows; and the ground's recording of
+//! the mesh (`stencil record`, or `stencil view` with `--view`) while the swarm flies.
 
+use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::Command;
+use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Result};
 use stencil::ground::Row;
 
-use super::processes::output;
+use super::error::{DemoError, Result};
+use super::processes::{output, Children};
 
 /// One `stencil status --once --json` (empty if it failed or printed nothing usable).
 pub fn status(stencil: &Path, swarm: &Path) -> Vec<Row> {
@@ -31,13 +33,14 @@ pub fn mean_x(rows: &[Row]) -> f64 {
 /// A fresh swarm key from `stencil keygen` (the operator's tool), replacing an old demo's.
 pub fn new_key(stencil: &Path, path: &Path) -> Result<()> {
     if path.exists() {
-        std::fs::remove_file(path).map_err(|e| anyhow::anyhow!("removing the old key {}: {e}", path.display()))?;
+        std::fs::remove_file(path).map_err(|e| DemoError::at(format!("removing the old key {}", path.display()), e))?;
     }
     let mut cmd = Command::new(stencil);
     cmd.arg("keygen").arg("--out").arg(path);
     let o = output(cmd)?;
     if !o.status.success() {
-        bail!("stencil keygen failed: {}", String::from_utf8_lossy(&o.stderr).trim());
+        let why = format!("stencil keygen failed: {}", String::from_utf8_lossy(&o.stderr).trim());
+        return Err(DemoError::Process(why));
     }
     Ok(())
 }
@@ -49,7 +52,7 @@ pub fn swarm_cmd(stencil: &Path, swarm: &Path, cmd: &str, timeout: Duration) -> 
     if swarm_cmd_without(stencil, swarm, cmd, timeout, &[])? {
         Ok(())
     } else {
-        bail!("stencil swarm {cmd}: not every drone got there")
+        Err(DemoError::Process(format!("stencil swarm {cmd}: not every drone got there")))
     }
 }
 
@@ -78,7 +81,7 @@ pub fn swarm_cmd_without(stencil: &Path, swarm: &Path, cmd: &str, timeout: Durat
         println!("    (the killed daemons {missed:?} did not answer, as expected)");
         return Ok(true);
     }
-    bail!("stencil swarm {cmd} failed: {}", String::from_utf8_lossy(&o.stderr).trim())
+    Err(DemoError::Process(format!("stencil swarm {cmd} failed: {}", String::from_utf8_lossy(&o.stderr).trim())))
 }
 
 /// Flies for `secs`, printing progress from the mesh every few seconds; `each` runs after
@@ -97,4 +100,46 @@ pub fn fly(stencil: &Path, swarm: &Path, secs: f64, n: usize, mut each: impl FnM
         each(t0.elapsed().as_secs_f64());
         std::thread::sleep(Duration::from_secs(2));
     }
+}
+
+/// Starts the ground recorder (`stencil record`) or, with `view`, the live view on
+/// 127.0.0.1:`view` that also records; prints the view's URL. The returned children end when
+/// dropped.
+pub fn start_recorder(stencil: &Path, view: Option<u16>, out: &Path) -> Result<Children> {
+    let mut ground = Children::default();
+    let swarm = out.join("swarm.toml");
+    let log = std::fs::File::create(out.join("ground.log"))?;
+    let mut cmd = Command::new(stencil);
+    match view {
+        Some(port) => {
+            cmd.args(["view", "--listen", &format!("127.0.0.1:{port}"), "--config"])
+                .arg(&swarm)
+                .arg("--wind")
+                .arg(out.join("wind.json"))
+                .arg("--record")
+                .arg(out.join("flight.jsonl"))
+                .stdout(Stdio::piped());
+        }
+        None => {
+            cmd.args(["record", "--config"])
+                .arg(&swarm)
+                .arg("--out")
+                .arg(out.join("flight.jsonl"))
+                .stdout(Stdio::null());
+        }
+    }
+    cmd.stderr(log).env("RUST_LOG", "info");
+    let child = ground.spawn(cmd, if view.is_some() { "stencil view" } else { "stencil record" })?;
+    if view.is_some() {
+        let stdout = child.stdout.take().ok_or_else(|| DemoError::Process("stencil view's stdout".into()))?;
+        let mut line = String::new();
+        BufReader::new(stdout).read_line(&mut line)?;
+        if line.trim().is_empty() {
+            let log = std::fs::read_to_string(out.join("ground.log")).unwrap_or_default();
+            return Err(DemoError::Process(format!("stencil view did not start: {}", log.trim())));
+        }
+        println!("  {}", line.trim());
+        println!("  open it in a browser to watch the swarm (live view, docs/view.md)");
+    }
+    Ok(ground)
 }

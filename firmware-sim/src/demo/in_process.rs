@@ -7,12 +7,14 @@ use std::io::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use anyhow::{bail, Context, Result};
 use stencil::config::{GeoPoint, SwarmFile};
 
-use super::flight::{grid_centre, sim_config, Flown, Speed};
+use super::error::{DemoError, Result};
+use super::flown::{Flown, Speed};
+use super::judge;
+use super::options::{Law, Options};
+use super::sim_config::{grid_centre, sim_config};
 use super::swarm_file::{swarm_file, write, MeshPlan, Signing};
-use super::{judge, Args, Law};
 use crate::inproc::flight::{horizontal, MESH_PORT};
 use crate::inproc::{InProcess, Script};
 use crate::sim::config::SimConfig;
@@ -20,7 +22,7 @@ use crate::sim::truth::Line;
 
 /// The in-process flight of `law` as the demo would fly it, ready to step: the simulator
 /// configuration, swarm file (written to `out` with its key) and the ground's script.
-pub fn prepare(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<(InProcess, SimConfig)> {
+pub fn prepare(a: &Options, law: Law, out: &Path, until: Option<f64>) -> Result<(InProcess, SimConfig)> {
     std::fs::create_dir_all(out)?;
     let cfg = sim_config(a, &out.join("truth.jsonl"))?;
     prepare_with(a, law, out, until, cfg)
@@ -29,7 +31,7 @@ pub fn prepare(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<(In
 /// [`prepare`] with the simulator configuration `cfg` (its wind, plant and estimate) instead
 /// of the one the demo's arguments make.
 pub fn prepare_with(
-    a: &Args,
+    a: &Options,
     law: Law,
     out: &Path,
     until: Option<f64>,
@@ -43,43 +45,38 @@ pub fn prepare_with(
     let mesh = MeshPlan { binds: addrs.clone(), send_to: addrs, shared: false };
     let signing = (!a.unsigned).then(|| Signing { key_file: "swarm.key".into(), state_dir: out.join("state") });
     if let Some(s) = &signing {
-        let hex = stencil::ground::new_key_hex().context("a swarm key")?;
+        let hex = stencil::ground::new_key_hex().map_err(|e| DemoError::config("a swarm key", e))?;
         std::fs::write(out.join(&s.key_file), format!("{hex}\n"))?;
     }
     let home = cfg.autopilot.home;
     let origin = GeoPoint { lat: home.lat, lon: home.lon, alt: home.alt };
     let swarm_path = out.join("swarm.toml");
     write(&swarm_file(a, law, &mesh, signing.as_ref(), origin, grid_centre(n, a.spacing)), &swarm_path)?;
-    let (file, _) = SwarmFile::open(&swarm_path)?;
-    let key = file.mesh_key()?;
-    let script = Script {
-        floppy_s: a.duration,
-        rigid_s: a.rigid_duration.unwrap_or(a.duration),
-        until,
-        start_after_s: a.start_after,
-    };
-    Ok((InProcess::new(&cfg, &file, key, script)?, cfg))
+    let (file, _) = SwarmFile::open(&swarm_path).map_err(DemoError::lib)?;
+    let key = file.mesh_key().map_err(DemoError::lib)?;
+    let script = Script { floppy_s: a.duration, rigid_s: a.rigid_s(), until, start_after_s: a.start_after };
+    Ok((InProcess::new(&cfg, &file, key, script).map_err(DemoError::lib)?, cfg))
 }
 
 /// Flies `law` in-process into `out` (swarm.toml, swarm.key, sim.toml, truth.jsonl); with
 /// `until`, keeps flying after the rigid phase until the simulator's clock reaches it.
-pub fn fly_in_process(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown> {
+pub fn fly_in_process(a: &Options, law: Law, out: &Path, until: Option<f64>) -> Result<Flown> {
     let n = a.vehicles;
     let truth_path = out.join("truth.jsonl");
     println!("flying {n} vehicles with {law:?} ({:?}) in-process, on the simulator's clock", a.autopilot);
     let (mut flight, cfg) = prepare(a, law, out, until)?;
     let wall0 = Instant::now();
     // The whole sequence fits in the demo's own timeouts; this bound only stops a runaway.
-    let limit = 400.0 + 2.0 * a.duration + a.rigid_duration.unwrap_or(a.duration) + until.unwrap_or(0.0);
+    let limit = 400.0 + 2.0 * a.duration + a.rigid_s() + until.unwrap_or(0.0);
     flight.run(limit);
     let wall_s = wall0.elapsed().as_secs_f64();
     let sim_s = flight.time();
     if let Some(why) = flight.ground().failure() {
-        bail!("in-process flight: {why}");
+        return Err(DemoError::Flight(format!("in-process flight: {why}")));
     }
     let m = flight.ground().milestones.clone();
     let (Some(t_floppy), Some(t_switch), Some(t_end), Some(mode)) = (m.t_floppy, m.t_switch, m.t_end, m.mode) else {
-        bail!("in-process flight: the sequence did not finish by t = {sim_s:.1} s");
+        return Err(DemoError::Flight(format!("in-process flight: the sequence did not finish by t = {sim_s:.1} s")));
     };
     let speed = Speed { sim_s, wall_s, factor: sim_s / wall_s.max(1e-9) };
     println!(
@@ -141,6 +138,6 @@ fn write_truth(
     for (id, ev) in e {
         writeln!(w, "{}", Line::Event { t: ev.t, id: *id, event: &ev.kind }.to_json())?;
     }
-    w.flush().with_context(|| format!("writing {}", path.display()))?;
+    w.flush().map_err(|e| DemoError::at(format!("writing {}", path.display()), e))?;
     Ok(())
 }

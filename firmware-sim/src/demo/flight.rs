@@ -6,61 +6,18 @@ use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context, Result};
 use stencil::config::GeoPoint;
 
-use super::ground::{fly, new_key, swarm_cmd, swarm_cmd_without};
+use super::error::{DemoError, Result};
+use super::flown::{Flown, Health};
+use super::ground::{fly, new_key, start_recorder, swarm_cmd, swarm_cmd_without};
+use super::judge;
+use super::options::{Law, MeshKind, Options};
 use super::processes::{binaries, cpu_of, proc_report, reserve_ports, Children, ProcReport};
-use super::relay::{Impairment, Relay, RelayCounters};
+use super::relay::{Impairment, Relay};
+use super::sim_config::{grid_centre, sim_config};
 use super::swarm_file::{swarm_file, write, MeshPlan, Signing};
-use super::{judge, Args, Law, MeshKind};
-use crate::autopilot::Flavour;
 use crate::sim::config::SimConfig;
-
-/// What one flight left behind for judging.
-pub struct Flown {
-    /// Simulator times: formation reached, mode command, end of the flight.
-    pub t_floppy: f64,
-    pub t_switch: f64,
-    pub t_end: f64,
-    pub samples: Vec<judge::Sample>,
-    pub stats: Vec<serde_json::Value>,
-    pub mode_line: serde_json::Value,
-    pub unix_switch: f64,
-    pub landed: bool,
-    /// The processes' CPU and memory (a flight over sockets; None in-process).
-    pub procs: Option<ProcReport>,
-    pub cfg: SimConfig,
-    /// Slots whose daemons were killed (`--kill-daemons`), and when (simulator time).
-    pub killed: Vec<usize>,
-    pub t_kill: Option<f64>,
-    /// The daemons over the flight, about once a minute (a soak's evidence).
-    pub health: Vec<Health>,
-    /// The mesh relay's counters (`--mesh-loss`, `--mesh-delay`).
-    pub relay: Option<RelayCounters>,
-    /// How fast an in-process flight went (None over sockets: real time).
-    pub speed: Option<Speed>,
-}
-
-/// Simulated seconds flown, the wall seconds they took, and their ratio.
-#[derive(Clone, Copy, Debug, serde::Serialize)]
-pub struct Speed {
-    pub sim_s: f64,
-    pub wall_s: f64,
-    pub factor: f64,
-}
-
-/// One sample of the daemons' health in flight.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct Health {
-    /// Wall seconds since formation was reached.
-    pub wall_s: f64,
-    /// Resident memory per live daemon, MiB: mean and max.
-    pub rss_mib_mean: f64,
-    pub rss_mib_max: f64,
-    /// Stale-neighbour events so far, summed over the daemons' stats files.
-    pub stale_neighbour_events: u64,
-}
 
 /// Seconds between health samples.
 const HEALTH_EVERY: f64 = 60.0;
@@ -101,38 +58,6 @@ impl MeshPlan {
     }
 }
 
-/// The simulator configuration of a flight: `--sim-config` or the demo's wind, with the
-/// demo's vehicles, autopilot flavour, loopback endpoints and ground-truth file.
-pub fn sim_config(a: &Args, truth: &Path) -> Result<SimConfig> {
-    let mut cfg = match &a.sim_config {
-        Some(p) => SimConfig::from_file(p)?,
-        None => SimConfig { wind: super::wind::demo_wind(a.speed, a.radius, a.wind_seed), ..Default::default() },
-    };
-    cfg.vehicles = a.vehicles;
-    cfg.spacing = a.spacing;
-    cfg.autopilot.flavour = a.autopilot;
-    cfg.autopilot.readiness_delay = cfg.autopilot.readiness_delay.min(2.0);
-    // As docs/deploy.md advises: a drone whose daemon died holds where the survivors expect it
-    // (PX4's default without RC is Return, straight through the ring).
-    if a.autopilot == Flavour::Px4 {
-        cfg.autopilot.params.entry("COM_OBL_RC_ACT".into()).or_insert(5.0);
-    }
-    cfg.endpoints.onboard_bind = "127.0.0.1".into();
-    cfg.endpoints.onboard_port = 0;
-    cfg.endpoints.onboard_remote_port = 0;
-    // The GCS links (`--gcs`) bind ephemeral loopback ports (printed at start) and stream to
-    // `--gcs-port` until a ground station speaks, then answer it.
-    cfg.endpoints.gcs = a.gcs;
-    cfg.endpoints.gcs_bind = "127.0.0.1".into();
-    cfg.endpoints.gcs_port = 0;
-    cfg.endpoints.gcs_remote = "127.0.0.1".into();
-    cfg.endpoints.gcs_remote_port = a.gcs_port;
-    cfg.truth.path = Some(truth.to_path_buf());
-    cfg.truth.rate_hz = 10.0;
-    cfg.validate()?;
-    Ok(cfg)
-}
-
 /// Starts `stencil-sim run` and reads the onboard UDP port of every vehicle from its first line.
 fn start_simulator(sim: &Path, out: &Path, n: usize, view: bool, children: &mut Children) -> Result<Vec<u16>> {
     let mut cmd = Command::new(sim);
@@ -142,21 +67,18 @@ fn start_simulator(sim: &Path, out: &Path, n: usize, view: bool, children: &mut 
     }
     cmd.stdout(Stdio::piped()).stderr(std::fs::File::create(out.join("sim.log"))?);
     let simc = children.spawn(cmd, "stencil-sim run")?;
-    let stdout = simc.stdout.take().context("sim stdout")?;
+    let stdout = simc.stdout.take().ok_or_else(|| DemoError::Process("sim stdout".into()))?;
     let mut line = String::new();
     BufReader::new(stdout).read_line(&mut line)?;
-    let eps: serde_json::Value = serde_json::from_str(&line).context("the simulator's endpoints line")?;
-    let ports: Vec<u16> = eps["endpoints"]
-        .as_array()
-        .context("endpoints")?
-        .iter()
-        .filter_map(|e| e["onboard"].as_str()?.rsplit(':').next()?.parse().ok())
-        .collect();
+    let no_endpoints = || DemoError::Process(format!("the simulator's endpoints line: {}", line.trim()));
+    let eps: serde_json::Value = serde_json::from_str(&line).map_err(|_| no_endpoints())?;
+    let endpoints = eps["endpoints"].as_array().ok_or_else(no_endpoints)?;
+    let ports: Vec<u16> =
+        endpoints.iter().filter_map(|e| e["onboard"].as_str()?.rsplit(':').next()?.parse().ok()).collect();
     if ports.len() != n {
-        bail!("the simulator reported {} endpoints for {n} vehicles", ports.len());
+        return Err(DemoError::Process(format!("the simulator reported {} endpoints for {n} vehicles", ports.len())));
     }
-    let gcs: Vec<&str> =
-        eps["endpoints"].as_array().context("endpoints")?.iter().filter_map(|e| e["gcs"].as_str()).collect();
+    let gcs: Vec<&str> = endpoints.iter().filter_map(|e| e["gcs"].as_str()).collect();
     if !gcs.is_empty() {
         // `--gcs`: where a ground station can reach each vehicle's autopilot directly.
         println!("GCS links (vehicle 1 … {n}): {}", gcs.join(" "));
@@ -199,17 +121,43 @@ pub fn truth_time(path: &Path) -> f64 {
         .unwrap_or(0.0)
 }
 
-/// The centre of the spawn grid (north, east), where the ring is flown.
-pub fn grid_centre(n: usize, spacing: f64) -> [f64; 2] {
-    let far = (0..n)
-        .map(|i| crate::sim::world::spawn(i, n, spacing))
-        .fold([0.0f64; 2], |m, p| [m[0].max(p.x), m[1].max(p.y)]);
-    [far[0] / 2.0, far[1] / 2.0]
+/// A flight's processes once started: the simulator and daemons (`children`, the simulator
+/// first), the ground's recorder, the relay, and where the flight's files are.
+struct Rig {
+    stencil: std::path::PathBuf,
+    children: Children,
+    /// Ends when dropped, after the flight's own children.
+    recorder: Children,
+    relay: Option<Relay>,
+    swarm_path: std::path::PathBuf,
+    truth: std::path::PathBuf,
+    cfg: SimConfig,
+}
+
+/// What the command sequence left behind before landing.
+struct Sequence {
+    t_floppy: f64,
+    t_switch: f64,
+    t_end: f64,
+    mode_line: serde_json::Value,
+    unix_switch: f64,
+    procs: ProcReport,
+    killed: Vec<usize>,
+    t_kill: Option<f64>,
+    health: Vec<Health>,
 }
 
 /// Runs the simulator and N daemons flying `law`, the whole command sequence, into `out`. With
 /// `until`, keeps flying after the rigid phase until the simulator's clock reaches it.
-pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<Flown> {
+pub fn fly_swarm(a: &Options, law: Law, out: &Path, until: Option<f64>) -> Result<Flown> {
+    let mut rig = start(a, law, out)?;
+    let seq = fly_sequence(a, &mut rig, out, until)?;
+    land(a, rig, seq, out)
+}
+
+/// Starts the simulator, the mesh relay (with loss or delay), the daemons and the ground's
+/// recorder.
+fn start(a: &Options, law: Law, out: &Path) -> Result<Rig> {
     let (stencil, sim) = binaries()?;
     std::fs::create_dir_all(out)?;
     let truth = out.join("truth.jsonl");
@@ -255,55 +203,81 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
     for (i, p) in ports.iter().enumerate() {
         start_daemon(&stencil, out, &daemon_swarm, i, *p, &mesh, budget, &mut children)?;
     }
-    let _ground = super::probe::start_ground(&stencil, a.view, out, &mut children)?;
+    let recorder = start_recorder(&stencil, a.view, out)?;
+    Ok(Rig { stencil, children, recorder, relay, swarm_path, truth, cfg })
+}
+
+/// The operator's sequence: arm, take off, start (floppy) with the scheduled kills, `stencil
+/// mode rigid`, rigid, and on until `until`; the daemons' health about once a minute.
+fn fly_sequence(a: &Options, rig: &mut Rig, out: &Path, until: Option<f64>) -> Result<Sequence> {
+    let (stencil, swarm_path, truth, n) = (&rig.stencil, &rig.swarm_path, &rig.truth, a.vehicles);
     println!("started {n} daemons; arming (waits for the autopilots' readiness)");
     // As an operator's script flies it: each command once, each waits until every drone is there.
-    swarm_cmd(&stencil, &swarm_path, "arm", Duration::from_secs(60))?;
-    swarm_cmd(&stencil, &swarm_path, "takeoff", Duration::from_secs(60))?;
-    swarm_cmd(&stencil, &swarm_path, "start", Duration::from_secs(120))?;
-    let t_floppy = truth_time(&truth);
-    let (wall0, cpu0) = (Instant::now(), cpu_of(&children));
+    swarm_cmd(stencil, swarm_path, "arm", Duration::from_secs(60))?;
+    swarm_cmd(stencil, swarm_path, "takeoff", Duration::from_secs(60))?;
+    swarm_cmd(stencil, swarm_path, "start", Duration::from_secs(120))?;
+    let t_floppy = truth_time(truth);
+    let children = &mut rig.children;
+    let (wall0, cpu0) = (Instant::now(), cpu_of(children));
     println!("flying floppy (Model A) for {} s", a.duration);
     let killed: Vec<usize> = (1..=a.kill_daemons).collect();
     let mut t_kill = None;
-    let mut samples_h = vec![health(&children, out, n, 0.0)];
-    fly(&stencil, &swarm_path, a.duration, n, |flown| {
+    let mut samples_h = vec![health(children, out, n, 0.0)];
+    fly(stencil, swarm_path, a.duration, n, |flown| {
         if flown - samples_h.last().map_or(0.0, |h| h.wall_s) >= HEALTH_EVERY {
-            samples_h.push(health(&children, out, n, wall0.elapsed().as_secs_f64()));
+            samples_h.push(health(children, out, n, wall0.elapsed().as_secs_f64()));
         }
         if t_kill.is_none() && !killed.is_empty() && flown >= a.duration / 3.0 {
             for &s in &killed {
                 children.kill(1 + s);
             }
-            t_kill = Some(truth_time(&truth));
+            t_kill = Some(truth_time(truth));
             println!("  killed the daemons of slots {killed:?} (their vehicles hover where they were)");
         }
     });
-    let t_switch = truth_time(&truth);
-    let unix_switch = std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH)?.as_secs_f64();
-    let mut mode = Command::new(&stencil);
-    mode.args(["mode", "rigid", "--config"]).arg(&swarm_path);
+    let (t_switch, unix_switch, mode_line) = switch_to_rigid(stencil, swarm_path, truth)?;
+    let rigid_s = a.rigid_s();
+    println!("flying rigid (Model B) for {rigid_s} s");
+    let floppy_wall = wall0.elapsed().as_secs_f64();
+    fly(stencil, swarm_path, rigid_s, n, |flown| {
+        if floppy_wall + flown - samples_h.last().map_or(0.0, |h| h.wall_s) >= HEALTH_EVERY {
+            samples_h.push(health(children, out, n, wall0.elapsed().as_secs_f64()));
+        }
+    });
+    samples_h.push(health(children, out, n, wall0.elapsed().as_secs_f64()));
+    if let Some(t) = until {
+        let left = t - truth_time(truth);
+        if left > 0.0 {
+            fly(stencil, swarm_path, left + 0.5, n, |_| {});
+        }
+    }
+    let t_end = truth_time(truth);
+    let procs = proc_report(children, &cpu0, wall0.elapsed().as_secs_f64(), t_end - t_floppy);
+    Ok(Sequence { t_floppy, t_switch, t_end, mode_line, unix_switch, procs, killed, t_kill, health: samples_h })
+}
+
+/// `stencil mode rigid`, as the operator types it: the simulator's time and the wall clock
+/// (Unix seconds) just before, and the tool's JSON line.
+fn switch_to_rigid(stencil: &Path, swarm_path: &Path, truth: &Path) -> Result<(f64, f64, serde_json::Value)> {
+    let t_switch = truth_time(truth);
+    let unix_switch = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_err(|e| DemoError::Process(format!("the wall clock: {e}")))?
+        .as_secs_f64();
+    let mut mode = Command::new(stencil);
+    mode.args(["mode", "rigid", "--config"]).arg(swarm_path);
     let o = super::processes::output(mode)?;
     let mode_line: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap_or_default();
     println!("  stencil mode rigid: {}", String::from_utf8_lossy(&o.stdout).trim());
-    let rigid_s = a.rigid_duration.unwrap_or(a.duration);
-    println!("flying rigid (Model B) for {rigid_s} s");
-    let floppy_wall = wall0.elapsed().as_secs_f64();
-    fly(&stencil, &swarm_path, rigid_s, n, |flown| {
-        if floppy_wall + flown - samples_h.last().map_or(0.0, |h| h.wall_s) >= HEALTH_EVERY {
-            samples_h.push(health(&children, out, n, wall0.elapsed().as_secs_f64()));
-        }
-    });
-    samples_h.push(health(&children, out, n, wall0.elapsed().as_secs_f64()));
-    if let Some(t) = until {
-        let left = t - truth_time(&truth);
-        if left > 0.0 {
-            fly(&stencil, &swarm_path, left + 0.5, n, |_| {});
-        }
-    }
-    let t_end = truth_time(&truth);
-    let procs = proc_report(&children, &cpu0, wall0.elapsed().as_secs_f64(), t_end - t_floppy);
-    let gone: Vec<u8> = killed.iter().map(|s| *s as u8 + 1).collect();
+    Ok((t_switch, unix_switch, mode_line))
+}
+
+/// Lands the swarm (the killed daemons expected silent), ends the processes and reads what
+/// the flight left behind.
+fn land(a: &Options, rig: Rig, seq: Sequence, out: &Path) -> Result<Flown> {
+    let Rig { stencil, children, recorder, relay, swarm_path, truth, cfg } = rig;
+    let n = a.vehicles;
+    let gone: Vec<u8> = seq.killed.iter().map(|s| *s as u8 + 1).collect();
     let landed = swarm_cmd_without(&stencil, &swarm_path, "land", Duration::from_secs(90), &gone).unwrap_or_else(|e| {
         println!("  {e:#}");
         false
@@ -316,20 +290,21 @@ pub fn fly_swarm(a: &Args, law: Law, out: &Path, until: Option<f64>) -> Result<F
         .filter_map(|i| std::fs::read_to_string(out.join(format!("stats-{i}.json"))).ok())
         .filter_map(|t| serde_json::from_str(&t).ok())
         .collect();
+    drop(recorder);
     Ok(Flown {
-        t_floppy,
-        t_switch,
-        t_end,
+        t_floppy: seq.t_floppy,
+        t_switch: seq.t_switch,
+        t_end: seq.t_end,
         samples,
         stats,
-        mode_line,
-        unix_switch,
+        mode_line: seq.mode_line,
+        unix_switch: seq.unix_switch,
         landed,
-        procs: Some(procs),
+        procs: Some(seq.procs),
         cfg,
-        killed,
-        t_kill,
-        health: samples_h,
+        killed: seq.killed,
+        t_kill: seq.t_kill,
+        health: seq.health,
         relay,
         speed: None,
     })

@@ -20,9 +20,10 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context, Result};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
+
+use super::error::{DemoError, Result};
 
 /// Loss and delay of every daemon → daemon copy.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -38,10 +39,10 @@ impl Impairment {
     /// The demo's flags, checked; `None` when neither loss nor delay is asked for.
     pub fn from_flags(loss: f64, delay_s: f64, seed: u64) -> Result<Option<Self>> {
         if !(loss.is_finite() && (0.0..=1.0).contains(&loss)) {
-            bail!("--mesh-loss must be a probability 0 … 1, got {loss}");
+            return Err(DemoError::Options(format!("--mesh-loss must be a probability 0 … 1, got {loss}")));
         }
         if !(delay_s.is_finite() && (0.0..=10.0).contains(&delay_s)) {
-            bail!("--mesh-delay must be 0 … 10 s, got {delay_s}");
+            return Err(DemoError::Options(format!("--mesh-delay must be 0 … 10 s, got {delay_s}")));
         }
         Ok((loss > 0.0 || delay_s > 0.0).then_some(Self { loss, delay_s, seed }))
     }
@@ -110,14 +111,14 @@ pub struct Relay {
 impl Relay {
     /// Relays between the daemons bound at `daemons` (slot order), on a new loopback port.
     pub fn start(daemons: Vec<SocketAddr>, imp: Impairment) -> Result<Self> {
-        let sock = UdpSocket::bind("127.0.0.1:0").context("the mesh relay's socket")?;
+        let sock = UdpSocket::bind("127.0.0.1:0").map_err(|e| DemoError::at("the mesh relay's socket", e))?;
         let addr = sock.local_addr()?;
         let shared = Arc::new(Shared::default());
         let s = shared.clone();
         let thread = std::thread::Builder::new()
             .name("mesh-relay".into())
             .spawn(move || run(sock, daemons, imp, &s))
-            .context("the mesh relay's thread")?;
+            .map_err(|e| DemoError::at("the mesh relay's thread", e))?;
         Ok(Self { addr, shared, thread: Some(thread) })
     }
 

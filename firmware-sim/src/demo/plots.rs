@@ -1,26 +1,20 @@
-//! The demo's pictures (plotters), each written as SVG and as PNG beside it: trajectories over
-//! the wind's vorticity (with its colour bar in s⁻¹ and a key for the drones), ring snapshots on
-//! equal axes in metres, X(t) on a log axis with the mode switch marked.
+//! The demo's pictures (plotters, through [`stencil::plot`]), each written as SVG and as PNG
+//! beside it: trajectories over the wind's vorticity (with its colour bar in s⁻¹ and a key for
+//! the drones), ring snapshots on equal axes in metres, X(t) on a log axis with the mode switch
+//! marked.
 
 use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use stencil::formation::Point;
+use stencil::plot::{self, colour_bar, diverging, equal_aspect, svg_and_png, DrawResult as Res, Figure};
 
+use super::error::{DemoError, Result};
+use super::flown::Flown;
 use super::judge::Sample;
+use super::verdict::XSeries;
 use crate::wind::WindField;
-
-type Res = Result<(), Box<dyn std::error::Error>>;
-
-/// A tick label with three significant digits (log axes otherwise print 0.7000000000000001).
-fn sig(v: &f64) -> String {
-    if *v == 0.0 || !v.is_finite() {
-        return format!("{v}");
-    }
-    let digits = (2 - v.abs().log10().floor() as i32).max(0) as usize;
-    format!("{v:.digits$}")
-}
 
 /// The colour of slot `i` (the drones' key).
 fn slot_colour(i: usize) -> RGBColor {
@@ -28,30 +22,8 @@ fn slot_colour(i: usize) -> RGBColor {
     RGBColor(c.0, c.1, c.2)
 }
 
-/// X(t) line colours and the switch marker's (distinct from both lines).
-const PHASE_COLOURS: [RGBColor; 2] = [RGBColor(31, 119, 180), RGBColor(255, 127, 14)];
-const SWITCH_COLOUR: RGBColor = RGBColor(0, 0, 0);
-
-/// Runs `draw(&root)` on an SVG of `path` and on a PNG of the same name beside it.
-macro_rules! svg_and_png {
-    ($path:expr, $size:expr, |$root:ident| $body:expr) => {{
-        let run = || -> Res {
-            {
-                let $root = SVGBackend::new($path, $size).into_drawing_area();
-                $root.fill(&WHITE)?;
-                $body?;
-                $root.present()?;
-            }
-            let png = $path.with_extension("png");
-            let $root = BitMapBackend::new(&png, $size).into_drawing_area();
-            $root.fill(&WHITE)?;
-            $body?;
-            $root.present()?;
-            Ok(())
-        };
-        run()
-    }};
-}
+/// X(t) line colours.
+const PHASE_COLOURS: [RGBColor; 2] = [plot::BLUE, plot::ORANGE];
 
 /// (east min, east max, north min, north max) of every position, with a 10 % margin.
 fn bounds(samples: &[Sample]) -> (f64, f64, f64, f64) {
@@ -67,56 +39,6 @@ fn bounds(samples: &[Sample]) -> (f64, f64, f64, f64) {
     }
     let m = 0.1 * (x1 - x0).max(y1 - y0).max(1.0);
     (y0 - m, y1 + m, x0 - m, x1 + m)
-}
-
-/// Equal-aspect ranges: the square (east, north) box around `b` stretched to the plotting
-/// area's pixel shape `(w, h)`, so one metre is as long on both axes.
-fn equal_aspect((e0, e1, n0, n1): (f64, f64, f64, f64), (w, h): (u32, u32)) -> (f64, f64, f64, f64) {
-    let (ce, cn) = ((e0 + e1) / 2.0, (n0 + n1) / 2.0);
-    let per_px = ((e1 - e0) / w.max(1) as f64).max((n1 - n0) / h.max(1) as f64);
-    let (he, hn) = (per_px * w as f64 / 2.0, per_px * h as f64 / 2.0);
-    (ce - he, ce + he, cn - hn, cn + hn)
-}
-
-/// Blue (negative) – white – red (positive) for `s` in [−1, 1].
-fn diverging(s: f64) -> RGBColor {
-    let s = s.clamp(-1.0, 1.0);
-    if s > 0.0 {
-        RGBColor(255, (255.0 * (1.0 - s)) as u8, (255.0 * (1.0 - s)) as u8)
-    } else {
-        RGBColor((255.0 * (1.0 + s)) as u8, (255.0 * (1.0 + s)) as u8, 255)
-    }
-}
-
-/// The vorticity's colour bar: `wmax` s⁻¹ red at the top, −`wmax` blue at the bottom.
-fn colour_bar<DB: DrawingBackend>(area: &DrawingArea<DB, Shift>, wmax: f64) -> Res
-where
-    DB::ErrorType: 'static,
-{
-    let wmax = if wmax > 0.0 { wmax } else { 1.0 };
-    let mut bar = ChartBuilder::on(area)
-        .margin_top(40)
-        .margin_bottom(45)
-        .margin_right(8)
-        .y_label_area_size(0)
-        .right_y_label_area_size(75)
-        .caption("red > 0: clockwise", ("sans-serif", 12))
-        .build_cartesian_2d(0.0..1.0, -wmax..wmax)?;
-    bar.configure_mesh()
-        .disable_x_mesh()
-        .disable_y_mesh()
-        .disable_x_axis()
-        .y_desc("vorticity Γ = ∂U_E/∂n − ∂U_N/∂e, s⁻¹")
-        .y_labels(7)
-        .label_style(("sans-serif", 13))
-        .axis_desc_style(("sans-serif", 14))
-        .draw()?;
-    let steps = 100;
-    bar.draw_series((0..steps).map(|k| {
-        let (a, b) = (-wmax + 2.0 * wmax * k as f64 / steps as f64, -wmax + 2.0 * wmax * (k + 1) as f64 / steps as f64);
-        Rectangle::new([(0.0, a), (1.0, b)], diverging((a + b) / (2.0 * wmax)).filled())
-    }))?;
-    Ok(())
 }
 
 /// Trajectories (east right, north up) over the vorticity of `wind` at its current time, with
@@ -135,22 +57,33 @@ pub fn trajectories(path: &Path, samples: &[Sample], wind: &dyn WindField) -> Re
     let wmax = w.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let n = samples.first().map_or(0, |s| s.pos.len());
     let t_at = wind.time();
-    // Drawn twice (SVG, PNG) from the same precomputed grid: the arguments are that grid.
-    #[allow(clippy::too_many_arguments)]
-    fn draw<DB: DrawingBackend>(
-        root: &DrawingArea<DB, Shift>,
-        (e0, e1, n0, n1): (f64, f64, f64, f64),
-        (de, dn): (f64, f64),
-        pts: &[Point<2>],
-        w: &[f64],
-        wmax: f64,
-        samples: &[Sample],
-        n: usize,
-        t_at: f64,
-    ) -> Res
+    let size = (1155, 900);
+    // Equal aspect in the 900-px-wide main panel's plotting area (835 × 810 px).
+    let range = equal_aspect(b, (900 - 20 - 55, 900 - 20 - 40 - 30));
+    svg_and_png(path, size, &Trajectories { range, cell: (de, dn), pts: &pts, w: &w, wmax, samples, n, t_at })
+}
+
+/// The trajectories' picture, drawn twice (SVG, PNG) from the same precomputed vorticity grid.
+struct Trajectories<'a> {
+    /// (east min, east max, north min, north max) plotted, and the grid's cell (east, north).
+    range: (f64, f64, f64, f64),
+    cell: (f64, f64),
+    /// The grid's cell centres (north, east) and the vorticity there, s⁻¹; its largest |value|.
+    pts: &'a [Point<2>],
+    w: &'a [f64],
+    wmax: f64,
+    samples: &'a [Sample],
+    /// Vehicles, and the wind's time.
+    n: usize,
+    t_at: f64,
+}
+
+impl Figure for Trajectories<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Res
     where
         DB::ErrorType: 'static,
     {
+        let Trajectories { range: (e0, e1, n0, n1), cell: (de, dn), pts, w, wmax, samples, n, t_at } = *self;
         let (main, side) = root.split_horizontally(900);
         let (bar, key) = side.split_horizontally(135);
         let mut chart = ChartBuilder::on(&main)
@@ -190,26 +123,29 @@ pub fn trajectories(path: &Path, samples: &[Sample], wind: &dyn WindField) -> Re
             }
             chart.draw_series(LineSeries::new(track, c.stroke_width(1)))?;
         }
-        colour_bar(&bar, wmax)?;
-        // The drones' key: slot i's colour (○ start, × end of the plotted flight).
-        let style = ("sans-serif", 13).into_font();
-        key.draw(&Text::new("drones (slot)", (4, 40), style.clone()))?;
-        key.draw(&Text::new("○ start  × end", (4, 58), style.clone()))?;
-        let rows = n.min(40);
-        for i in 0..rows {
-            let y = 80 + 18 * i as i32;
-            key.draw(&PathElement::new(vec![(6, y), (30, y)], slot_colour(i).stroke_width(3)))?;
-            key.draw(&Text::new(format!("{i}"), (36, y - 7), style.clone()))?;
-        }
-        if n > rows {
-            key.draw(&Text::new(format!("… {} more", n - rows), (4, 80 + 18 * rows as i32), style))?;
-        }
-        Ok(())
+        colour_bar(&bar, wmax, "vorticity Γ = ∂U_E/∂n − ∂U_N/∂e, s⁻¹", "red > 0: clockwise")?;
+        drones_key(&key, n)
     }
-    let size = (1155, 900);
-    // Equal aspect in the 900-px-wide main panel's plotting area (835 × 810 px).
-    let r = equal_aspect(b, (900 - 20 - 55, 900 - 20 - 40 - 30));
-    svg_and_png!(path, size, |root| draw(&root, r, (de, dn), &pts, &w, wmax, samples, n, t_at))
+}
+
+/// The drones' key: slot i's colour (○ start, × end of the plotted flight).
+fn drones_key<DB: DrawingBackend>(key: &DrawingArea<DB, Shift>, n: usize) -> Res
+where
+    DB::ErrorType: 'static,
+{
+    let style = ("sans-serif", 13).into_font();
+    key.draw(&Text::new("drones (slot)", (4, 40), style.clone()))?;
+    key.draw(&Text::new("○ start  × end", (4, 58), style.clone()))?;
+    let rows = n.min(40);
+    for i in 0..rows {
+        let y = 80 + 18 * i as i32;
+        key.draw(&PathElement::new(vec![(6, y), (30, y)], slot_colour(i).stroke_width(3)))?;
+        key.draw(&Text::new(format!("{i}"), (36, y - 7), style.clone()))?;
+    }
+    if n > rows {
+        key.draw(&Text::new(format!("… {} more", n - rows), (4, 80 + 18 * rows as i32), style))?;
+    }
+    Ok(())
 }
 
 /// The ring at a few instants, each panel on equal axes (m) with the same scale.
@@ -221,10 +157,22 @@ pub fn snapshots(path: &Path, snaps: &[(String, &Sample)]) -> Res {
             (e1 - e0).max(n1 - n0) / 2.0
         })
         .fold(1.0f64, f64::max);
-    fn draw<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, snaps: &[(String, &Sample)], half: f64) -> Res
+    let size = (340 * snaps.len().max(1) as u32, 360);
+    svg_and_png(path, size, &Snapshots { snaps, half })
+}
+
+/// The ring's panels, each `half` metres either side of its centre (before the aspect).
+struct Snapshots<'a, 'b> {
+    snaps: &'a [(String, &'b Sample)],
+    half: f64,
+}
+
+impl Figure for Snapshots<'_, '_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Res
     where
         DB::ErrorType: 'static,
     {
+        let (snaps, half) = (self.snaps, self.half);
         let panels = root.split_evenly((1, snaps.len().max(1)));
         for (panel, (label, s)) in panels.iter().zip(snaps) {
             let titled = panel.titled(label, ("sans-serif", 15))?;
@@ -248,8 +196,6 @@ pub fn snapshots(path: &Path, snaps: &[(String, &Sample)]) -> Res {
         }
         Ok(())
     }
-    let size = (340 * snaps.len().max(1) as u32, 360);
-    svg_and_png!(path, size, |root| draw(&root, snaps, half))
 }
 
 /// X(t) of each phase on a log axis (the floppy phase's X is decades below the rigid
@@ -261,62 +207,67 @@ pub fn x_of_t(path: &Path, phases: &[(String, Vec<(f64, f64)>)], switch_t: Optio
     });
     let (t0, t1) = if t0 <= t1 { (t0, t1.max(t0 + 1.0)) } else { (0.0, 1.0) };
     let (lo, hi) = if lo <= hi { (lo / 2.0, hi * 2.0) } else { (1e-4, 1.0) };
-    fn draw<DB: DrawingBackend>(
-        root: &DrawingArea<DB, Shift>,
-        phases: &[(String, Vec<(f64, f64)>)],
-        switch_t: Option<f64>,
-        (t0, t1, lo, hi): (f64, f64, f64, f64),
-    ) -> Res
+    svg_and_png(path, (900, 450), &XOfT { phases, switch_t, range: ((t0, t1), (lo, hi)) })
+}
+
+/// X(t) of the phases over `range` ((t0, t1), (X lo, X hi)).
+struct XOfT<'a> {
+    phases: &'a [(String, Vec<(f64, f64)>)],
+    switch_t: Option<f64>,
+    range: ((f64, f64), (f64, f64)),
+}
+
+impl Figure for XOfT<'_> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> Res
     where
         DB::ErrorType: 'static,
     {
-        let mut chart = ChartBuilder::on(root)
-            .caption("pattern error X(t) of the model flown, from the simulator's ground truth", ("sans-serif", 18))
-            .margin(10)
-            .x_label_area_size(40)
-            .y_label_area_size(70)
-            .build_cartesian_2d(t0..t1, (lo..hi).log_scale())?;
-        chart
-            .configure_mesh()
-            .x_desc("simulator time t, s")
-            .y_desc("X, m² (log scale)")
-            .y_label_formatter(&sig)
-            .draw()?;
-        for (k, (label, s)) in phases.iter().enumerate() {
+        let caption = "pattern error X(t) of the model flown, from the simulator's ground truth";
+        let mut chart = plot::time_log_chart(root, caption, self.range, ("simulator time t, s", "X, m² (log scale)"))?;
+        for (k, (label, s)) in self.phases.iter().enumerate() {
             let c = PHASE_COLOURS[k % PHASE_COLOURS.len()];
-            chart
-                .draw_series(LineSeries::new(s.iter().copied().filter(|(_, x)| *x > 0.0), c.stroke_width(2)))?
-                .label(label.clone())
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2)));
+            plot::labelled_line(&mut chart, s.iter().copied().filter(|(_, x)| *x > 0.0), c, label.clone())?;
         }
-        if let Some(t) = switch_t {
-            chart
-                .draw_series(DashedLineSeries::new(vec![(t, lo), (t, hi)], 6, 4, SWITCH_COLOUR.stroke_width(2)))?
-                .label(format!("`stencil mode rigid` (t = {t:.1} s)"))
-                .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], SWITCH_COLOUR.stroke_width(2)));
+        if let Some(t) = self.switch_t {
+            let label = format!("`stencil mode rigid` (t = {t:.1} s)");
+            plot::switch_marker(&mut chart, t, self.range.1, Some(label))?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperLeft)
-            .border_style(BLACK)
-            .background_style(WHITE.mix(0.9))
-            .draw()?;
-        Ok(())
+        plot::legend_upper_left(&mut chart)
     }
-    svg_and_png!(path, (900, 450), |root| draw(&root, phases, switch_t, (t0, t1, lo, hi)))
+}
+
+/// The flight's pictures into `out`: trajectories over the vorticity at the end, the ring at
+/// four instants, and X(t) of both phases. A picture that fails is reported, not fatal.
+pub fn pictures(out: &Path, f: &Flown, (sf, sr): &(XSeries, XSeries)) -> Result<()> {
+    let flown: Vec<Sample> = f.samples.iter().filter(|s| s.t >= f.t_floppy && s.t <= f.t_end).cloned().collect();
+    let mut wind = crate::sim::world::wind_field(&f.cfg.wind).map_err(DemoError::lib)?;
+    wind.advance(f.t_end);
+    let at = |t: f64| f.samples.iter().min_by(|a, b| (a.t - t).abs().total_cmp(&(b.t - t).abs()));
+    let snaps: Vec<(String, &Sample)> = [
+        ("floppy start", f.t_floppy),
+        ("before switch", f.t_switch),
+        ("rigid +5 s", f.t_switch + 5.0),
+        ("rigid end", f.t_end),
+    ]
+    .iter()
+    .filter_map(|(l, t)| at(*t).map(|s| (format!("{l} (t = {:.0} s)", s.t), s)))
+    .collect();
+    let pics = [
+        trajectories(&out.join("trajectories.svg"), &flown, wind.as_ref()),
+        snapshots(&out.join("ring.svg"), &snaps),
+        x_of_t(&out.join("x_t.svg"), &[("floppy".into(), sf.clone()), ("rigid".into(), sr.clone())], Some(f.t_switch)),
+    ];
+    for p in pics {
+        if let Err(e) = p {
+            eprintln!("picture failed: {e}");
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn equal_aspect_gives_one_metre_the_same_pixels_on_both_axes() {
-        let (e0, e1, n0, n1) = equal_aspect((0.0, 10.0, 0.0, 4.0), (400, 200));
-        assert!(((e1 - e0) / 400.0 - (n1 - n0) / 200.0).abs() < 1e-12);
-        assert!(e1 - e0 >= 10.0 && n1 - n0 >= 4.0, "the box still fits");
-        assert!(((e0 + e1) / 2.0 - 5.0).abs() < 1e-12 && ((n0 + n1) / 2.0 - 2.0).abs() < 1e-12);
-    }
 
     #[test]
     fn every_picture_is_written_as_svg_and_png() {

@@ -8,9 +8,10 @@ use std::process::{Child, Command};
 use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
-use anyhow::{bail, Context, Result};
 use nix::sys::signal::{killpg, Signal};
 use nix::unistd::Pid;
+
+use super::error::{DemoError, Result};
 
 /// Process groups of the demo's live flights and tools, for the signal handler.
 static GROUPS: Mutex<Vec<i32>> = Mutex::new(Vec::new());
@@ -20,7 +21,8 @@ static ENDING: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::ne
 /// Installs the SIGINT/SIGTERM handler once: it ends every live group, then exits 130/143.
 pub fn end_children_on_signals() -> Result<()> {
     use signal_hook::consts::{SIGINT, SIGTERM};
-    let mut signals = signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).context("signal handler")?;
+    let mut signals =
+        signal_hook::iterator::Signals::new([SIGINT, SIGTERM]).map_err(|e| DemoError::at("signal handler", e))?;
     std::thread::spawn(move || {
         if let Some(sig) = signals.forever().next() {
             ENDING.store(true, std::sync::atomic::Ordering::SeqCst);
@@ -106,7 +108,7 @@ impl Children {
     pub fn spawn(&mut self, mut cmd: Command, what: &str) -> Result<&mut Child> {
         use std::os::unix::process::CommandExt;
         cmd.process_group(self.group.unwrap_or(0));
-        let c = cmd.spawn().with_context(|| format!("starting {what}"))?;
+        let c = cmd.spawn().map_err(|e| DemoError::at(format!("starting {what}"), e))?;
         if self.group.is_none() {
             let g = c.id() as i32;
             self.group = Some(g);
@@ -149,11 +151,13 @@ impl Drop for Children {
 
 /// `stencil` and `stencil-sim`, side by side.
 pub fn binaries() -> Result<(PathBuf, PathBuf)> {
-    let me = std::env::current_exe().context("where is this executable?")?;
-    let dir = me.parent().context("executable has no directory")?;
+    let me = std::env::current_exe().map_err(|e| DemoError::at("where is this executable?", e))?;
+    let dir = me.parent().ok_or_else(|| DemoError::Process("executable has no directory".into()))?;
     let stencil = dir.join("stencil");
     if !stencil.exists() {
-        bail!("{} not found: build both binaries with `cargo build --release --workspace`", stencil.display());
+        let why =
+            format!("{} not found: build both binaries with `cargo build --release --workspace`", stencil.display());
+        return Err(DemoError::Process(why));
     }
     Ok((stencil, me))
 }
@@ -178,7 +182,7 @@ pub fn reserve_ports(n: usize) -> Result<Vec<u16>> {
         p = if p + 1 >= low { 20_000 } else { p + 1 };
     }
     if out.len() < n {
-        bail!("only {} free UDP ports between 20000 and {low}", out.len());
+        return Err(DemoError::Process(format!("only {} free UDP ports between 20000 and {low}", out.len())));
     }
     Ok(out)
 }
@@ -204,14 +208,14 @@ pub struct ProcReport {
 
 /// Every child's CPU seconds now (the simulator first).
 pub fn cpu_of(children: &Children) -> Vec<Option<f64>> {
-    children.list.iter().map(|c| crate::cli::procstat::cpu_seconds(&c.id().to_string())).collect()
+    children.list.iter().map(|c| crate::procstat::cpu_seconds(&c.id().to_string())).collect()
 }
 
 /// Resident memory of every daemon now, MiB (killed ones left out).
 pub fn rss_of(children: &Children) -> Vec<f64> {
     children.list[1..]
         .iter()
-        .filter_map(|c| crate::cli::procstat::memory_bytes(&c.id().to_string(), "VmRSS"))
+        .filter_map(|c| crate::procstat::memory_bytes(&c.id().to_string(), "VmRSS"))
         .map(|b| b as f64 / (1024.0 * 1024.0))
         .collect()
 }
