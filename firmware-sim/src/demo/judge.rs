@@ -3,7 +3,7 @@
 //! acceleration. Pure: lines in, numbers out.
 
 use serde::Serialize;
-use stencil::formation::{Ghosts, Model, Point, Swarm};
+use stencil::formation::{Model, Point, Swarm};
 
 /// One ground-truth state sample: time and every vehicle's horizontal position, velocity and
 /// delivered horizontal thrust acceleration (beyond hover), in slot order.
@@ -81,15 +81,9 @@ pub fn settle_time(series: &[(f64, f64)], t_kill: f64, threshold: f64) -> Option
     Some((settled_from - t_kill).max(0.0))
 }
 
-/// X of `model` at these positions (Model B: ghosts by the best rigid fit, as the daemons do).
-pub fn x_of(swarm: &Swarm<2>, model: Model, pos: &[Point<2>]) -> f64 {
-    let f = swarm.formation(model);
-    let ghosts = match model {
-        Model::Floppy => Vec::new(),
-        Model::Rigid => Ghosts::fit(f.reference(), f.ghost_reference(), pos).positions,
-    };
-    f.total_non_affinity(pos, &ghosts) / pos.len() as f64
-}
+/// X of `model` at these positions (Model B: ghosts by the best rigid fit, as the daemons do):
+/// the ground's own measure, so the truth and the recorded flight are judged alike.
+pub use stencil::probe::snapshot::x_of;
 
 /// Whether the ring's cyclic angular order around its centroid differs from the slot order.
 pub fn tangled(pos: &[Point<2>]) -> bool {

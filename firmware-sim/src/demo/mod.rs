@@ -4,17 +4,19 @@
 //! then rigid, then land — or the same flight in this process on the simulator's clock. Judged
 //! from the simulator's ground truth; writes `summary.json` and pictures to the output folder.
 //!
-//! The modules, from the bottom up (each imports only those above it in this list):
-//! - [`options`] what to fly, [`error`] what can stop it;
-//! - [`judge`] pure judging of ground-truth samples, [`relay`] the lossy mesh relay,
-//!   [`processes`] the child processes' supervision, [`wind`] the demo's wind;
-//! - [`flown`] what a flight left behind;
-//! - [`sim_config`], [`swarm_file`] the flight's configuration, [`ground`] the ground tools;
-//! - [`flight`] over sockets, [`in_process`] in this process, [`fly`] either;
-//! - [`verdict`] a flight judged, [`report`] summary.json and the printed verdict, [`plots`]
-//!   the pictures, [`probe`] and [`probe_flight`] the turbulence probe, [`compare`] against
-//!   position hold;
-//! - [`run`] the whole demo.
+//! The modules, from the bottom up: each imports only modules of the lines above its own.
+//! 1. [`options`] what to fly, [`error`] what can stop it;
+//! 2. [`judge`] pure judging of ground-truth samples, [`relay`] the lossy mesh relay,
+//!    [`processes`] the child processes' supervision, [`wind`] the demo's wind;
+//! 3. [`flown`] what a flight left behind;
+//! 4. [`sim_config`] and [`swarm_file`] the flight's configuration, [`ground`] the ground tools;
+//! 5. [`flight`] a flight over sockets, [`in_process`] one in this process;
+//! 6. [`fly`] either;
+//! 7. [`verdict`] a flight judged;
+//! 8. [`report`] summary.json and the printed verdict, [`plots`] the pictures, [`probe`] and
+//!    [`probe_flight`] the turbulence probe;
+//! 9. [`compare`] against position hold;
+//! 10. [`run`] the whole demo.
 
 pub mod compare;
 pub mod error;
