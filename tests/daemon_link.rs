@@ -52,7 +52,7 @@ fn a_lost_autopilot_link_leaves_the_failsafe_to_the_autopilot_and_the_drone_rejo
         )
     };
     let up = Arc::new(AtomicBool::new(true));
-    let relay_to = |port: u16| {
+    let relay_to = |_: &std::path::Path, port: u16| {
         let relay_port = relay(format!("127.0.0.1:{port}").parse().unwrap(), up.clone());
         format!("udpout:127.0.0.1:{relay_port}")
     };

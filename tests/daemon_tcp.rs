@@ -17,7 +17,7 @@ fn a_daemon_flies_the_emulated_ardupilot_over_tcp() {
          onboard_remote_port = 0\ngcs = false\n"
             .to_string()
     };
-    let solo = Solo::start("tcp", sim_toml, (100, 90), |port| format!("tcpout:127.0.0.1:{port}"));
+    let solo = Solo::start("tcp", sim_toml, (100, 90), |_, port| format!("tcpout:127.0.0.1:{port}"));
     solo.form_up();
     let t0 = Instant::now();
     solo.cmd("land", Duration::from_secs(10));

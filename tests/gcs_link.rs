@@ -191,47 +191,12 @@ fn a_gcs_on_the_ardupilot_gcs_links_switches_the_swarm_to_rigid() {
     rigid_over_the_autopilot_link("gcs-ardupilot", Flavour::Ardupilot);
 }
 
-/// The venv's python (made by `.ci/setup`). Missing is a failure, not a skip: README's test
-/// command runs `.ci/setup` first.
-fn venv_python() -> std::path::PathBuf {
-    let py = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(".venv/bin/python");
-    assert!(
-        py.exists(),
-        "{} is missing: run `.ci/setup` (README's test command does) to install pymavlink",
-        py.display()
-    );
-    py
-}
-
 #[test]
 fn pymavlink_on_a_px4_gcs_link_switches_the_swarm_to_rigid() {
     let _one = rig::one_at_a_time();
-    let py = venv_python();
     let rig = Rig::start_with("gcs-pymavlink", true, Flavour::Px4.section(), true);
-    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/python/pymavlink_gcs.py");
-    let port = rig.gcs[0].port().to_string();
-    let mut child = std::process::Command::new(&py)
-        .arg(&script)
-        .args([port.as_str(), "1"])
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    let exited = until(Duration::from_secs(60), POLL, || child.try_wait().unwrap().is_some(), |&e| e);
-    if !exited {
-        let _ = child.kill();
-        panic!("pymavlink_gcs.py exceeded 60 s");
-    }
-    let o = child.wait_with_output().unwrap();
-    let stdout = String::from_utf8_lossy(&o.stdout);
-    let last =
-        stdout.lines().last().unwrap_or_else(|| panic!("no output; stderr: {}", String::from_utf8_lossy(&o.stderr)));
-    let v: serde_json::Value = serde_json::from_str(last).unwrap_or_else(|_| panic!("{stdout}"));
-    assert!(v.get("error").is_none(), "pymavlink: {v}\nstderr: {}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(v["companion_type"], 18, "MAV_TYPE_ONBOARD_CONTROLLER: {v}");
-    assert_eq!((v["rigid_before"].as_u64(), v["rigid_after"].as_u64()), (Some(0), Some(1)), "{v}");
-    assert_eq!(v["ack_result"], 0, "MAV_RESULT_ACCEPTED: {v}");
-    assert_eq!(v["ack_from"], serde_json::json!([1, 191]), "{v}");
+    let (v, stderr) = rig::pymavlink::gcs(rig.gcs[0].port(), 1, 20.0);
+    rig::pymavlink::assert_switched_rigid(&v, &stderr, 1);
     let stats = stats_once_rigid(&rig, Duration::from_millis(1500));
     for (i, st) in stats.iter().enumerate() {
         assert_eq!(st["model"], "rigid", "daemon {i} switched: {st}");

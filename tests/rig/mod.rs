@@ -4,6 +4,7 @@
 //! every wait has a deadline.
 #![allow(dead_code)]
 
+pub mod pymavlink;
 pub mod solo;
 pub mod wait;
 

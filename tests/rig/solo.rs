@@ -3,7 +3,7 @@
 //! ephemeral ports, every wait bounded.
 
 use std::io::{BufRead, BufReader};
-use std::net::UdpSocket;
+use std::net::{SocketAddr, UdpSocket};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -16,6 +16,8 @@ pub struct Solo {
     pub swarm: PathBuf,
     pub stats_path: PathBuf,
     pub procs: Procs,
+    /// The vehicle's GCS link (its second MAVLink link), when the simulator's config has one.
+    pub gcs: Option<SocketAddr>,
 }
 
 /// The swarm file of the solo rig: a ring of 8 meshing with itself on `mesh`.
@@ -30,12 +32,12 @@ fn swarm_toml(mesh: u16) -> String {
 
 impl Solo {
     /// Starts the simulator with the config `sim_toml(dir)` for `sim_s` seconds, then the daemon
-    /// for `daemon_s` on the link `link(port)` names for the vehicle's onboard `port`.
+    /// for `daemon_s` on the link `link(dir, port)` names for the vehicle's onboard `port`.
     pub fn start(
         name: &str,
         sim_toml: impl FnOnce(&Path) -> String,
         (sim_s, daemon_s): (u32, u32),
-        link: impl FnOnce(u16) -> String,
+        link: impl FnOnce(&Path, u16) -> String,
     ) -> Self {
         let (stencil, sim_bin) = bins();
         let dir = std::env::temp_dir().join(format!("stencil-e2e-{name}-{}", std::process::id()));
@@ -55,10 +57,11 @@ impl Solo {
         BufReader::new(s.stdout.take().unwrap()).read_line(&mut line).unwrap();
         let eps: serde_json::Value = serde_json::from_str(&line).unwrap();
         let port: u16 = eps["endpoints"][0]["onboard"].as_str().unwrap().rsplit(':').next().unwrap().parse().unwrap();
+        let gcs = eps["endpoints"][0]["gcs"].as_str().map(|a| a.parse().unwrap());
         let mut procs = Procs(vec![s]);
         let stats_path = dir.join("stats.json");
         let d = Command::new(&stencil)
-            .args(["daemon", "--duration", &daemon_s.to_string(), "--fcu-link", &link(port)])
+            .args(["daemon", "--duration", &daemon_s.to_string(), "--fcu-link", &link(&dir, port)])
             .arg("--stats")
             .arg(&stats_path)
             .arg("--config")
@@ -68,7 +71,7 @@ impl Solo {
             .spawn()
             .unwrap();
         procs.0.push(d);
-        Solo { stencil, dir, swarm, stats_path, procs }
+        Solo { stencil, dir, swarm, stats_path, procs, gcs }
     }
 
     pub fn stats(&self) -> serde_json::Value {
