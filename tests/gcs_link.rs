@@ -16,7 +16,7 @@ use std::time::{Duration, Instant};
 
 use mavlink::dialects::ardupilotmega as apm;
 use mavlink::MavHeader;
-use rig::wait::{until, POLL};
+use rig::wait::until;
 use rig::{Flavour, Rig, N};
 
 /// The daemon's MAVLink component (MAV_COMP_ID_ONBOARD_COMPUTER).

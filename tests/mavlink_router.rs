@@ -2,7 +2,7 @@
 //! autopilot's serial link — in the emulation, the vehicle's onboard link of `stencil-sim run` —
 //! through a router with a ground station behind it: autopilot → router → {daemon, GCS}, as a
 //! companion runs it. The daemon flies through the router (arm, take off, start: phase
-//! "formation", at the slot's altitude in the ground truth) while pymavlink
+//! "formation", above 3 m of the 4 m asked in the ground truth) while pymavlink
 //! (tests/python/pymavlink_gcs.py) shares the link; then a swarm command ("rigid",
 //! MAV_CMD_USER_1 to component 191) must reach the daemon and its COMMAND_ACK come back.
 //!
