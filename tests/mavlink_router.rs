@@ -17,8 +17,9 @@
 //!   the daemon, the ack goes back the same way.
 //! - **mavlink-router** routes between its endpoints by the (system, component) each one has
 //!   sent from, so the GCS behind it reaches the daemon directly. It is C++ and on no registry:
-//!   the test for it is `#[ignore]`d and runs with `MAVLINK_ROUTERD` naming a `mavlink-routerd`
-//!   built from its source outside the repository (docs/deploy.md, "Behind a MAVLink router").
+//!   the test for it is a local check, built only with the `local-firmware` feature and run with
+//!   `MAVLINK_ROUTERD` naming a `mavlink-routerd` built from its source outside the repository
+//!   (docs/deploy.md, "Behind a MAVLink router").
 //!
 //! One vehicle and one daemon (the solo rig): each companion has its own router, so the path is
 //! the same for every drone, and 8 MAVProxy processes (Python, one per drone) next to 8 daemons
@@ -166,8 +167,10 @@ fn a_daemon_flies_behind_mavproxy_and_a_command_from_the_radio_reaches_it_throug
     rigid_taken_from(&solo, solo.gcs.expect("the vehicle has a GCS link").port());
 }
 
+/// A local check: `MAVLINK_ROUTERD=path/to/mavlink-routerd cargo test --release --features
+/// local-firmware --test mavlink_router`.
+#[cfg(feature = "local-firmware")]
 #[test]
-#[ignore = "needs mavlink-routerd (C++, on no registry): MAVLINK_ROUTERD=path/to/mavlink-routerd cargo test --release --test mavlink_router -- --ignored"]
 fn a_daemon_flies_behind_mavlink_router_and_the_gcs_behind_it_commands_the_swarm() {
     let _one = rig::one_at_a_time();
     let bin = PathBuf::from(std::env::var("MAVLINK_ROUTERD").expect("MAVLINK_ROUTERD names mavlink-routerd"));
