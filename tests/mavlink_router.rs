@@ -41,6 +41,7 @@ use rig::wait::{until, POLL};
 enum Router {
     MavProxy,
     /// `mavlink-routerd` at this path.
+    #[cfg_attr(not(feature = "local-firmware"), allow(dead_code))]
     MavlinkRouter(PathBuf),
 }
 
