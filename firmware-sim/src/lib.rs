@@ -2,6 +2,8 @@
 //!
 //! Pure cores (`wind`, `plant`, autopilot state machines) with thin shells (`cli`, the
 //! async endpoint runner) around them; `demo` is the localhost swarm demo as a library.
+// The demo's summary.json is one `serde_json::json!` literal of ~50 fields (demo::report).
+#![recursion_limit = "256"]
 
 pub mod autopilot;
 pub mod cli;

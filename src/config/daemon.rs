@@ -202,7 +202,7 @@ impl FarRate {
 
     /// Every how many HEARTBEATs (at the status rate) a far peer gets one.
     pub fn beat_every(&self) -> u32 {
-        (crate::daemon::pace::STATUS_HZ / self.heartbeat_hz).round().max(1.0) as u32
+        (crate::mesh::protocol::STATUS_HZ / self.heartbeat_hz).round().max(1.0) as u32
     }
 
     /// How far ahead a peer's approach is judged: it may have reported a far period ago, and a
@@ -232,7 +232,7 @@ impl FarRate {
         rate("mesh.far.stale_after_s", self.stale_after_s, two_periods.max(mesh.stale_after_s), 60.0)?;
         rate("mesh.far.near_m", self.near_m, 0.0, 10_000.0)?;
         rate("mesh.far.lease_s", self.lease_s, 4.0 / mesh.rate_hz, 60.0)?;
-        let status = crate::daemon::pace::STATUS_HZ;
+        let status = crate::mesh::protocol::STATUS_HZ;
         rate("mesh.far.heartbeat_hz", self.heartbeat_hz, 0.1, status)?;
         let ratio = status / self.heartbeat_hz;
         if (ratio - ratio.round()).abs() > 1e-6 {
@@ -516,7 +516,8 @@ pub struct ControlConfig {
     pub affine_hold: AffineHold,
     /// A member farther than this from where the affine map of the other members puts it is
     /// left out of the force as if missing (`formation::outliers`: one neighbour's bounded say),
-    /// m. Absent: half the smallest distance between two pattern points; `inf` turns it off.
+    /// m. Absent: off. Half the smallest distance between two pattern points is the natural
+    /// radius (`formation::outliers::default_radius`); see docs/security.md for when it helps.
     #[serde(default)]
     pub outlier_residual_m: Option<f64>,
 }
@@ -605,7 +606,10 @@ impl ControlConfig {
         rate("control.affine_hold.damping", self.affine_hold.damping, 0.0, 10.0)?;
         if let Some(r) = self.outlier_residual_m {
             if r.is_nan() || r <= 0.0 {
-                return Err(FieldError::new("control.outlier_residual_m", format!("must be > 0 m (inf: off), got {r}")));
+                return Err(FieldError::new(
+                    "control.outlier_residual_m",
+                    format!("must be > 0 m (inf: off), got {r}"),
+                ));
             }
         }
         if !(self.reslot_after_s == 0.0 || (0.5..=3600.0).contains(&self.reslot_after_s)) {

@@ -64,9 +64,7 @@ pub struct FormationControl {
     support: Vec<usize>,
     /// The same members as indices into `flying`: those the outlier guard checks.
     checked: Vec<usize>,
-    /// `control.outlier_residual_m`, and the radius in use (its default follows the pattern
-    /// flown, which changes on a re-slot).
-    outlier_setting: Option<f64>,
+    /// `control.outlier_residual_m` (off, infinite, unless set).
     outlier_radius: f64,
     full: Pattern<2>,
     specs: (FloppySpec, RigidSpec),
@@ -99,8 +97,7 @@ impl FormationControl {
             slot: s.slot,
             support: support_of(&swarm, &flying, s.slot),
             checked: support_local(&swarm, s.slot),
-            outlier_setting: s.outlier_residual,
-            outlier_radius: s.outlier_residual.unwrap_or_else(|| outliers::default_radius(&reference)),
+            outlier_radius: s.outlier_residual.unwrap_or(f64::INFINITY),
             flying,
             local: s.slot,
             full,
@@ -196,9 +193,6 @@ impl FormationControl {
         self.flying = flying;
         self.support = support_of(&self.swarm, &self.flying, self.local);
         self.checked = support_local(&self.swarm, self.local);
-        self.outlier_radius = self
-            .outlier_setting
-            .unwrap_or_else(|| outliers::default_radius(self.swarm.formation(Model::Floppy).reference()));
         self.caches = [ReducedCache::new(), ReducedCache::new()];
         let fill = self.filled(positions);
         self.swarm.switch(model, &fill);
@@ -463,9 +457,14 @@ mod tests {
         };
         let mut missing = pos.clone();
         missing[1] = None;
-        let (a_missing, _) = accel(&mut control(), &missing);
+        let guarded = || {
+            let mut c = control();
+            c.outlier_radius = outliers::default_radius(Pattern::ring(8, 5.0).unwrap().points());
+            c
+        };
+        let (a_missing, _) = accel(&mut guarded(), &missing);
         pos[1] = Some(Point::<2>::new(1e-45, 1e-45));
-        let (a_forged, n) = accel(&mut control(), &pos);
+        let (a_forged, n) = accel(&mut guarded(), &pos);
         assert_eq!((a_forged, n), (a_missing, 1));
         let mut off = control();
         off.outlier_radius = f64::INFINITY;

@@ -7,8 +7,8 @@
 
 /// The watchdog's rate, Hz: keeps setpoints flowing if positions stop.
 pub const WATCHDOG_HZ: f64 = 5.0;
-/// The status tick's rate, Hz ([`super::router::Daemon::status`]).
-pub const STATUS_HZ: f64 = 2.0;
+/// The status tick's rate, Hz ([`super::router::Daemon::status`]): the protocol's.
+pub use crate::mesh::protocol::STATUS_HZ;
 /// The stats file's rate, Hz.
 pub const STATS_HZ: f64 = 1.0;
 

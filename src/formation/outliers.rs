@@ -13,12 +13,15 @@
 use super::affine;
 use super::Point;
 
-/// The members of `current` (aligned with `reference`) to keep: `None` for those left out, and
-/// how many were. Only the members in `checked` are compared, and only with one another: the
-/// bot's own slot is never among them (its position comes from its autopilot, not the mesh,
-/// and a bot blown far off its place must still be pulled back by every neighbour). Members
-/// outside `checked` pass through. Four checked members always stay (each then still fitted
-/// from three others).
+/// The members of `current` (aligned with `reference`) to keep: `None` for the one left out,
+/// and how many were (0 or 1). Only the members in `checked` are compared, and only with one
+/// another: the bot's own slot is never among them (its position comes from its autopilot, not
+/// the mesh, and a bot blown far off its place must still be pulled back by every neighbour).
+/// The member with the largest residual is left out only if it lies beyond `radius` and every
+/// other member lies within it once that one is gone: one outlier among consistent neighbours.
+/// When several are off (a re-slot into a new pattern, a tangle, two forgers), the deformation
+/// is the neighbourhood's own and no one is left out. Five checked members are needed (each
+/// of the other four then fitted from three).
 pub fn reject(
     reference: &[Point<2>],
     current: &[Option<Point<2>>],
@@ -33,22 +36,22 @@ pub fn reject(
     for &j in checked {
         near[j] = current[j];
     }
-    let mut left_out = 0;
-    while near.iter().flatten().count() > 4 {
-        let worst = checked
-            .iter()
-            .filter_map(|&j| residual(reference, &near, j).map(|e| (e, j)))
-            .max_by(|a, b| a.0.total_cmp(&b.0));
-        match worst {
-            Some((e, j)) if e > radius => {
-                near[j] = None;
-                kept[j] = None;
-                left_out += 1;
-            }
-            _ => break,
-        }
+    if near.iter().flatten().count() < 5 {
+        return (kept, 0);
     }
-    (kept, left_out)
+    let worst = |near: &[Option<Point<2>>]| {
+        checked.iter().filter_map(|&j| residual(reference, near, j).map(|e| (e, j))).max_by(|a, b| a.0.total_cmp(&b.0))
+    };
+    let Some((e, j)) = worst(&near) else { return (kept, 0) };
+    if e <= radius {
+        return (kept, 0);
+    }
+    near[j] = None;
+    if worst(&near).is_some_and(|(e, _)| e > radius) {
+        return (kept, 0);
+    }
+    kept[j] = None;
+    (kept, 1)
 }
 
 /// How far member `j` lies from where the affine map of the other members present puts it, m;
@@ -104,15 +107,16 @@ mod tests {
         assert!(kept.iter().enumerate().all(|(j, k)| j == 2 || k.is_some()));
     }
 
+    /// Two members far off (two forgers, or a re-slot moving many members at once) are the
+    /// neighbourhood's own deformation: no one is left out.
     #[test]
-    fn two_forged_members_are_both_left_out() {
+    fn two_members_far_off_leave_everyone_in() {
         let reference = ring(8, 8.0);
         let mut cur = map(&reference, Matrix2::identity(), Point::<2>::zeros());
         cur[1] = Some(Point::<2>::new(30.0, 0.0));
         cur[7] = Some(Point::<2>::new(0.0, 0.0));
         let (kept, n) = reject(&reference, &cur, &(1..8).collect::<Vec<_>>(), default_radius(&reference));
-        assert_eq!(n, 2, "{kept:?}");
-        assert!(kept[1].is_none() && kept[7].is_none());
+        assert_eq!((&kept, n), (&cur, 0));
     }
 
     #[test]
@@ -155,8 +159,8 @@ mod tests {
             prop_assert_eq!(kept, cur);
         }
 
-        /// Whatever one member claims, every kept member is within the radius of the affine map
-        /// of the others, and at least four members stay.
+        /// Whatever one member claims, at most it is left out, and every kept member is then
+        /// within the radius of the affine map of the others.
         #[test]
         fn what_is_kept_is_consistent(
             j in 0usize..8,
@@ -167,8 +171,8 @@ mod tests {
             let mut cur = map(&reference, Matrix2::identity(), Point::<2>::new(3.0, 4.0));
             cur[j] = Some(Point::<2>::new(claim[0], claim[1]));
             let checked: Vec<usize> = (0..8).collect();
-            let (kept, _) = reject(&reference, &cur, &checked, radius);
-            prop_assert!(kept.iter().flatten().count() >= 4);
+            let (kept, n) = reject(&reference, &cur, &checked, radius);
+            prop_assert!(n <= 1 && kept.iter().flatten().count() == 8 - n);
             for &k in &checked {
                 if let Some(e) = residual(&reference, &kept, k) {
                     prop_assert!(e <= radius + 1e-9, "member {} residual {}", k, e);

@@ -13,7 +13,7 @@ use std::collections::BTreeMap;
 use mavlink::dialects::common::{self as cm, MavMessage};
 use mavlink::MavHeader;
 
-use super::{goal_of, DroneOutcome, FlightResult, ModeResult, Row, WaitResult};
+use super::results::{goal_of, DroneOutcome, FlightResult, ModeResult, Row, WaitResult};
 use crate::formation::Model;
 use crate::mesh::mode::newer;
 use crate::mesh::protocol::{

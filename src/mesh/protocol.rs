@@ -33,6 +33,10 @@ pub const FRAME_IDS: u16 = 0xFF00;
 /// form for ground stations that do not track the swarm's sequence).
 pub const SEQ_NEXT: u16 = 0;
 
+/// How often a daemon sends its status (HEARTBEAT and STATUSTEXT) to the mesh, Hz: part of the
+/// protocol, since peers and ground stations judge staleness and link budgets by it.
+pub const STATUS_HZ: f64 = 2.0;
+
 /// HEARTBEAT custom_mode of a daemon: bit 0 model, bits 4–7 phase, bit 8 holding, bit 9 link,
 /// bits 16–31 the model's sequence number.
 const BEAT_RIGID: u32 = 1;

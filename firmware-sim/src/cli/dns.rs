@@ -1,5 +1,5 @@
-//! `stencil-sim dns`: spin-up of the eq. S19 DNS to a saved state, and (until the lead wires it
-//! into `experiment`) the Fig. S7 spectrum experiment.
+//! `stencil-sim dns`: spin-up of the eq. S19 DNS to a saved state (the Fig. S7 spectrum is
+//! `stencil-sim experiment dns-spectrum`, [`crate::experiments::dns_spectrum`]).
 
 use std::io::Write;
 use std::path::PathBuf;

@@ -128,8 +128,14 @@ pub fn main(a: Args) -> anyhow::Result<()> {
         }
         "regime" => {
             let c: crate::regime::Config = config(first)?;
-            let sweep = super::regime::Sweep(c);
-            finish::<super::regime::Sweep>(&name, &out, files, |o| sweep.summarise(o), crate::regime::plot::write)
+            let sweep = crate::regime::sweep::Sweep(c);
+            finish::<crate::regime::sweep::Sweep>(
+                &name,
+                &out,
+                files,
+                |o| sweep.summarise(o),
+                crate::regime::plot::write,
+            )
         }
         other => anyhow::bail!("{}: unknown experiment {other:?}", shard_file_name(first.shard)),
     }

@@ -35,6 +35,8 @@ pub fn summary(a: &Options, f: &Flown, v: &Verdict) -> serde_json::Value {
         "reslot_threshold_m2": v.reslot_threshold,
         "reslots": sum("reslots"),
         "mode_switch_s": v.mode_switch_s,
+        "mode_switch_resolution_s": v.mode_switch_tick_s,
+        "mode_confirmed_s": v.mode_confirmed_s,
         "mode_command": f.mode_line,
         "accel_mean": accel_mean,
         "accel_max": floppy.accel_max.max(rigid.accel_max),
@@ -71,8 +73,15 @@ pub fn print_verdict(a: &Options, f: &Flown, v: &Verdict, summary: &serde_json::
     print_phases(&[("A", &v.floppy), ("B", &v.rigid), ("B settled", &v.settled)]);
     let m = v.survivors.len();
     match v.mode_switch_s {
-        Some(s) => println!("mode switch: all {m} rigid within {s:.3} s of `stencil mode rigid` (target ≤ 1 s)"),
+        Some(s) => println!(
+            "mode switch: all {m} rigid within {s:.3} s of `stencil mode rigid` (the daemons' dates, ± one control tick = {:.3} s; target ≤ 1 s)",
+            v.mode_switch_tick_s
+        ),
         None => println!("mode switch: not every daemon reported the switch to rigid (target: all {m} within 1 s)"),
+    }
+    match v.mode_confirmed_s {
+        Some(c) => println!("  `stencil mode` measured {c:.3} s from its first send to the last confirmation (status heartbeats at 2 Hz)"),
+        None => println!("  `stencil mode` did not hear every daemon confirm"),
     }
     if let Some((d, t)) = v.closest {
         let verdict = if v.clear() { "ok" } else { "TOO CLOSE" };

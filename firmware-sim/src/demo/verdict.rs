@@ -35,8 +35,15 @@ pub struct Verdict {
     pub min_sep_limit: f64,
     pub reslot_threshold: Option<f64>,
     pub reslot_s: Option<f64>,
-    /// Wall seconds from `stencil mode rigid` to the last survivor's switch.
+    /// Wall seconds from `stencil mode rigid` to the last survivor's switch, as the daemons
+    /// dated it: a command is dated when its tick drains the socket, at the middle of the
+    /// drain interval, so this is known to one control tick ([`Self::mode_switch_tick_s`]).
     pub mode_switch_s: Option<f64>,
+    /// One control tick of the demo's daemons, s: the resolution of `mode_switch_s`.
+    pub mode_switch_tick_s: f64,
+    /// What `stencil mode` itself measured: from its first send to the last confirmation it
+    /// heard (the daemons' status heartbeats, 2 Hz), s.
+    pub mode_confirmed_s: Option<f64>,
 }
 
 /// The fixed slot places in the swarm frame (ring around the grid centre).
@@ -89,7 +96,16 @@ pub fn judge(a: &Options, out: &Path, f: &Flown) -> Result<Verdict> {
         reslot_threshold,
         reslot_s,
         mode_switch_s,
+        mode_switch_tick_s: 1.0 / stencil::config::ControlConfig::new(1.0).rate_hz,
+        mode_confirmed_s: mode_confirmed_s(f),
     })
+}
+
+/// The ground tool's own measured switch time (`stencil mode`'s `seconds`), when it saw every
+/// daemon confirm.
+pub fn mode_confirmed_s(f: &Flown) -> Option<f64> {
+    let missing = f.mode_line["missing"].as_array().is_some_and(|m| !m.is_empty());
+    f.mode_line["seconds"].as_f64().filter(|_| !missing)
 }
 
 /// The mode switch's time: from the moment `stencil mode` first sent the command (it listens

@@ -8,6 +8,7 @@
 pub mod plot;
 pub mod share;
 pub mod stats;
+pub mod sweep;
 pub mod wind;
 
 use serde::{Deserialize, Serialize};
