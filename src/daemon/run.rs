@@ -186,7 +186,7 @@ pub async fn run(
     // at 50 resets a second doubled the daemon's wake-ups.
     let (mut watchdog, mut status, mut stats_tick) = (tick(WATCHDOG_HZ), tick(STATUS_HZ), tick(STATS_HZ));
     let mut latency = Latency::default();
-    let admission = Admission::new(&roster, Budgets::for_swarm(bots, mesh_cfg.rate_hz), clock.now());
+    let admission = Admission::new(&roster, Budgets::for_swarm(bots, mesh_cfg.rate_hz));
     let mut mesh_in = MeshIn { max_reads: max_reads(bots), buf: vec![0u8; 2048], admission };
     let mut fcu_seq = 0u8;
     let (mut tick_sum, mut ticks) = (0.0f64, 0u64);

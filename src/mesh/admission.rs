@@ -18,29 +18,7 @@
 use std::collections::HashMap;
 use std::net::SocketAddr;
 
-/// A token bucket: `rate` tokens a second, at most `burst` held.
-#[derive(Clone, Copy, Debug)]
-struct Bucket {
-    tokens: f64,
-    at: f64,
-}
-
-impl Bucket {
-    fn full(burst: f64, now: f64) -> Self {
-        Self { tokens: burst, at: now }
-    }
-
-    fn take(&mut self, now: f64, rate: f64, burst: f64) -> bool {
-        self.tokens = (self.tokens + (now - self.at).max(0.0) * rate).min(burst);
-        self.at = now;
-        if self.tokens >= 1.0 {
-            self.tokens -= 1.0;
-            true
-        } else {
-            false
-        }
-    }
-}
+use super::commands::Budget;
 
 /// The budgets, datagrams per second (bursts: what may arrive at once).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,14 +56,14 @@ pub const MAX_SOURCES: usize = 1024;
 pub struct Admission {
     roster: [bool; 256],
     budgets: Budgets,
-    roster_bucket: Bucket,
-    other_bucket: Bucket,
-    sources: HashMap<SocketAddr, Bucket>,
+    roster_bucket: Budget,
+    other_bucket: Budget,
+    sources: HashMap<SocketAddr, Budget>,
     dropped: u64,
 }
 
 impl Admission {
-    pub fn new(roster: &[u8], budgets: Budgets, now: f64) -> Self {
+    pub fn new(roster: &[u8], budgets: Budgets) -> Self {
         let mut ids = [false; 256];
         for &id in roster {
             ids[id as usize] = true;
@@ -93,8 +71,8 @@ impl Admission {
         Self {
             roster: ids,
             budgets,
-            roster_bucket: Bucket::full(budgets.roster_burst, now),
-            other_bucket: Bucket::full(budgets.other_burst, now),
+            roster_bucket: Budget::new(budgets.roster_rate, budgets.roster_burst),
+            other_bucket: Budget::new(budgets.other_rate, budgets.other_burst),
             sources: HashMap::new(),
             dropped: 0,
         }
@@ -102,13 +80,9 @@ impl Admission {
 
     /// Whether to decode `datagram` from `from`, heard at `now`.
     pub fn admit(&mut self, now: f64, from: SocketAddr, datagram: &[u8]) -> bool {
-        let b = self.budgets;
         let ok = match claimed_system(datagram) {
-            Some(id) if self.roster[id as usize] => self.roster_bucket.take(now, b.roster_rate, b.roster_burst),
-            _ => {
-                self.source(now, from).take(now, b.per_source_rate, b.per_source_burst)
-                    && self.other_bucket.take(now, b.other_rate, b.other_burst)
-            }
+            Some(id) if self.roster[id as usize] => self.roster_bucket.take(now),
+            _ => self.source(from).take(now) && self.other_bucket.take(now),
         };
         self.dropped += !ok as u64;
         ok
@@ -119,15 +93,16 @@ impl Admission {
         self.dropped
     }
 
-    fn source(&mut self, now: f64, from: SocketAddr) -> &mut Bucket {
+    fn source(&mut self, from: SocketAddr) -> &mut Budget {
         if !self.sources.contains_key(&from) && self.sources.len() >= MAX_SOURCES {
-            let idle = self.sources.iter().min_by(|a, b| a.1.at.total_cmp(&b.1.at)).map(|(k, _)| *k);
+            let idle =
+                self.sources.iter().min_by(|a, b| a.1.last_asked().total_cmp(&b.1.last_asked())).map(|(k, _)| *k);
             if let Some(k) = idle {
                 self.sources.remove(&k);
             }
         }
-        let burst = self.budgets.per_source_burst;
-        self.sources.entry(from).or_insert_with(|| Bucket::full(burst, now))
+        let b = self.budgets;
+        self.sources.entry(from).or_insert_with(|| Budget::new(b.per_source_rate, b.per_source_burst))
     }
 }
 
@@ -164,7 +139,7 @@ mod tests {
 
     #[test]
     fn a_heartbeat_flood_from_many_sources_costs_a_bounded_share_and_the_roster_passes() {
-        let mut a = Admission::new(&[1, 2, 3, 4, 5, 6, 7, 8], Budgets::for_swarm(8, 20.0), 0.0);
+        let mut a = Admission::new(&[1, 2, 3, 4, 5, 6, 7, 8], Budgets::for_swarm(8, 20.0));
         let mut admitted = 0;
         // 5 bursts of 3 000 from 30 sources, every 2 s; the swarm's 7 peers at 20 Hz between.
         let mut roster_refused = 0;
@@ -188,7 +163,7 @@ mod tests {
 
     #[test]
     fn one_loud_source_cannot_starve_a_quiet_ground_station() {
-        let mut a = Admission::new(&[1, 2], Budgets::for_swarm(2, 20.0), 0.0);
+        let mut a = Admission::new(&[1, 2], Budgets::for_swarm(2, 20.0));
         let mut quiet = 0;
         for k in 0..10_000 {
             let t = k as f64 * 1e-4;
@@ -209,7 +184,7 @@ mod tests {
             ports in prop::collection::vec(1u16..2000, 1..3000),
         ) {
             let b = Budgets::for_swarm(8, 20.0);
-            let mut a = Admission::new(&[1, 2, 3], b, 0.0);
+            let mut a = Admission::new(&[1, 2, 3], b);
             let mut times = times;
             times.sort_by(f64::total_cmp);
             let mut n = 0.0;

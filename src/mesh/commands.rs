@@ -77,6 +77,11 @@ impl Budget {
         Self::new(RELAY_RATE, RELAY_BURST)
     }
 
+    /// When `take` was last asked (−∞: never).
+    pub fn last_asked(&self) -> f64 {
+        self.at
+    }
+
     pub fn take(&mut self, now: f64) -> bool {
         let refill = if self.at.is_finite() { (now - self.at).max(0.0) * self.rate } else { self.burst };
         self.tokens = (self.tokens + refill).min(self.burst);
