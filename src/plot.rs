@@ -1,6 +1,7 @@
-//! The pictures' common parts (plotters), for `stencil analyze` and for `stencil-sim`'s demo:
-//! a figure drawn once as SVG and once as PNG beside it, the log-axis time chart with its
-//! legend and switch markers, equal-aspect ranges, and the diverging colour map with its bar.
+//! The pictures' common parts (plotters), for `stencil analyze` and for `stencil-sim`'s demo,
+//! experiments and regime map: a figure drawn once as SVG and once as PNG beside it (drawn
+//! again without text when no font loads), the log-axis time chart with its legend and switch
+//! markers, equal-aspect ranges, and the diverging colour map with its bar.
 
 use std::path::Path;
 
@@ -23,21 +24,39 @@ pub trait Figure {
     fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
     where
         DB::ErrorType: 'static;
+
+    /// The picture without any text, for a machine where no sans-serif font loads (text needs
+    /// one through fontconfig). A figure that cannot do without its text keeps the default,
+    /// which draws it as usual (and so fails again, with the font's error).
+    fn draw_without_text<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        self.draw(root)
+    }
 }
 
 /// Draws `figure` on a white `size` (pixels) as the SVG `path` and as a PNG of the same name
-/// beside it.
+/// beside it; if the SVG cannot be drawn with text, both are drawn without it (a warning says so).
 pub fn svg_and_png(path: &Path, size: (u32, u32), figure: &impl Figure) -> DrawResult {
-    {
-        let root = SVGBackend::new(path, size).into_drawing_area();
-        root.fill(&WHITE)?;
-        figure.draw(&root)?;
-        root.present()?;
-    }
+    let text = on_white(SVGBackend::new(path, size), |root| figure.draw(root)).is_ok();
     let png = path.with_extension("png");
-    let root = BitMapBackend::new(&png, size).into_drawing_area();
+    if text {
+        return on_white(BitMapBackend::new(&png, size), |root| figure.draw(root));
+    }
+    tracing::warn!(path = %path.display(), "no usable font: drawing without text");
+    on_white(SVGBackend::new(path, size), |root| figure.draw_without_text(root))?;
+    on_white(BitMapBackend::new(&png, size), |root| figure.draw_without_text(root))
+}
+
+/// Fills `backend` white, draws on it and writes it out.
+fn on_white<DB: DrawingBackend>(backend: DB, draw: impl FnOnce(&DrawingArea<DB, Shift>) -> DrawResult) -> DrawResult
+where
+    DB::ErrorType: 'static,
+{
+    let root = backend.into_drawing_area();
     root.fill(&WHITE)?;
-    figure.draw(&root)?;
+    draw(&root)?;
     root.present()?;
     Ok(())
 }

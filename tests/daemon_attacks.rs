@@ -40,11 +40,7 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
     let all: Vec<usize> = (0..N).collect();
 
     // The operator's tools sign: the whole sequence goes through.
-    rig.swarm_cmd("arm", Duration::from_secs(15));
-    rig.swarm_cmd("takeoff", Duration::from_secs(10));
-    rig.wait_phase(&all, "hovering", Duration::from_secs(30));
-    rig.swarm_cmd("start", Duration::from_secs(10));
-    rig.wait_phase(&all, "formation", Duration::from_secs(45));
+    rig.to_formation();
     std::thread::sleep(Duration::from_secs(3));
 
     // 1. Unsigned commands (what used to land the swarm from any host) and an unsigned storm.

@@ -26,11 +26,7 @@ fn eight_daemons_fly_both_modes_switch_together_ignore_strangers_and_survive_a_l
     // time: the window is the check).
     std::thread::sleep(Duration::from_secs(2));
     assert!(all.iter().all(|&i| rig.stats(i)["phase"] == "idle"), "idle until told");
-    rig.swarm_cmd("arm", Duration::from_secs(15));
-    rig.swarm_cmd("takeoff", Duration::from_secs(10));
-    rig.wait_phase(&all, "hovering", Duration::from_secs(30));
-    rig.swarm_cmd("start", Duration::from_secs(10));
-    rig.wait_phase(&all, "formation", Duration::from_secs(45));
+    rig.to_formation();
 
     // The bounds. In uniform wind the flow is affine: the paper's ⟨X⟩ ∝ V_0²γ/|h_X| counts only
     // its non-affine part, which is zero, so what is left is the sensing floor — each χ_i sums

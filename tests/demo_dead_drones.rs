@@ -5,38 +5,18 @@
 //! land; `stencil swarm land` names the two silent drones. Judged from the demo's summary.json
 //! (simulator ground truth).
 
-use std::path::PathBuf;
+mod rig;
+
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 #[test]
 fn survivors_reslot_keep_clear_of_the_dead_and_land() {
-    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
-    let sim = stencil.with_file_name("stencil-sim");
-    assert!(sim.exists(), "{} is missing: run `cargo test --workspace --release`", sim.display());
-    let dir = std::env::temp_dir().join(format!("stencil-demo-dead-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let log = std::env::temp_dir().join(format!("stencil-demo-dead-{}.log", std::process::id()));
-    let mut child = Command::new(&sim)
-        .args(["demo", "--vehicles", "8", "--kill-daemons", "2", "--duration", "27", "--out"])
-        .arg(&dir)
-        .stdout(std::fs::File::create(&log).unwrap())
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + Duration::from_secs(300);
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("the demo did not finish in 300 s");
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    };
-    let s: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).expect("summary.json")).unwrap();
-    let out = std::fs::read_to_string(&log).unwrap();
+    let (_, sim) = rig::bins();
+    let dir = rig::demo::fresh_dir("dead");
+    let mut cmd = Command::new(&sim);
+    cmd.args(["demo", "--vehicles", "8", "--kill-daemons", "2", "--duration", "27", "--out"]).arg(&dir);
+    let rig::demo::Flown { status, summary: s, out } = rig::demo::fly(cmd, &dir, Duration::from_secs(300));
     assert!(status.success(), "demo verdict FAIL: {s}\n{out}");
     assert_eq!(s["killed_slots"], serde_json::json!([1, 2]));
     let reslot = s["reslot_s"].as_f64().unwrap_or_else(|| panic!("never re-slotted: {s}"));

@@ -4,9 +4,10 @@
 //! back, as QGroundControl does), the daemons' heartbeats (component 191) routed by the
 //! autopilots. The demo is then ended with SIGTERM. Loopback only, bounded in time.
 
+mod rig;
+
 use std::collections::BTreeSet;
 use std::net::{SocketAddr, UdpSocket};
-use std::path::PathBuf;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -16,14 +17,7 @@ use mavlink::MavHeader;
 const N: u32 = 5;
 
 fn gcs_heartbeat(to: SocketAddr, sock: &UdpSocket, seq: u8) {
-    let hb = apm::MavMessage::HEARTBEAT(apm::HEARTBEAT_DATA {
-        custom_mode: 0,
-        mavtype: apm::MavType::MAV_TYPE_GCS,
-        autopilot: apm::MavAutopilot::MAV_AUTOPILOT_INVALID,
-        base_mode: apm::MavModeFlag::empty(),
-        system_status: apm::MavState::MAV_STATE_ACTIVE,
-        mavlink_version: 3,
-    });
+    let hb = rig::gcs_heartbeat();
     let mut frame = Vec::new();
     mavlink::write_v2_msg(&mut frame, MavHeader { system_id: 255, component_id: 190, sequence: seq }, &hb).unwrap();
     sock.send_to(&frame, to).unwrap();
@@ -31,11 +25,8 @@ fn gcs_heartbeat(to: SocketAddr, sock: &UdpSocket, seq: u8) {
 
 #[test]
 fn demo_gcs_streams_every_vehicles_heartbeat_to_the_chosen_port() {
-    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
-    let sim = stencil.with_file_name("stencil-sim");
-    assert!(sim.exists(), "{} is missing: run `cargo test --workspace --release`", sim.display());
-    let dir = std::env::temp_dir().join(format!("stencil-demo-gcs-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let (_, sim) = rig::bins();
+    let dir = rig::demo::fresh_dir("gcs");
     std::fs::create_dir_all(&dir).unwrap();
     // The port the test listens on: reserved by holding it.
     let gcs = UdpSocket::bind("127.0.0.1:0").unwrap();

@@ -10,7 +10,9 @@
 //! time"): X of the steady phases within 2× the measured real-time spread, effort within 10 %
 //! (mean |a|) and 20 % (|a|²).
 
-use std::path::{Path, PathBuf};
+mod rig;
+
+use std::path::Path;
 use std::process::Command;
 
 /// Seconds flown in each model, and the wind seed.
@@ -47,9 +49,7 @@ fn rel(a: f64, b: f64) -> f64 {
 
 #[test]
 fn in_process_flight_gives_the_real_time_x_and_effort() {
-    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
-    let sim = stencil.with_file_name("stencil-sim");
-    assert!(sim.exists(), "{} is missing: run `cargo test --workspace --release`", sim.display());
+    let (_, sim) = rig::bins();
     let base = std::env::temp_dir().join(format!("stencil-inproc-eq-{}", std::process::id()));
     let real = demo(&sim, &base.with_extension("real"), &[]);
     let inproc = demo(&sim, &base.with_extension("inproc"), &["--in-process"]);

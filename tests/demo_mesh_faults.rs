@@ -11,36 +11,17 @@
 /// X that sensing alone can produce, m² (docs/physics.md, "The bound the end-to-end test uses").
 const X_FLOOR: f64 = 0.008;
 
-use std::path::{Path, PathBuf};
+mod rig;
+
+use std::path::Path;
 use std::process::Command;
 use std::time::{Duration, Instant};
 
 fn demo(sim: &Path, dir: &Path, extra: &[&str]) -> serde_json::Value {
     let _ = std::fs::remove_dir_all(dir);
-    let log = PathBuf::from(format!("{}.log", dir.display()));
-    let mut child = Command::new(sim)
-        .args(["demo", "--vehicles", "8", "--duration", "20", "--wind-seed", "7", "--out"])
-        .arg(dir)
-        .args(extra)
-        .stdout(std::fs::File::create(&log).unwrap())
-        .stderr(std::process::Stdio::inherit())
-        .spawn()
-        .unwrap();
-    // Bounded: the demo has deadlines on every wait; this is the outer one.
-    let deadline = Instant::now() + Duration::from_secs(300);
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("the demo {extra:?} did not finish in 300 s (log {})", log.display());
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    };
-    let text = std::fs::read_to_string(dir.join("summary.json"))
-        .unwrap_or_else(|e| panic!("the demo {extra:?} wrote no summary.json ({e}); log {}", log.display()));
-    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut cmd = Command::new(sim);
+    cmd.args(["demo", "--vehicles", "8", "--duration", "20", "--wind-seed", "7", "--out"]).arg(dir).args(extra);
+    let rig::demo::Flown { status, summary: s, .. } = rig::demo::fly(cmd, dir, Duration::from_secs(300));
     assert!(status.success(), "demo {extra:?}: verdict FAIL: {s}");
     assert_eq!(s["tangles"], 0, "demo {extra:?}");
     assert_eq!(s["landed"], true, "demo {extra:?}");
@@ -53,10 +34,8 @@ fn x(s: &serde_json::Value, phase: &str) -> f64 {
 
 #[test]
 fn thirty_percent_loss_and_200_ms_delay_keep_the_ring_within_twice_the_loss_free_x() {
-    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
-    let sim = stencil.with_file_name("stencil-sim");
-    assert!(sim.exists(), "{} is missing: run `cargo test --workspace --release`", sim.display());
-    let base = std::env::temp_dir().join(format!("stencil-demo-faults-{}", std::process::id()));
+    let (_, sim) = rig::bins();
+    let base = rig::demo::fresh_dir("faults");
     let t0 = Instant::now();
     let free = demo(&sim, &base.with_extension("free"), &[]);
     assert!(free["mesh_faults"]["relay"].is_null(), "no relay without loss or delay: {}", free["mesh_faults"]);

@@ -3,41 +3,21 @@
 //! user + network namespace, no root needed, no traffic leaves it), with `lo` given multicast
 //! and a route for 224.0.0.0/4. Judged from the demo's summary.json (simulator ground truth).
 
-use std::path::PathBuf;
+mod rig;
+
 use std::process::Command;
 use std::time::Duration;
 
 #[test]
 fn eight_daemons_fly_over_a_multicast_mesh_in_a_private_network_namespace() {
-    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
-    let sim = stencil.with_file_name("stencil-sim");
-    assert!(sim.exists(), "{} is missing: run `cargo test --workspace --release`", sim.display());
-    let dir = std::env::temp_dir().join(format!("stencil-demo-mcast-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let (_, sim) = rig::bins();
+    let dir = rig::demo::fresh_dir("mcast");
     let script = "set -e; ip link set lo up; ip link set lo multicast on; ip route add 224.0.0.0/4 dev lo; exec \"$@\"";
-    let mut child = Command::new("unshare")
-        .args(["-rn", "sh", "-c", script, "sh"])
-        .arg(&sim)
-        .args(["demo", "--vehicles", "8", "--duration", "8", "--mesh", "multicast", "--out"])
-        .arg(&dir)
-        .stdout(std::fs::File::create(std::env::temp_dir().join("stencil-demo-mcast.log")).unwrap())
-        .stderr(std::process::Stdio::inherit())
-        .spawn()
-        .expect("unshare (util-linux) runs the demo in its own network namespace");
-    // Bounded: the demo itself has deadlines on every wait; this is the outer one.
-    let deadline = std::time::Instant::now() + Duration::from_secs(240);
-    let status = loop {
-        if let Some(s) = child.try_wait().unwrap() {
-            break s;
-        }
-        if std::time::Instant::now() > deadline {
-            let _ = child.kill();
-            panic!("the multicast demo did not finish in 240 s");
-        }
-        std::thread::sleep(Duration::from_millis(200));
-    };
-    let text = std::fs::read_to_string(dir.join("summary.json")).expect("the demo wrote summary.json");
-    let s: serde_json::Value = serde_json::from_str(&text).unwrap();
+    // unshare (util-linux) runs the demo in its own network namespace.
+    let mut cmd = Command::new("unshare");
+    cmd.args(["-rn", "sh", "-c", script, "sh"]).arg(&sim);
+    cmd.args(["demo", "--vehicles", "8", "--duration", "8", "--mesh", "multicast", "--out"]).arg(&dir);
+    let rig::demo::Flown { status, summary: s, .. } = rig::demo::fly(cmd, &dir, Duration::from_secs(240));
     assert!(status.success(), "demo verdict FAIL: {s}");
     assert_eq!(s["tangles"], 0);
     assert!(s["mode_switch_s"].as_f64().is_some_and(|t| t <= 1.0), "{}", s["mode_switch_s"]);

@@ -5,7 +5,8 @@
 //! by group: every descendant of the demo seen before the signal, and any process naming the
 //! demo's output folder, is gone after it (bounded waits throughout).
 
-use std::path::PathBuf;
+mod rig;
+
 use std::process::Command;
 use std::time::{Duration, Instant};
 
@@ -66,11 +67,8 @@ fn members(g: u32) -> Vec<u32> {
 
 #[test]
 fn sigterm_to_the_demo_ends_the_simulator_and_every_daemon() {
-    let stencil = PathBuf::from(env!("CARGO_BIN_EXE_stencil"));
-    let sim = stencil.with_file_name("stencil-sim");
-    assert!(sim.exists(), "{} is missing: run `cargo test --workspace --release`", sim.display());
-    let dir = std::env::temp_dir().join(format!("stencil-demo-sigterm-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
+    let (_, sim) = rig::bins();
+    let dir = rig::demo::fresh_dir("sigterm");
     std::fs::create_dir_all(&dir).unwrap();
     let mut demo = Command::new(&sim)
         .args(["demo", "--vehicles", "8", "--duration", "30", "--out"])

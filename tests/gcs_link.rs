@@ -44,14 +44,7 @@ impl Gcs {
 
     /// A GCS heartbeat to every vehicle (the autopilots learn where the GCS is).
     fn beat(&mut self, to: &[SocketAddr]) {
-        let hb = apm::MavMessage::HEARTBEAT(apm::HEARTBEAT_DATA {
-            custom_mode: 0,
-            mavtype: apm::MavType::MAV_TYPE_GCS,
-            autopilot: apm::MavAutopilot::MAV_AUTOPILOT_INVALID,
-            base_mode: apm::MavModeFlag::empty(),
-            system_status: apm::MavState::MAV_STATE_ACTIVE,
-            mavlink_version: 3,
-        });
+        let hb = rig::gcs_heartbeat();
         for &a in to {
             self.send(a, &hb);
         }

@@ -88,12 +88,7 @@ fn hostile_reports_and_heartbeat_floods_barely_move_a_drone_on_an_open_mesh() {
     let rig = Rig::start("flood", false);
     let (_, any) = SwarmFile::open(&rig.swarm).unwrap();
     let AnySwarm::D2(swarm) = any else { unreachable!() };
-    let all: Vec<usize> = (0..N).collect();
-    rig.swarm_cmd("arm", Duration::from_secs(15));
-    rig.swarm_cmd("takeoff", Duration::from_secs(10));
-    rig.wait_phase(&all, "hovering", Duration::from_secs(30));
-    rig.swarm_cmd("start", Duration::from_secs(10));
-    rig.wait_phase(&all, "formation", Duration::from_secs(45));
+    rig.to_formation();
     rig.fly_for(5.0);
 
     // Baseline.

@@ -15,21 +15,16 @@ mod rig;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, ChildStdin, Command, Stdio};
-use std::sync::Mutex;
 use std::time::{Duration, Instant};
 
 use stencil::formation::{Model, Pattern, Point, Swarm};
 
 const N: usize = 6;
-const RADIUS: f64 = 8.0;
 const CUT_SLOT: usize = 2;
 const CUT_S: f64 = 4.0;
 /// The bridge (simulator, ground tools) is .1, drone i is .(10 + i).
 const NET: &str = "10.213.0";
 const PORT: u16 = 15000;
-
-/// One flight at a time in this file (each is real-time; cargo runs tests in parallel).
-static ONE_FLIGHT: Mutex<()> = Mutex::new(());
 
 /// Run by `sh` inside `unshare -rn`: the bridge in the private namespace, one namespace per
 /// drone (held by a `sleep`) with a veth pair to the bridge. Prints each drone's holder pid,
@@ -173,8 +168,7 @@ impl Flight {
     }
 
     fn stats(&self, i: usize) -> serde_json::Value {
-        let text = std::fs::read_to_string(self.dir.join(format!("stats-{i}.json"))).unwrap_or_default();
-        serde_json::from_str(&text).unwrap_or_default()
+        rig::stats_in(&self.dir, i)
     }
 
     fn phase(&self, i: usize) -> String {
@@ -182,14 +176,7 @@ impl Flight {
     }
 
     fn wait_phase(&self, slots: &[usize], phase: &str, deadline: Duration) -> bool {
-        let t0 = Instant::now();
-        while t0.elapsed() < deadline {
-            if slots.iter().all(|&i| self.phase(i) == phase) {
-                return true;
-            }
-            std::thread::sleep(Duration::from_millis(200));
-        }
-        false
+        rig::phase_reached(&self.dir, slots, phase, deadline)
     }
 
     /// Flies for `secs` (wall), checking every 200 ms that `slots` stay in formation.
@@ -205,20 +192,7 @@ impl Flight {
 
     /// Ground truth: (t, horizontal positions in slot order).
     fn truth(&self) -> Vec<(f64, Vec<Point<2>>)> {
-        std::fs::read_to_string(self.dir.join("truth.jsonl"))
-            .unwrap()
-            .lines()
-            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-            .filter(|v| v["kind"] == "state" && v["vehicles"].as_array().is_some_and(|a| a.len() == N))
-            .map(|v| {
-                let mut pos = vec![Point::<2>::zeros(); N];
-                for veh in v["vehicles"].as_array().unwrap() {
-                    let id = veh["id"].as_u64().unwrap() as usize;
-                    pos[id - 1] = Point::<2>::new(veh["pos"][0].as_f64().unwrap(), veh["pos"][1].as_f64().unwrap());
-                }
-                (v["t"].as_f64().unwrap(), pos)
-            })
-            .collect()
+        rig::truth_in(&self.dir, N)
     }
 
     fn sim_time(&self) -> f64 {
@@ -242,23 +216,14 @@ fn swarm_toml(mesh: Mesh, state: &Path) -> String {
     };
     // One daemon per namespace: every drone binds the same port on its own address, as on
     // separate hosts. The survivors keep the reduced Ω through the cut (no re-slot within 30 s).
-    format!(
-        "[swarm]\nmodel = \"floppy\"\n[pattern]\nshape = \"ring\"\nbots = {N}\nradius = {RADIUS}\n[floppy]\nh_x = -0.5\n\
-         [rigid]\nh_x = -0.3\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 6.0\ngeofence_radius = 200.0\n\
-         [mesh]\nbind = \"0.0.0.0:{PORT}\"\nsend_to = [\"{send_to}\"]\nkey_file = \"swarm.key\"\nstate_dir = {state:?}\n\
-         [control]\nmass_kg = 1.0\ndamping = {{ floppy = 0.5, rigid = 0.5 }}\nreslot_after_s = 30.0\n\
-         [fcu]\nlink = \"udpin:127.0.0.1:14540\"\nheartbeat_timeout_s = 3.0\n\
-         swarm_origin = {{ lat = 47.397742, lon = 8.545594, alt = 488.0 }}\n"
-    )
+    let mesh = format!(
+        "bind = \"0.0.0.0:{PORT}\"\nsend_to = [\"{send_to}\"]\nkey_file = \"swarm.key\"\nstate_dir = {state:?}\n"
+    );
+    rig::swarm_file(N, -0.5, &mesh, "reslot_after_s = 30.0\n")
 }
 
 fn sim_toml(truth: &Path) -> String {
-    format!(
-        "vehicles = {N}\nspacing = 5.0\n[autopilot]\nflavour = \"px4\"\nreadiness_delay = 1.0\n\
-         [autopilot.params]\nCOM_OF_LOSS_T = 1.0\nCOM_OBL_RC_ACT = 5\n[estimate]\nsigma_pos = 0.02\nsigma_vel = 0.02\n\
-         [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"{NET}.1\"\n\
-         onboard_port = 0\nonboard_remote_port = 0\ngcs = false\n[truth]\npath = {truth:?}\nrate_hz = 10.0\n"
-    )
+    rig::sim_file(N, truth, rig::PX4_AUTOPILOT, &format!("{NET}.1"), "gcs = false\n")
 }
 
 fn start(mesh: Mesh) -> Flight {
@@ -310,7 +275,7 @@ fn start(mesh: Mesh) -> Flight {
 
 /// Forms the ring, cuts one drone's link for [`CUT_S`], restores it, and judges.
 fn fly_with_a_cut(mesh: Mesh) {
-    let _one = ONE_FLIGHT.lock().unwrap_or_else(|e| e.into_inner());
+    let _one = rig::one_at_a_time();
     let wall0 = Instant::now();
     let f = start(mesh);
     let all: Vec<usize> = (0..N).collect();
@@ -354,7 +319,7 @@ fn fly_with_a_cut(mesh: Mesh) {
 
     // ---- judge
     let truth = f.truth();
-    let ring = Pattern::ring(N, RADIUS).unwrap();
+    let ring = Pattern::ring(N, rig::RADIUS).unwrap();
     let file = stencil::config::SwarmFile::load(&f.swarm).unwrap();
     let swarm = Swarm::new(&ring, &file.floppy, &file.rigid, Model::Floppy).unwrap();
     let window = |t0: f64, t1: f64| truth.iter().filter(move |(t, _)| *t >= t0 && *t <= t1);
@@ -395,7 +360,7 @@ fn fly_with_a_cut(mesh: Mesh) {
     assert!(drift < 2.0, "the cut drone drifted {drift:.2} m from where its link went down");
     // The others kept the ring (the reduced Ω around a holding drone), and the whole ring came
     // back to its shape after the rejoin.
-    let bound = |x: f64| (10.0 * x).max(1e-3 * RADIUS * RADIUS);
+    let bound = |x: f64| (10.0 * x).max(1e-3 * rig::RADIUS * rig::RADIUS);
     assert!(
         shape_cut <= bound(shape_before),
         "the others' shape from the cut to the rejoin {shape_cut:.3e} against {shape_before:.3e} before"

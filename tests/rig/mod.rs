@@ -4,6 +4,7 @@
 //! every wait has a deadline.
 #![allow(dead_code)]
 
+pub mod demo;
 pub mod pymavlink;
 pub mod solo;
 pub mod wait;
@@ -50,14 +51,19 @@ pub fn bins() -> (PathBuf, PathBuf) {
 
 pub fn swarm_toml(mesh: &[u16], signing: &str) -> String {
     let peers: Vec<String> = mesh.iter().map(|p| format!("\"127.0.0.1:{p}\"")).collect();
+    let mesh = format!("bind = \"127.0.0.1:{}\"\nsend_to = [{}]\n{signing}", mesh[0], peers.join(", "));
+    swarm_file(N, -0.3, &mesh, "")
+}
+
+/// The swarm file of a rig: a ring of `bots` on [`RADIUS`], Model A's gain `floppy_h_x`, the
+/// `[mesh]` section's body `mesh`, and `control` added to the `[control]` section.
+pub fn swarm_file(bots: usize, floppy_h_x: f64, mesh: &str, control: &str) -> String {
     format!(
-        "[swarm]\nmodel = \"floppy\"\n[pattern]\nshape = \"ring\"\nbots = {N}\nradius = {RADIUS}\n[floppy]\nh_x = -0.3\n\
+        "[swarm]\nmodel = \"floppy\"\n[pattern]\nshape = \"ring\"\nbots = {bots}\nradius = {RADIUS}\n[floppy]\nh_x = {floppy_h_x}\n\
          [rigid]\nh_x = -0.3\n[limits]\nmax_horizontal_accel = 3.0\naltitude = 6.0\ngeofence_radius = 200.0\n\
-         [mesh]\nbind = \"127.0.0.1:{}\"\nsend_to = [{}]\n{signing}[control]\nmass_kg = 1.0\ndamping = {{ floppy = 0.5, rigid = 0.5 }}\n\
+         [mesh]\n{mesh}[control]\nmass_kg = 1.0\ndamping = {{ floppy = 0.5, rigid = 0.5 }}\n{control}\
          [fcu]\nlink = \"udpin:127.0.0.1:14540\"\nheartbeat_timeout_s = 3.0\n\
-         swarm_origin = {{ lat = 47.397742, lon = 8.545594, alt = 488.0 }}\n",
-        mesh[0],
-        peers.join(", ")
+         swarm_origin = {{ lat = 47.397742, lon = 8.545594, alt = 488.0 }}\n"
     )
 }
 
@@ -92,16 +98,52 @@ impl Flavour {
 /// with `gcs`, each vehicle's GCS link on an ephemeral loopback port that answers whoever spoke
 /// last (no fixed remote).
 pub fn sim_toml_with(truth: &Path, autopilot: &str, gcs: bool) -> String {
-    // Vehicles spawn 5 m apart, each with its own home and local frame: the daemons place their
-    // local frames in the swarm frame from HOME_POSITION and the swarm origin.
     let gcs =
         if gcs { "gcs = true\ngcs_bind = \"127.0.0.1\"\ngcs_port = 0\ngcs_remote_port = 0\n" } else { "gcs = false\n" };
+    sim_file(N, truth, autopilot, "127.0.0.1", gcs)
+}
+
+/// The simulator's config of a rig: `vehicles` in uniform wind, `autopilot` as the
+/// `[autopilot]` section, the onboard links on ephemeral ports of `bind`, `gcs` the GCS lines.
+pub fn sim_file(vehicles: usize, truth: &Path, autopilot: &str, bind: &str, gcs: &str) -> String {
+    // Vehicles spawn 5 m apart, each with its own home and local frame: the daemons place their
+    // local frames in the swarm frame from HOME_POSITION and the swarm origin.
     format!(
-        "vehicles = {N}\nspacing = 5.0\n{autopilot}[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
-         [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"127.0.0.1\"\n\
-         onboard_port = 0\nonboard_remote_port = 0\n{gcs}[truth]\npath = {:?}\nrate_hz = 10.0\n",
-        truth
+        "vehicles = {vehicles}\nspacing = 5.0\n{autopilot}[estimate]\nsigma_pos = {SIGMA_POS}\nsigma_vel = 0.02\n\
+         [wind]\nkind = \"uniform\"\nvelocity = [0.5, 0.0]\n[endpoints]\nonboard_bind = \"{bind}\"\n\
+         onboard_port = 0\nonboard_remote_port = 0\n{gcs}[truth]\npath = {truth:?}\nrate_hz = 10.0\n"
     )
+}
+
+/// What a flight writes into its folder `dir`: each daemon's stats file, the simulator's
+/// ground truth of `n` vehicles.
+pub fn stats_in(dir: &Path, i: usize) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join(format!("stats-{i}.json"))).unwrap_or_default())
+        .unwrap_or_default()
+}
+
+/// The ground truth's samples of all `n` vehicles in `dir`: (t, horizontal positions in slot order).
+pub fn truth_in(dir: &Path, n: usize) -> Vec<(f64, Vec<Point<2>>)> {
+    std::fs::read_to_string(dir.join("truth.jsonl"))
+        .unwrap()
+        .lines()
+        .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
+        .filter(|v| v["kind"] == "state" && v["vehicles"].as_array().is_some_and(|a| a.len() == n))
+        .map(|v| {
+            let mut pos = vec![Point::<2>::zeros(); n];
+            for veh in v["vehicles"].as_array().unwrap() {
+                let id = veh["id"].as_u64().unwrap() as usize;
+                pos[id - 1] = Point::<2>::new(veh["pos"][0].as_f64().unwrap(), veh["pos"][1].as_f64().unwrap());
+            }
+            (v["t"].as_f64().unwrap(), pos)
+        })
+        .collect()
+}
+
+/// Whether every one of `slots` in `dir` reports `phase` within `deadline` (looked at every 200 ms).
+pub fn phase_reached(dir: &Path, slots: &[usize], phase: &str, deadline: Duration) -> bool {
+    let all_there = |s: &Vec<serde_json::Value>| s.iter().all(|v| v["phase"] == phase);
+    all_there(&wait::until(deadline, wait::POLL, || slots.iter().map(|&i| stats_in(dir, i)).collect(), all_there))
 }
 
 pub struct Rig {
@@ -234,38 +276,29 @@ impl Rig {
     }
 
     pub fn stats(&self, i: usize) -> serde_json::Value {
-        serde_json::from_str(&std::fs::read_to_string(self.dir.join(format!("stats-{i}.json"))).unwrap_or_default())
-            .unwrap_or_default()
+        stats_in(&self.dir, i)
     }
 
     pub fn wait_phase(&self, slots: &[usize], phase: &str, deadline: Duration) {
-        let t0 = Instant::now();
-        loop {
+        if !phase_reached(&self.dir, slots, phase, deadline) {
             let behind: Vec<usize> = slots.iter().copied().filter(|&i| self.stats(i)["phase"] != phase).collect();
-            if behind.is_empty() {
-                return;
-            }
-            assert!(t0.elapsed() < deadline, "slots {behind:?} did not reach {phase} in {deadline:?}");
-            std::thread::sleep(Duration::from_millis(200));
+            panic!("slots {behind:?} did not reach {phase} in {deadline:?}");
         }
+    }
+
+    /// The operator's sequence up to the formation: arm, take off, hover, start, formation.
+    pub fn to_formation(&self) {
+        let all: Vec<usize> = (0..N).collect();
+        self.swarm_cmd("arm", Duration::from_secs(15));
+        self.swarm_cmd("takeoff", Duration::from_secs(10));
+        self.wait_phase(&all, "hovering", Duration::from_secs(30));
+        self.swarm_cmd("start", Duration::from_secs(10));
+        self.wait_phase(&all, "formation", Duration::from_secs(45));
     }
 
     /// Ground-truth samples (t, horizontal positions in slot order).
     pub fn truth(&self) -> Vec<(f64, Vec<Point<2>>)> {
-        std::fs::read_to_string(self.dir.join("truth.jsonl"))
-            .unwrap()
-            .lines()
-            .filter_map(|l| serde_json::from_str::<serde_json::Value>(l).ok())
-            .filter(|v| v["kind"] == "state")
-            .map(|v| {
-                let mut pos = vec![Point::<2>::zeros(); N];
-                for veh in v["vehicles"].as_array().unwrap() {
-                    let id = veh["id"].as_u64().unwrap() as usize;
-                    pos[id - 1] = Point::<2>::new(veh["pos"][0].as_f64().unwrap(), veh["pos"][1].as_f64().unwrap());
-                }
-                (v["t"].as_f64().unwrap(), pos)
-            })
-            .collect()
+        truth_in(&self.dir, N)
     }
 
     pub fn sim_time(&self) -> f64 {
@@ -324,4 +357,17 @@ pub fn judge(s: &Swarm<2>, model: Model, truth: &[(f64, Vec<Point<2>>)], t0: f64
 pub fn send_raw(to: u16, bytes: &[u8]) {
     let s = UdpSocket::bind("127.0.0.1:0").unwrap();
     s.send_to(bytes, ("127.0.0.1", to)).unwrap();
+}
+
+/// A ground station's HEARTBEAT (what QGroundControl sends: the autopilots learn its route).
+pub fn gcs_heartbeat() -> mavlink::dialects::ardupilotmega::MavMessage {
+    use mavlink::dialects::ardupilotmega as apm;
+    apm::MavMessage::HEARTBEAT(apm::HEARTBEAT_DATA {
+        custom_mode: 0,
+        mavtype: apm::MavType::MAV_TYPE_GCS,
+        autopilot: apm::MavAutopilot::MAV_AUTOPILOT_INVALID,
+        base_mode: apm::MavModeFlag::empty(),
+        system_status: apm::MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    })
 }

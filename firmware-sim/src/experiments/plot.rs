@@ -1,15 +1,15 @@
-//! Figures as SVG and PNG (plotters). Text needs a system sans-serif font (found through
-//! fontconfig); if none can be loaded the figure is drawn again without text.
+//! The experiments' and the regime map's figures: x–y charts, heat maps and vorticity
+//! snapshots, written as SVG and PNG by [`stencil::plot::svg_and_png`] (which draws them again
+//! without text when no font loads).
 
 use std::path::Path;
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use stencil::formation::Point;
+use stencil::plot::{svg_and_png, DrawResult, Figure};
 
 use super::ExperimentError;
-
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
 
 /// How a series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -107,15 +107,14 @@ fn range(v: impl Iterator<Item = f64>) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-fn draw_chart<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, c: &Chart, text: bool) -> DrawResult
+fn draw_chart<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, c: &Chart, text: bool) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE)?;
     let series = c.drawn();
     let (x0, x1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.0)));
     let (y0, y1) = range(series.iter().flat_map(|s| s.points.iter().map(|p| p.1)));
-    let mut b = ChartBuilder::on(&root);
+    let mut b = ChartBuilder::on(root);
     b.margin(15);
     if text {
         b.caption(&c.title, ("sans-serif", 20)).x_label_area_size(45).y_label_area_size(70);
@@ -151,7 +150,6 @@ where
     if text && !series.is_empty() {
         chart.configure_series_labels().background_style(WHITE.mix(0.8)).border_style(BLACK).draw()?;
     }
-    root.present()?;
     Ok(())
 }
 
@@ -179,11 +177,10 @@ fn diverging(v: f64) -> RGBColor {
     }
 }
 
-fn draw_panels<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, panels: &[Panel], text: bool) -> DrawResult
+fn draw_panels<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, panels: &[Panel], text: bool) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE)?;
     let cols = panels.len().clamp(1, 3);
     let rows = panels.len().div_ceil(cols);
     let areas = root.split_evenly((rows, cols));
@@ -226,17 +223,12 @@ where
         }))?;
         chart.draw_series(p.bots.iter().map(|b| Circle::new((b.x, b.y), 3, RGBColor(20, 40, 120).filled())))?;
     }
-    root.present()?;
     Ok(())
 }
 
 /// Writes `stem.svg` and `stem.png` for a chart (text drawn if a font loads).
 pub fn chart(stem: &Path, c: &Chart) -> Result<(), ExperimentError> {
-    write(stem, (900, 650), |svg, png, text| match (svg, png) {
-        (Some(a), _) => draw_chart(a, c, text),
-        (_, Some(b)) => draw_chart(b, c, text),
-        _ => Ok(()),
-    })
+    write(stem, (900, 650), &Texted(c))
 }
 
 /// A grid of cells coloured by value on a log scale (blue low, red high), each cell labelled
@@ -268,16 +260,15 @@ fn heat_colour(v: f64, lo: f64, hi: f64) -> RGBColor {
     }
 }
 
-fn draw_heatmap<DB: DrawingBackend>(root: DrawingArea<DB, Shift>, h: &Heatmap, text: bool) -> DrawResult
+fn draw_heatmap<DB: DrawingBackend>(root: &DrawingArea<DB, Shift>, h: &Heatmap, text: bool) -> DrawResult
 where
     DB::ErrorType: 'static,
 {
-    root.fill(&WHITE)?;
     let (nx, ny) = (h.x_ticks.len().max(1), h.y_ticks.len().max(1));
     let logs: Vec<f64> = h.values.iter().flatten().filter(|v| v.is_finite() && **v > 0.0).map(|v| v.ln()).collect();
     let lo = logs.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = logs.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-    let mut b = ChartBuilder::on(&root);
+    let mut b = ChartBuilder::on(root);
     b.margin(15);
     if text {
         b.caption(&h.title, ("sans-serif", 18)).x_label_area_size(45).y_label_area_size(70);
@@ -313,7 +304,6 @@ where
             }
         }
     }
-    root.present()?;
     Ok(())
 }
 
@@ -329,11 +319,7 @@ fn cell_tick(v: f64, ticks: &[String]) -> String {
 
 /// Writes `stem.svg` and `stem.png` for a heat map.
 pub fn heatmap(stem: &Path, h: &Heatmap) -> Result<(), ExperimentError> {
-    write(stem, (820, 620), |svg, png, text| match (svg, png) {
-        (Some(a), _) => draw_heatmap(a, h, text),
-        (_, Some(b)) => draw_heatmap(b, h, text),
-        _ => Ok(()),
-    })
+    write(stem, (820, 620), &Texted(h))
 }
 
 /// Writes `stem.svg` and `stem.png` for snapshot panels.
@@ -341,31 +327,65 @@ pub fn snapshots(stem: &Path, panels: &[Panel]) -> Result<(), ExperimentError> {
     let cols = panels.len().clamp(1, 3) as u32;
     let rows = panels.len().div_ceil(3).max(1) as u32;
     // Square plot areas (equal aspect: the ring's shape matters) after caption and labels.
-    write(stem, (380 * cols, 420 * rows), |svg, png, text| match (svg, png) {
-        (Some(a), _) => draw_panels(a, panels, text),
-        (_, Some(b)) => draw_panels(b, panels, text),
-        _ => Ok(()),
-    })
+    write(stem, (380 * cols, 420 * rows), &Texted(panels))
 }
 
-type SvgArea<'a> = DrawingArea<SVGBackend<'a>, Shift>;
-type PngArea<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+/// This module's pictures, drawn with or without text.
+trait Picture {
+    fn picture<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, text: bool) -> DrawResult
+    where
+        DB::ErrorType: 'static;
+}
 
-fn write<F>(stem: &Path, size: (u32, u32), draw: F) -> Result<(), ExperimentError>
-where
-    F: Fn(Option<SvgArea<'_>>, Option<PngArea<'_>>, bool) -> DrawResult,
-{
-    let err = |p: &Path, e: Box<dyn std::error::Error>| ExperimentError::Output {
-        path: p.display().to_string(),
-        message: e.to_string(),
-    };
-    let svg = stem.with_extension("svg");
-    let png = stem.with_extension("png");
-    let text = draw(Some(SVGBackend::new(&svg, size).into_drawing_area()), None, true).is_ok();
-    if !text {
-        tracing::warn!(path = %svg.display(), "no usable font: drawing without text");
-        draw(Some(SVGBackend::new(&svg, size).into_drawing_area()), None, false).map_err(|e| err(&svg, e))?;
+impl Picture for Chart {
+    fn picture<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, text: bool) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_chart(root, self, text)
     }
-    draw(None, Some(BitMapBackend::new(&png, size).into_drawing_area()), text).map_err(|e| err(&png, e))?;
-    Ok(())
+}
+
+impl Picture for Heatmap {
+    fn picture<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, text: bool) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_heatmap(root, self, text)
+    }
+}
+
+impl Picture for [Panel] {
+    fn picture<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>, text: bool) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        draw_panels(root, self, text)
+    }
+}
+
+/// A [`Picture`] as a [`Figure`]: text when a font loads, none otherwise.
+struct Texted<'a, T: ?Sized>(&'a T);
+
+impl<T: Picture + ?Sized> Figure for Texted<'_, T> {
+    fn draw<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        self.0.picture(root, true)
+    }
+
+    fn draw_without_text<DB: DrawingBackend>(&self, root: &DrawingArea<DB, Shift>) -> DrawResult
+    where
+        DB::ErrorType: 'static,
+    {
+        self.0.picture(root, false)
+    }
+}
+
+fn write(stem: &Path, size: (u32, u32), figure: &impl Figure) -> Result<(), ExperimentError> {
+    svg_and_png(&stem.with_extension("svg"), size, figure).map_err(|e| ExperimentError::Output {
+        path: format!("{} (.svg, .png)", stem.display()),
+        message: e.to_string(),
+    })
 }

@@ -33,15 +33,9 @@ impl Default for EstimateConfig {
     }
 }
 
-/// What the autopilot believes.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
-pub struct Estimate {
-    pub pos: Vector3<f64>,
-    pub vel: Vector3<f64>,
-    pub acc: Vector3<f64>,
-    pub yaw: f64,
-    pub landed: bool,
-}
+/// What the autopilot believes: a vehicle state as its estimator delivers it (delayed and
+/// perturbed), the same quantities as the truth.
+pub type Estimate = PlantState;
 
 /// Delays and perturbs the true state.
 #[derive(Clone, Debug)]
@@ -73,7 +67,7 @@ impl Estimator {
 
     /// Records the true state at `now` and updates the estimate to the state `latency` ago.
     pub fn update(&mut self, now: f64, truth: &PlantState) {
-        let mut e = Estimate { pos: truth.pos, vel: truth.vel, acc: truth.acc, yaw: truth.yaw, landed: truth.landed };
+        let mut e = *truth;
         if self.config.sigma_pos > 0.0 {
             e.pos += self.position_error(now);
         }

@@ -62,7 +62,7 @@ impl Actuation {
 }
 
 /// True state of one vehicle.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize)]
 pub struct PlantState {
     /// Position, NED from home, m.
     pub pos: Vector3<f64>,
