@@ -6,6 +6,11 @@
 //! with v = U; ⟨X⟩ is the time average over the second half of the run (the first half is the
 //! transient), then averaged over realisations. Realisation r of a point uses ChaCha8 stream r
 //! of the seed, so every controller in one experiment flies the same flows.
+//!
+//! Each experiment's `Config` and `Summary` are the schema of the summary.json it writes (and
+//! of its shards): the ring's fields (`n_bots`, `radius`, `box_size`, …) repeat from one to the
+//! next on purpose, flat in every file as the paper's tables give them, rather than nested in a
+//! shared struct that would change every published summary's layout.
 
 pub mod batch;
 pub mod dns_spectrum;

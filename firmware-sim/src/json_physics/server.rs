@@ -7,8 +7,9 @@ use super::lockstep::{Arrival, Lockstep};
 use super::protocol::ServoPacket;
 use super::truth::Line;
 use super::world::{MulticopterTruth, World};
+use crate::sim::sockets::{self, SocketError};
 use std::io::Write;
-use std::net::{SocketAddr, ToSocketAddrs, UdpSocket as StdUdpSocket};
+use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::net::UdpSocket;
@@ -17,10 +18,8 @@ use tokio::sync::mpsc;
 /// Errors of the shell.
 #[derive(Debug, thiserror::Error)]
 pub enum ServeError {
-    #[error("binding {0}: {1}")]
-    Bind(String, std::io::Error),
-    #[error("address {0}: {1}")]
-    Address(String, String),
+    #[error(transparent)]
+    Socket(#[from] SocketError),
     #[error("ground truth {0}: {1}")]
     Truth(std::path::PathBuf, std::io::Error),
     #[error("wind: {0}")]
@@ -67,17 +66,6 @@ struct Datagram {
     bytes: Vec<u8>,
 }
 
-fn bind(host: &str, port: u16) -> Result<Arc<UdpSocket>, ServeError> {
-    let addr = (host, port)
-        .to_socket_addrs()
-        .map_err(|e| ServeError::Address(format!("{host}:{port}"), e.to_string()))?
-        .next()
-        .ok_or_else(|| ServeError::Address(format!("{host}:{port}"), "no address".into()))?;
-    let s = StdUdpSocket::bind(addr).map_err(|e| ServeError::Bind(addr.to_string(), e))?;
-    s.set_nonblocking(true).map_err(|e| ServeError::Bind(addr.to_string(), e))?;
-    Ok(Arc::new(UdpSocket::from_std(s).map_err(|e| ServeError::Bind(addr.to_string(), e))?))
-}
-
 struct Truth {
     path: std::path::PathBuf,
     out: std::io::BufWriter<std::fs::File>,
@@ -98,194 +86,265 @@ pub async fn serve(
 ) -> Result<ServeStats, ServeError> {
     let n = cfg.vehicles;
     let wind = crate::sim::world::wind_field(&cfg.wind).map_err(ServeError::Wind)?;
-    let mut world = World::new(&cfg, wind)?;
-    let mut lockstep = Lockstep::new(n, cfg.default_step);
+    let world = World::new(&cfg, wind)?;
     let ep = &cfg.endpoints;
     let mut sockets = Vec::with_capacity(n);
     let mut addrs = Vec::with_capacity(n);
     for i in 0..n {
         let port = if ep.port_base == 0 { 0 } else { ep.port_base + ep.port_stride * i as u16 };
-        let s = bind(&ep.bind, port)?;
-        addrs.push(s.local_addr().map_err(|e| ServeError::Bind(format!("{}:{port}", ep.bind), e))?);
+        let s = sockets::udp(&ep.bind, port)?;
+        addrs.push(s.local_addr().map_err(|e| SocketError::Bind(format!("{}:{port}", ep.bind), e))?);
         sockets.push(s);
     }
     on_bound(&addrs);
     tracing::info!(instances = n, first = %addrs[0], "json-physics: waiting for every SITL instance");
-
-    let mut truth = match &cfg.truth.path {
-        Some(p) => {
-            let f = std::fs::File::create(p).map_err(|e| ServeError::Truth(p.clone(), e))?;
-            let mut t = Truth { path: p.clone(), out: std::io::BufWriter::new(f) };
-            t.write(&Line::Start {
-                vehicles: n,
-                flavour: "ardupilot-json",
-                physics: "multicopter-6dof",
-                config: &cfg,
-            })?;
-            Some(t)
-        }
-        None => None,
-    };
-    let truth_period = 1.0 / cfg.truth.rate_hz;
-    let mut next_truth = 0.0;
-    let mut truth_buf: Vec<MulticopterTruth> = Vec::with_capacity(n);
-
+    let truth = open_truth(&cfg)?;
     let (tx, mut rx) = mpsc::unbounded_channel::<Datagram>();
-    let mut tasks = Vec::new();
-    for (i, sock) in sockets.iter().enumerate() {
-        let (sock, tx) = (sock.clone(), tx.clone());
-        tasks.push(tokio::spawn(async move {
-            let mut buf = vec![0u8; 2048];
-            loop {
-                match sock.recv_from(&mut buf).await {
-                    Ok((len, from)) => {
-                        if tx.send(Datagram { instance: i, from, bytes: buf[..len].to_vec() }).is_err() {
-                            return;
-                        }
-                    }
-                    Err(e) => tracing::debug!(instance = i, error = %e, "recv"),
-                }
-            }
-        }));
-    }
+    let tasks: Vec<_> =
+        sockets.iter().enumerate().map(|(i, s)| tokio::spawn(receive(s.clone(), i, tx.clone()))).collect();
     drop(tx);
 
-    let stall = Duration::from_secs_f64(cfg.stall_timeout_s);
     let mut check = tokio::time::interval(Duration::from_millis(250));
-    let mut stats = ServeStats::default();
-    let mut peers: Vec<Option<SocketAddr>> = vec![None; n];
-    let mut last_reply: Vec<Option<String>> = vec![None; n];
-    let mut heard: Vec<Instant> = vec![Instant::now(); n];
-    let mut ever_joined = vec![false; n];
-    let mut active = vec![false; n];
+    let mut session = Session::new(&cfg, world, sockets, truth);
     let start = Instant::now();
-    let mut started_at: Option<Instant> = None;
-    'run: loop {
-        let d = tokio::select! {
-            d = rx.recv() => match d { Some(d) => Some(d), None => break 'run },
-            _ = check.tick() => {
-                if lockstep.started() {
-                    for i in lockstep.waiting_on() {
-                        if heard[i].elapsed() > stall {
-                            lockstep.leave(i);
-                            stats.leaves += 1;
-                            tracing::warn!(instance = i, silent_s = heard[i].elapsed().as_secs_f64(), "instance silent: dropped from the lock-step");
-                            if let Some(t) = truth.as_mut() {
-                                t.write(&Line::Event { t: world.time(), id: (i + 1) as u8, event: "left", frame: 0 })?;
-                            }
-                        }
-                    }
-                }
-                None
-            }
-        };
-        if let Some(d) = d {
-            stats.datagrams_in += 1;
-            let i = d.instance;
-            let pkt = match ServoPacket::decode(&d.bytes) {
-                Ok(p) => p,
-                Err(e) => {
-                    stats.malformed += 1;
-                    if stats.malformed == 1 || stats.malformed % 1000 == 0 {
-                        tracing::warn!(instance = i, from = %d.from, error = %e, malformed = stats.malformed, "dropped datagram");
-                    }
-                    continue;
-                }
-            };
-            heard[i] = Instant::now();
-            peers[i] = Some(d.from);
-            let arrival = lockstep.arrive(i, &pkt);
-            let event = match arrival {
-                Arrival::Joined if ever_joined[i] => {
-                    world.rejoin(i);
-                    Some("rejoined")
-                }
-                Arrival::Joined => {
-                    world.reset(i);
-                    ever_joined[i] = true;
-                    stats.joins += 1;
-                    Some("joined")
-                }
-                Arrival::Reset => {
-                    world.reset(i);
-                    stats.resets += 1;
-                    Some("reset")
-                }
-                Arrival::Fresh { missed } => {
-                    stats.missed_frames += missed as u64;
-                    None
-                }
-                Arrival::Resend => {
-                    if let (Some(r), Some(to)) = (&last_reply[i], peers[i]) {
-                        send(&sockets[i], r, to, &mut stats);
-                        stats.resends += 1;
-                    }
-                    None
-                }
-                Arrival::Waiting => {
-                    stats.waiting_repeats += 1;
-                    None
-                }
-                Arrival::Overrun => {
-                    stats.overruns += 1;
-                    None
-                }
-            };
-            if let Some(event) = event {
-                tracing::info!(instance = i, event, frame = pkt.frame_count, frame_rate = pkt.frame_rate, from = %d.from, "instance");
-                if let Some(t) = truth.as_mut() {
-                    t.write(&Line::Event { t: world.time(), id: (i + 1) as u8, event, frame: pkt.frame_count })?;
-                }
-            }
+    loop {
+        tokio::select! {
+            d = rx.recv() => match d {
+                Some(d) => session.arrive(d)?,
+                None => break,
+            },
+            _ = check.tick() => session.drop_silent(Duration::from_secs_f64(cfg.stall_timeout_s))?,
         }
-        while lockstep.ready() {
-            if started_at.is_none() {
-                started_at = Some(Instant::now());
-                tracing::info!(instances = n, "json-physics: all instances joined; the world starts");
-            }
-            let frame = lockstep.take();
-            world.step(frame.dt, &frame.pwm);
-            stats.frames += 1;
-            for (i, p) in frame.pwm.iter().enumerate() {
-                active[i] = lockstep.is_active(i);
-                if p.is_none() {
-                    continue;
-                }
-                match world.state(i).encode() {
-                    Ok(reply) => {
-                        if let Some(to) = peers[i] {
-                            send(&sockets[i], &reply, to, &mut stats);
-                        }
-                        last_reply[i] = Some(reply);
-                    }
-                    Err(e) => tracing::error!(instance = i, error = %e, "not answered"),
-                }
-            }
-            if let Some(t) = truth.as_mut() {
-                if world.time() + 1e-9 >= next_truth {
-                    next_truth += truth_period * ((world.time() - next_truth) / truth_period + 1.0).floor().max(1.0);
-                    world.truth(&active, &mut truth_buf);
-                    t.write(&Line::State { t: world.time(), vehicles: &truth_buf })?;
-                    t.out.flush().map_err(|e| ServeError::Truth(t.path.clone(), e))?;
-                }
-            }
-            if opts.duration.is_some_and(|d| world.time() >= d - 1e-9) {
-                break 'run;
-            }
+        if session.step_ready(opts.duration)? {
+            break;
         }
     }
     for t in tasks {
         t.abort();
     }
-    if let Some(t) = truth.as_mut() {
-        t.out.flush().map_err(|e| ServeError::Truth(t.path.clone(), e))?;
+    session.finish(start)
+}
+
+fn open_truth(cfg: &JsonPhysicsConfig) -> Result<Option<Truth>, ServeError> {
+    let Some(p) = &cfg.truth.path else { return Ok(None) };
+    let f = std::fs::File::create(p).map_err(|e| ServeError::Truth(p.clone(), e))?;
+    let mut t = Truth { path: p.clone(), out: std::io::BufWriter::new(f) };
+    t.write(&Line::Start {
+        vehicles: cfg.vehicles,
+        flavour: "ardupilot-json",
+        physics: "multicopter-6dof",
+        config: cfg,
+    })?;
+    Ok(Some(t))
+}
+
+async fn receive(sock: Arc<UdpSocket>, i: usize, tx: mpsc::UnboundedSender<Datagram>) {
+    let mut buf = vec![0u8; 2048];
+    loop {
+        match sock.recv_from(&mut buf).await {
+            Ok((len, from)) => {
+                if tx.send(Datagram { instance: i, from, bytes: buf[..len].to_vec() }).is_err() {
+                    return;
+                }
+            }
+            Err(e) => tracing::debug!(instance = i, error = %e, "recv"),
+        }
     }
-    stats.sim_time = world.time();
-    stats.wall_time = start.elapsed().as_secs_f64();
-    if let Some(s) = started_at {
-        stats.frame_rate = stats.frames as f64 / s.elapsed().as_secs_f64().max(1e-9);
+}
+
+/// The served world and what the shell knows of each instance: its address, its last reply
+/// (for a resend), when it was last heard, whether it ever joined and is in the lock-step.
+struct Session {
+    world: World,
+    lockstep: Lockstep,
+    sockets: Vec<Arc<UdpSocket>>,
+    truth: Option<Truth>,
+    truth_period: f64,
+    next_truth: f64,
+    truth_buf: Vec<MulticopterTruth>,
+    stats: ServeStats,
+    peers: Vec<Option<SocketAddr>>,
+    last_reply: Vec<Option<String>>,
+    heard: Vec<Instant>,
+    ever_joined: Vec<bool>,
+    active: Vec<bool>,
+    started_at: Option<Instant>,
+}
+
+impl Session {
+    fn new(cfg: &JsonPhysicsConfig, world: World, sockets: Vec<Arc<UdpSocket>>, truth: Option<Truth>) -> Self {
+        let n = cfg.vehicles;
+        Session {
+            world,
+            lockstep: Lockstep::new(n, cfg.default_step),
+            sockets,
+            truth,
+            truth_period: 1.0 / cfg.truth.rate_hz,
+            next_truth: 0.0,
+            truth_buf: Vec::with_capacity(n),
+            stats: ServeStats::default(),
+            peers: vec![None; n],
+            last_reply: vec![None; n],
+            heard: vec![Instant::now(); n],
+            ever_joined: vec![false; n],
+            active: vec![false; n],
+            started_at: None,
+        }
     }
-    Ok(stats)
+
+    fn event(&mut self, i: usize, event: &'static str, frame: u32) -> Result<(), ServeError> {
+        match self.truth.as_mut() {
+            Some(t) => t.write(&Line::Event { t: self.world.time(), id: (i + 1) as u8, event, frame }),
+            None => Ok(()),
+        }
+    }
+
+    /// Drops from the lock-step every instance the world waits on that has been silent `stall`.
+    fn drop_silent(&mut self, stall: Duration) -> Result<(), ServeError> {
+        if !self.lockstep.started() {
+            return Ok(());
+        }
+        for i in self.lockstep.waiting_on() {
+            if self.heard[i].elapsed() > stall {
+                self.lockstep.leave(i);
+                self.stats.leaves += 1;
+                tracing::warn!(
+                    instance = i,
+                    silent_s = self.heard[i].elapsed().as_secs_f64(),
+                    "instance silent: dropped from the lock-step"
+                );
+                self.event(i, "left", 0)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// One datagram from an instance: a servo packet into the lock-step.
+    fn arrive(&mut self, d: Datagram) -> Result<(), ServeError> {
+        self.stats.datagrams_in += 1;
+        let i = d.instance;
+        let pkt = match ServoPacket::decode(&d.bytes) {
+            Ok(p) => p,
+            Err(e) => {
+                self.stats.malformed += 1;
+                if self.stats.malformed == 1 || self.stats.malformed % 1000 == 0 {
+                    tracing::warn!(instance = i, from = %d.from, error = %e, malformed = self.stats.malformed, "dropped datagram");
+                }
+                return Ok(());
+            }
+        };
+        self.heard[i] = Instant::now();
+        self.peers[i] = Some(d.from);
+        let arrival = self.lockstep.arrive(i, &pkt);
+        if let Some(event) = self.arrival(i, arrival) {
+            tracing::info!(instance = i, event, frame = pkt.frame_count, frame_rate = pkt.frame_rate, from = %d.from, "instance");
+            self.event(i, event, pkt.frame_count)?;
+        }
+        Ok(())
+    }
+
+    /// What an arrival means for the world; the event it is worth in the truth, if any.
+    fn arrival(&mut self, i: usize, arrival: Arrival) -> Option<&'static str> {
+        let s = &mut self.stats;
+        match arrival {
+            Arrival::Joined if self.ever_joined[i] => {
+                self.world.rejoin(i);
+                Some("rejoined")
+            }
+            Arrival::Joined => {
+                self.world.reset(i);
+                self.ever_joined[i] = true;
+                s.joins += 1;
+                Some("joined")
+            }
+            Arrival::Reset => {
+                self.world.reset(i);
+                s.resets += 1;
+                Some("reset")
+            }
+            Arrival::Fresh { missed } => {
+                s.missed_frames += missed as u64;
+                None
+            }
+            Arrival::Resend => {
+                if let (Some(r), Some(to)) = (&self.last_reply[i], self.peers[i]) {
+                    send(&self.sockets[i], r, to, s);
+                    s.resends += 1;
+                }
+                None
+            }
+            Arrival::Waiting => {
+                s.waiting_repeats += 1;
+                None
+            }
+            Arrival::Overrun => {
+                s.overruns += 1;
+                None
+            }
+        }
+    }
+
+    /// Steps the world through every frame the lock-step has ready, answering each instance;
+    /// whether the run's `duration` has been reached.
+    fn step_ready(&mut self, duration: Option<f64>) -> Result<bool, ServeError> {
+        while self.lockstep.ready() {
+            if self.started_at.is_none() {
+                self.started_at = Some(Instant::now());
+                tracing::info!(instances = self.peers.len(), "json-physics: all instances joined; the world starts");
+            }
+            let frame = self.lockstep.take();
+            self.world.step(frame.dt, &frame.pwm);
+            self.stats.frames += 1;
+            for (i, p) in frame.pwm.iter().enumerate() {
+                self.active[i] = self.lockstep.is_active(i);
+                if p.is_some() {
+                    self.reply(i);
+                }
+            }
+            self.record_state()?;
+            if duration.is_some_and(|d| self.world.time() >= d - 1e-9) {
+                return Ok(true);
+            }
+        }
+        Ok(false)
+    }
+
+    fn reply(&mut self, i: usize) {
+        match self.world.state(i).encode() {
+            Ok(reply) => {
+                if let Some(to) = self.peers[i] {
+                    send(&self.sockets[i], &reply, to, &mut self.stats);
+                }
+                self.last_reply[i] = Some(reply);
+            }
+            Err(e) => tracing::error!(instance = i, error = %e, "not answered"),
+        }
+    }
+
+    /// The vehicles' states into the truth at its rate.
+    fn record_state(&mut self) -> Result<(), ServeError> {
+        let Some(t) = self.truth.as_mut() else { return Ok(()) };
+        let (now, period) = (self.world.time(), self.truth_period);
+        if now + 1e-9 >= self.next_truth {
+            self.next_truth += period * ((now - self.next_truth) / period + 1.0).floor().max(1.0);
+            self.world.truth(&self.active, &mut self.truth_buf);
+            t.write(&Line::State { t: now, vehicles: &self.truth_buf })?;
+            t.out.flush().map_err(|e| ServeError::Truth(t.path.clone(), e))?;
+        }
+        Ok(())
+    }
+
+    fn finish(mut self, start: Instant) -> Result<ServeStats, ServeError> {
+        if let Some(t) = self.truth.as_mut() {
+            t.out.flush().map_err(|e| ServeError::Truth(t.path.clone(), e))?;
+        }
+        self.stats.sim_time = self.world.time();
+        self.stats.wall_time = start.elapsed().as_secs_f64();
+        if let Some(s) = self.started_at {
+            self.stats.frame_rate = self.stats.frames as f64 / s.elapsed().as_secs_f64().max(1e-9);
+        }
+        Ok(self.stats)
+    }
 }
 
 fn send(sock: &UdpSocket, reply: &str, to: SocketAddr, stats: &mut ServeStats) {

@@ -4,13 +4,14 @@
 //! possible — a virtual clock), and writes the ground truth. No protocol or physics logic here.
 
 use super::config::{SimConfig, Transport};
+use super::sockets::{self, SocketError};
 use super::truth::{Line, VehicleTruth};
 use super::world::World;
 use crate::autopilot::{Dest, Outbox};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use mavlink::{MavHeader, MavlinkReader, Message};
 use std::io::Write;
-use std::net::{SocketAddr, ToSocketAddrs, UdpSocket as StdUdpSocket};
+use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use tokio::net::{TcpListener, UdpSocket};
@@ -19,10 +20,8 @@ use tokio::sync::mpsc;
 /// Errors of the shell.
 #[derive(Debug, thiserror::Error)]
 pub enum RunError {
-    #[error("binding {0}: {1}")]
-    Bind(String, std::io::Error),
-    #[error("address {0}: {1}")]
-    Address(String, String),
+    #[error(transparent)]
+    Socket(#[from] SocketError),
     #[error("ground truth {0}: {1}")]
     Truth(std::path::PathBuf, std::io::Error),
     #[error("{0}")]
@@ -98,20 +97,8 @@ struct Datagram {
     bytes: Vec<u8>,
 }
 
-fn resolve(host: &str, port: u16) -> Result<SocketAddr, RunError> {
-    (host, port)
-        .to_socket_addrs()
-        .map_err(|e| RunError::Address(format!("{host}:{port}"), e.to_string()))?
-        .next()
-        .ok_or_else(|| RunError::Address(format!("{host}:{port}"), "no address".into()))
-}
-
-fn bind_tcp(host: &str, base: u16, i: usize) -> Result<Arc<TcpListener>, RunError> {
-    let port = if base == 0 { 0 } else { base + 10 * i as u16 };
-    let addr = resolve(host, port)?;
-    let s = std::net::TcpListener::bind(addr).map_err(|e| RunError::Bind(addr.to_string(), e))?;
-    s.set_nonblocking(true).map_err(|e| RunError::Bind(addr.to_string(), e))?;
-    Ok(Arc::new(TcpListener::from_std(s).map_err(|e| RunError::Bind(addr.to_string(), e))?))
+fn bind_tcp(host: &str, base: u16, i: usize) -> Result<Arc<TcpListener>, SocketError> {
+    sockets::tcp(host, if base == 0 { 0 } else { base + 10 * i as u16 })
 }
 
 /// The length of the MAVLink frame at the start of `b` (v1 or v2, with a v2 signature), or
@@ -189,120 +176,159 @@ async fn serve_tcp(
     writer.abort();
 }
 
-fn bind(host: &str, base: u16, i: usize) -> Result<Arc<UdpSocket>, RunError> {
-    let port = if base == 0 { 0 } else { base + i as u16 };
-    let addr = resolve(host, port)?;
-    let s = StdUdpSocket::bind(addr).map_err(|e| RunError::Bind(addr.to_string(), e))?;
-    s.set_nonblocking(true).map_err(|e| RunError::Bind(addr.to_string(), e))?;
-    Ok(Arc::new(UdpSocket::from_std(s).map_err(|e| RunError::Bind(addr.to_string(), e))?))
+fn bind(host: &str, base: u16, i: usize) -> Result<Arc<UdpSocket>, SocketError> {
+    sockets::udp(host, if base == 0 { 0 } else { base + i as u16 })
+}
+
+/// Vehicle `i`'s links: the onboard one (UDP or TCP) and, with `ep.gcs`, the GCS one.
+fn bind_links(ep: &super::config::EndpointConfig, i: usize) -> Result<(Vec<Link>, Endpoint), SocketError> {
+    let mut v = Vec::new();
+    let (socket, remote, onboard_addr) = match ep.onboard_transport {
+        Transport::Udp => {
+            let onboard = bind(&ep.onboard_bind, ep.onboard_port, i)?;
+            let remote = match ep.onboard_remote_port {
+                0 => None,
+                p => Some(sockets::resolve(&ep.onboard_remote, p + i as u16)?),
+            };
+            let addr = onboard.local_addr().map_err(|e| SocketError::Bind("onboard".into(), e))?;
+            (Socket::Udp(onboard), remote, addr)
+        }
+        Transport::Tcp => {
+            let l = bind_tcp(&ep.onboard_bind, ep.onboard_port, i)?;
+            let addr = l.local_addr().map_err(|e| SocketError::Bind("onboard".into(), e))?;
+            (Socket::Tcp(l, Arc::default()), None, addr)
+        }
+    };
+    v.push(Link { socket, remote, peer: None, seq: 0 });
+    let mut gcs_addr = None;
+    if ep.gcs {
+        let s = bind(&ep.gcs_bind, ep.gcs_port, i)?;
+        gcs_addr = Some(s.local_addr().map_err(|e| SocketError::Bind("gcs".into(), e))?);
+        let remote = match ep.gcs_remote_port {
+            0 => None,
+            p => Some(sockets::resolve(&ep.gcs_remote, p)?),
+        };
+        v.push(Link { socket: Socket::Udp(s), remote, peer: None, seq: 0 });
+    }
+    Ok((v, Endpoint { id: (i + 1) as u8, onboard: onboard_addr, gcs: gcs_addr }))
+}
+
+/// The ground-truth file (its start line written), if the config names one.
+type TruthFile = Option<(std::path::PathBuf, std::io::BufWriter<std::fs::File>)>;
+
+fn open_truth(cfg: &SimConfig) -> Result<TruthFile, RunError> {
+    let Some(p) = &cfg.truth.path else { return Ok(None) };
+    let f = std::fs::File::create(p).map_err(|e| RunError::Truth(p.clone(), e))?;
+    let mut w = std::io::BufWriter::new(f);
+    let flavour = format!("{:?}", cfg.autopilot.flavour).to_lowercase();
+    let start = Line::Start { vehicles: cfg.vehicles, flavour: &flavour, physics_hz: cfg.physics_hz, config: cfg };
+    writeln!(w, "{}", start.to_json()).map_err(|e| RunError::Truth(p.clone(), e))?;
+    Ok(Some((p.clone(), w)))
+}
+
+/// One receiving task per socket (a TCP listener: one per accepted client), all feeding `tx`.
+fn spawn_receivers(links: &[Vec<Link>], tx: &mpsc::UnboundedSender<Datagram>) -> Vec<tokio::task::JoinHandle<()>> {
+    let mut tasks = Vec::new();
+    for (i, v) in links.iter().enumerate() {
+        for (l, link) in v.iter().enumerate() {
+            let tx = tx.clone();
+            tasks.push(match &link.socket {
+                Socket::Udp(s) => tokio::spawn(receive_udp(s.clone(), i, l, tx)),
+                Socket::Tcp(listener, client) => tokio::spawn(accept_tcp(listener.clone(), client.clone(), i, l, tx)),
+            });
+        }
+    }
+    tasks
+}
+
+async fn receive_udp(sock: Arc<UdpSocket>, i: usize, l: usize, tx: mpsc::UnboundedSender<Datagram>) {
+    let mut buf = vec![0u8; 65_536];
+    loop {
+        match sock.recv_from(&mut buf).await {
+            Ok((len, from)) => {
+                if tx.send(Datagram { vehicle: i, link: l, from, bytes: buf[..len].to_vec() }).is_err() {
+                    return;
+                }
+            }
+            Err(e) => tracing::debug!(vehicle = i, link = l, error = %e, "recv"),
+        }
+    }
+}
+
+async fn accept_tcp(
+    listener: Arc<TcpListener>,
+    client: TcpClient,
+    i: usize,
+    l: usize,
+    tx: mpsc::UnboundedSender<Datagram>,
+) {
+    loop {
+        match listener.accept().await {
+            Ok((stream, from)) => {
+                tracing::info!(vehicle = i, %from, "TCP client connected");
+                tokio::spawn(serve_tcp(stream, from, i, l, client.clone(), tx.clone()));
+            }
+            Err(e) => {
+                tracing::debug!(vehicle = i, error = %e, "accept");
+                tokio::time::sleep(Duration::from_millis(50)).await;
+            }
+        }
+    }
+}
+
+/// This tick's events and, every `every` ticks, the vehicles' states, into the truth file (or
+/// the events into the log when there is none).
+fn record_truth(
+    world: &mut World,
+    truth_file: &mut TruthFile,
+    due: bool,
+    buf: &mut Vec<VehicleTruth>,
+) -> Result<(), RunError> {
+    let Some((path, w)) = truth_file.as_mut() else {
+        for (id, e) in world.drain_events() {
+            tracing::info!(vehicle = id, t = e.t, event = ?e.kind, "event");
+        }
+        return Ok(());
+    };
+    let t = world.time();
+    let mut lines = String::new();
+    for (id, e) in world.drain_events() {
+        lines.push_str(&Line::Event { t: e.t, id, event: &e.kind }.to_json());
+        lines.push('\n');
+    }
+    if due {
+        world.truth(buf);
+        lines.push_str(&Line::State { t, vehicles: buf }.to_json());
+        lines.push('\n');
+    }
+    if !lines.is_empty() {
+        w.write_all(lines.as_bytes()).and_then(|_| w.flush()).map_err(|e| RunError::Truth(path.clone(), e))?;
+    }
+    Ok(())
 }
 
 /// Runs until `opts.duration` or forever; `on_bound` receives the bound endpoints before the first
 /// tick. Must be called inside a tokio runtime.
 pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpoint])) -> Result<RunStats, RunError> {
-    let ep = &cfg.endpoints;
     let n = cfg.vehicles;
-    let nlinks = if ep.gcs { 2 } else { 1 };
-    let mut world = World::new(&cfg, nlinks).map_err(RunError::World)?;
-    let mut links: Vec<Vec<Link>> = Vec::with_capacity(n);
-    let mut endpoints = Vec::with_capacity(n);
+    let mut world = World::new(&cfg, if cfg.endpoints.gcs { 2 } else { 1 }).map_err(RunError::World)?;
+    let (mut links, mut endpoints) = (Vec::with_capacity(n), Vec::with_capacity(n));
     for i in 0..n {
-        let mut v = Vec::new();
-        let (socket, remote, onboard_addr) = match ep.onboard_transport {
-            Transport::Udp => {
-                let onboard = bind(&ep.onboard_bind, ep.onboard_port, i)?;
-                let remote = match ep.onboard_remote_port {
-                    0 => None,
-                    p => Some(resolve(&ep.onboard_remote, p + i as u16)?),
-                };
-                let addr = onboard.local_addr().map_err(|e| RunError::Bind("onboard".into(), e))?;
-                (Socket::Udp(onboard), remote, addr)
-            }
-            Transport::Tcp => {
-                let l = bind_tcp(&ep.onboard_bind, ep.onboard_port, i)?;
-                let addr = l.local_addr().map_err(|e| RunError::Bind("onboard".into(), e))?;
-                (Socket::Tcp(l, Arc::default()), None, addr)
-            }
-        };
-        v.push(Link { socket, remote, peer: None, seq: 0 });
-        let mut gcs_addr = None;
-        if ep.gcs {
-            let s = bind(&ep.gcs_bind, ep.gcs_port, i)?;
-            gcs_addr = Some(s.local_addr().map_err(|e| RunError::Bind("gcs".into(), e))?);
-            let remote = match ep.gcs_remote_port {
-                0 => None,
-                p => Some(resolve(&ep.gcs_remote, p)?),
-            };
-            v.push(Link { socket: Socket::Udp(s), remote, peer: None, seq: 0 });
-        }
-        endpoints.push(Endpoint { id: (i + 1) as u8, onboard: onboard_addr, gcs: gcs_addr });
+        let (v, e) = bind_links(&cfg.endpoints, i)?;
         links.push(v);
+        endpoints.push(e);
     }
     // Learn writability once, so the non-blocking sends of the first tick are not dropped.
     for l in links.iter().flatten() {
         if let Socket::Udp(s) = &l.socket {
-            s.writable().await.map_err(|e| RunError::Bind("writable".into(), e))?;
+            s.writable().await.map_err(|e| SocketError::Bind("writable".into(), e))?;
         }
     }
     on_bound(&endpoints);
-
-    let mut truth_file = match &cfg.truth.path {
-        Some(p) => {
-            let f = std::fs::File::create(p).map_err(|e| RunError::Truth(p.clone(), e))?;
-            let mut w = std::io::BufWriter::new(f);
-            let flavour = format!("{:?}", cfg.autopilot.flavour).to_lowercase();
-            let start = Line::Start { vehicles: n, flavour: &flavour, physics_hz: cfg.physics_hz, config: &cfg };
-            writeln!(w, "{}", start.to_json()).map_err(|e| RunError::Truth(p.clone(), e))?;
-            Some((p.clone(), w))
-        }
-        None => None,
-    };
+    let mut truth_file = open_truth(&cfg)?;
     let truth_every = (cfg.physics_hz / cfg.truth.rate_hz).round().max(1.0) as u64;
-
-    // Receivers: one task per socket, all feeding one channel.
     let (tx, mut rx) = mpsc::unbounded_channel::<Datagram>();
-    let mut tasks = Vec::new();
-    for (i, v) in links.iter().enumerate() {
-        for (l, link) in v.iter().enumerate() {
-            let tx = tx.clone();
-            let sock = match &link.socket {
-                Socket::Udp(s) => s.clone(),
-                Socket::Tcp(listener, client) => {
-                    let (listener, client) = (listener.clone(), client.clone());
-                    tasks.push(tokio::spawn(async move {
-                        loop {
-                            match listener.accept().await {
-                                Ok((stream, from)) => {
-                                    tracing::info!(vehicle = i, %from, "TCP client connected");
-                                    let (client, tx) = (client.clone(), tx.clone());
-                                    tokio::spawn(serve_tcp(stream, from, i, l, client, tx));
-                                }
-                                Err(e) => {
-                                    tracing::debug!(vehicle = i, error = %e, "accept");
-                                    tokio::time::sleep(Duration::from_millis(50)).await;
-                                }
-                            }
-                        }
-                    }));
-                    continue;
-                }
-            };
-            tasks.push(tokio::spawn(async move {
-                let mut buf = vec![0u8; 65_536];
-                loop {
-                    match sock.recv_from(&mut buf).await {
-                        Ok((len, from)) => {
-                            let d = Datagram { vehicle: i, link: l, from, bytes: buf[..len].to_vec() };
-                            if tx.send(d).is_err() {
-                                return;
-                            }
-                        }
-                        Err(e) => tracing::debug!(vehicle = i, link = l, error = %e, "recv"),
-                    }
-                }
-            }));
-        }
-    }
+    let tasks = spawn_receivers(&links, &tx);
     drop(tx);
 
     let dt = world.dt();
@@ -346,26 +372,7 @@ pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpo
         }
         stats.ticks += 1;
         // 4. Ground truth.
-        if let Some((path, w)) = truth_file.as_mut() {
-            let t = world.time();
-            let mut lines = String::new();
-            for (id, e) in world.drain_events() {
-                lines.push_str(&Line::Event { t: e.t, id, event: &e.kind }.to_json());
-                lines.push('\n');
-            }
-            if stats.ticks % truth_every == 0 {
-                world.truth(&mut truth_buf);
-                lines.push_str(&Line::State { t, vehicles: &truth_buf }.to_json());
-                lines.push('\n');
-            }
-            if !lines.is_empty() {
-                w.write_all(lines.as_bytes()).and_then(|_| w.flush()).map_err(|e| RunError::Truth(path.clone(), e))?;
-            }
-        } else {
-            for (id, e) in world.drain_events() {
-                tracing::info!(vehicle = id, t = e.t, event = ?e.kind, "event");
-            }
-        }
+        record_truth(&mut world, &mut truth_file, stats.ticks % truth_every == 0, &mut truth_buf)?;
         if let Some(p) = &opts.wind_file {
             let every = (WIND_FILE_EVERY_S / dt).round().max(1.0) as u64;
             if stats.ticks % every == 1 || every == 1 {

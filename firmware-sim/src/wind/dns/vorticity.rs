@@ -391,6 +391,8 @@ impl Dns {
 
     /// IF-RK4 stages 2–4 and the update. Only the dealiased rows kx ≤ kmax are updated (the
     /// others of Γ̂ and of every stage are zero).
+    // Its second stage is IF-RK3's (E_h (Γ + h/2 a)): written out in each, so that each scheme
+    // reads as its own tableau.
     fn finish_rk4(&mut self, h: f64) {
         let Self { fft, ops, work, stages, omega, params, factors, .. } = self;
         let f = factors.as_ref().expect("factors set");
