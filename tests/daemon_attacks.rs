@@ -102,9 +102,9 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    std::thread::sleep(Duration::from_secs(1));
+    let counted = wait::until(Duration::from_secs(5), wait::POLL, || foreign(&rig), |&f| f >= foreign0 + 200);
     let t1 = rig.sim_time();
-    assert!(foreign(&rig) >= foreign0 + 200, "spoofed frames not counted");
+    assert!(counted >= foreign0 + 200, "spoofed frames not counted: {counted} against {foreign0} before");
     assert_eq!(rig.stats(target)["phase"], "formation", "the spoofed heartbeat knocked drone {target} out");
     let (x, x_max, tangled) = judge(&swarm, Model::Floppy, &rig.truth(), t0, t1);
     let floor = 5.0 * 4.0 * SIGMA_POS * SIGMA_POS;
@@ -122,6 +122,7 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
             sent += sub.len();
         }
     }
+    // "Nothing comes back" is a claim about a span of time: the window is the check.
     std::thread::sleep(Duration::from_secs(2));
     let mut got = 0usize;
     let mut buf = [0u8; 2048];
@@ -145,8 +146,9 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
     for &p in &rig.mesh {
         send_raw(p, &captured);
     }
-    std::thread::sleep(Duration::from_millis(1500));
-    assert!(all.iter().all(|&i| rig.stats(i)["model"] == "rigid"), "the signed command switched everyone");
+    let models = rig.stats_when(Duration::from_secs(10), |_, s| s["model"] == "rigid");
+    let models: Vec<&serde_json::Value> = models.iter().map(|s| &s["model"]).collect();
+    assert!(models.iter().all(|m| *m == "rigid"), "the signed command switched everyone: {models:?}");
     let (ok, out) = rig.cli(&["mode", "floppy"]);
     assert!(ok, "stencil mode floppy (signed): {out}");
     let victim = 5;
@@ -154,10 +156,13 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
     let _ = rig.procs.0[1 + victim].wait();
     let restarted = rig.spawn_daemon(victim, 1);
     rig.procs.0[1 + victim] = restarted;
-    std::thread::sleep(Duration::from_millis(1500));
+    // The restarted daemon's own stats: it has taken no command yet (its predecessor took two).
+    let taken = || rig.stats(victim)["commands_taken"].as_u64();
+    let fresh = wait::until(Duration::from_secs(10), wait::POLL, taken, |&c| c == Some(0));
+    assert_eq!(fresh, Some(0), "the restarted daemon never wrote its stats");
     let before = count(&rig, victim, "mesh_signature_refused");
     send_raw(rig.mesh[victim], &captured);
-    std::thread::sleep(Duration::from_millis(1200));
+    wait::until(Duration::from_secs(5), wait::POLL, || count(&rig, victim, "mesh_signature_refused"), |&r| r > before);
     let s = rig.stats(victim);
     assert_eq!(s["model"], "floppy", "the restarted daemon obeyed a replayed command: {s}");
     assert!(count(&rig, victim, "mesh_signature_refused") > before, "the replay was not refused: {s}");

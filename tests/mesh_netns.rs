@@ -315,7 +315,6 @@ fn fly_with_a_cut(mesh: Mesh) {
     let t_end = f.sim_time();
     f.swarm_cmd("land", Duration::from_secs(10));
     assert!(f.wait_phase(&all, "idle", Duration::from_secs(60)), "not all landed");
-    std::thread::sleep(Duration::from_millis(1200));
 
     // ---- judge
     let truth = f.truth();
