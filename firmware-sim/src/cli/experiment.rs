@@ -328,84 +328,8 @@ pub fn main(a: Args) -> anyhow::Result<()> {
             apply(&mut c.common, &a);
             go(&name, &out, c.runs(), threads, sh, json(&c)?, &c, experiments::harmonic::plot)
         }
-        Name::Structure => {
-            if let Some(path) = &a.refit {
-                return reanalyse_structure(path, &out);
-            }
-            let mut c =
-                if a.quick { experiments::structure::Config::quick() } else { experiments::structure::Config::paper() };
-            if a.wind == Wind::Dns {
-                // Fig. 4b: R_s = π/5 in the 2π-periodic DNS box, N = 128.
-                c.radius = std::f64::consts::PI / 5.0;
-                c.box_size = std::f64::consts::TAU;
-                // The optimum sat at the grid's smallest |h_X| = 1 here: extend the grid below it.
-                if !a.quick {
-                    c.abs_h_x = vec![0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0];
-                }
-            }
-            apply(&mut c.common, &a);
-            let plot = experiments::structure::plot;
-            let cfg = &c;
-            match a.wind {
-                Wind::Synthetic => {
-                    let wind = experiments::structure::synthetic_wind(&c);
-                    let factory = experiments::synthetic_factory(&wind);
-                    let sweep = Sweep { cfg, wind: &factory, modes: c.common.n_modes, wind_name: "synthetic" };
-                    let setup = json(&StructureSetup { config: c.clone(), wind: "synthetic".into() })?;
-                    go(&name, &out, c.runs(), threads, sh, setup, &sweep, plot)
-                }
-                Wind::Dns => {
-                    let state = a.state.as_ref().context("--wind dns needs --state FILE (stencil-sim dns spinup)")?;
-                    let dns = crate::wind::dns::state_file::load(state, None)
-                        .with_context(|| format!("loading {}", state.display()))?;
-                    let evolution = if a.frozen { Evolution::Frozen } else { Evolution::Evolving };
-                    let seed = c.common.seed;
-                    let setup = |wind: &str| json(&StructureSetup { config: c.clone(), wind: wind.into() });
-                    match evolution {
-                        Evolution::Frozen => {
-                            let factory = experiments::dns_factory(dns, evolution, seed);
-                            let sweep = Sweep { cfg, wind: &factory, modes: 0, wind_name: "dns (frozen)" };
-                            go(&name, &out, c.runs(), threads, sh, setup("dns (frozen)")?, &sweep, plot)
-                        }
-                        Evolution::Evolving => {
-                            let flow = || experiments::dns_shared(dns.clone(), seed);
-                            let (wind, runs) = ("dns (evolving)", c.runs());
-                            let Some(shard) = sh else {
-                                let work =
-                                    |x: &Context<'_>| experiments::structure::run_shared(cfg, x, flow(), 0, wind);
-                                let (result, wall_seconds, mode_evals) = metered(&name, runs, work)?;
-                                let cost = Cost { threads, wall_seconds, mode_evals, shards: None };
-                                return write_summary(&name, &out, cost, &result, plot);
-                            };
-                            let jobs = c.gammas.len() * c.abs_h_x.len() * c.common.ensembles;
-                            let mine: Vec<usize> = shard.jobs(jobs).collect();
-                            let work =
-                                |x: &Context<'_>| experiments::structure::run_shared_jobs(cfg, x, flow(), 0, &mine);
-                            let done = metered(&name, mine.len() as u64, work)?;
-                            write_shard(&name, &out, shard, jobs, setup(wind)?, done)
-                        }
-                    }
-                }
-            }
-        }
-        Name::DnsSpectrum => {
-            anyhow::ensure!(
-                sh.is_none(),
-                "dns-spectrum is one integration of one flow in time; it has no independent jobs to shard"
-            );
-            let state = a.state.clone().context("dns-spectrum needs --state FILE (stencil-sim dns spinup)")?;
-            let args = experiments::dns_spectrum::Params {
-                state,
-                out: out.clone(),
-                samples: a.samples,
-                interval: a.interval,
-                k_lo: a.k_lo,
-                k_hi: a.k_hi,
-            };
-            let summary = experiments::dns_spectrum::run(&args)?;
-            println!("{}", serde_json::to_string_pretty(&summary)?);
-            Ok(())
-        }
+        Name::Structure => structure(&a, &Run { name: &name, out: &out, threads, shard: sh }),
+        Name::DnsSpectrum => dns_spectrum(&a, &out),
         Name::Modes => {
             if let Some(path) = &a.refit {
                 return refit_modes(path, &out, &a);
@@ -423,6 +347,91 @@ pub fn main(a: Args) -> anyhow::Result<()> {
             go(&name, &out, c.runs(), threads, sh, json(&c)?, &c, experiments::snapshots::plot)
         }
     })
+}
+
+/// Where and how an experiment runs.
+struct Run<'a> {
+    name: &'a str,
+    out: &'a Path,
+    threads: usize,
+    shard: Option<Shard>,
+}
+
+/// Fig. 4: the structure sweep in the synthetic wind or the DNS (frozen or evolving).
+fn structure(a: &Args, r: &Run<'_>) -> anyhow::Result<()> {
+    if let Some(path) = &a.refit {
+        return reanalyse_structure(path, r.out);
+    }
+    let mut c = if a.quick { experiments::structure::Config::quick() } else { experiments::structure::Config::paper() };
+    if a.wind == Wind::Dns {
+        // Fig. 4b: R_s = π/5 in the 2π-periodic DNS box, N = 128.
+        c.radius = std::f64::consts::PI / 5.0;
+        c.box_size = std::f64::consts::TAU;
+        // The optimum sat at the grid's smallest |h_X| = 1 here: extend the grid below it.
+        if !a.quick {
+            c.abs_h_x = vec![0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0];
+        }
+    }
+    apply(&mut c.common, a);
+    let plot = experiments::structure::plot;
+    let setup = |wind: &str| json(&StructureSetup { config: c.clone(), wind: wind.into() });
+    let go_with = |factory: &experiments::WindFactory<'_>, modes: usize, wind: &'static str| {
+        let sweep = Sweep { cfg: &c, wind: factory, modes, wind_name: wind };
+        go(r.name, r.out, c.runs(), r.threads, r.shard, setup(wind)?, &sweep, plot)
+    };
+    if a.wind == Wind::Synthetic {
+        let wind = experiments::structure::synthetic_wind(&c);
+        return go_with(&experiments::synthetic_factory(&wind), c.common.n_modes, "synthetic");
+    }
+    let state = a.state.as_ref().context("--wind dns needs --state FILE (stencil-sim dns spinup)")?;
+    let dns =
+        crate::wind::dns::state_file::load(state, None).with_context(|| format!("loading {}", state.display()))?;
+    if a.frozen {
+        return go_with(&experiments::dns_factory(dns, Evolution::Frozen, c.common.seed), 0, "dns (frozen)");
+    }
+    structure_evolving(&c, r, dns, setup("dns (evolving)")?)
+}
+
+/// Fig. 4b in the evolving DNS: every run in lock step through one shared flow.
+fn structure_evolving(
+    c: &experiments::structure::Config,
+    r: &Run<'_>,
+    dns: crate::wind::dns::Dns,
+    setup: serde_json::Value,
+) -> anyhow::Result<()> {
+    let (wind, seed) = ("dns (evolving)", c.common.seed);
+    let flow = || experiments::dns_shared(dns.clone(), seed);
+    let Some(shard) = r.shard else {
+        let work = |x: &Context<'_>| experiments::structure::run_shared(c, x, flow(), 0, wind);
+        let (result, wall_seconds, mode_evals) = metered(r.name, c.runs(), work)?;
+        let cost = Cost { threads: r.threads, wall_seconds, mode_evals, shards: None };
+        return write_summary(r.name, r.out, cost, &result, experiments::structure::plot);
+    };
+    let jobs = c.gammas.len() * c.abs_h_x.len() * c.common.ensembles;
+    let mine: Vec<usize> = shard.jobs(jobs).collect();
+    let work = |x: &Context<'_>| experiments::structure::run_shared_jobs(c, x, flow(), 0, &mine);
+    let done = metered(r.name, mine.len() as u64, work)?;
+    write_shard(r.name, r.out, shard, jobs, setup, done)
+}
+
+/// Fig. S7: one integration of one flow, its spectrum and slope.
+fn dns_spectrum(a: &Args, out: &Path) -> anyhow::Result<()> {
+    anyhow::ensure!(
+        a.shard.is_none(),
+        "dns-spectrum is one integration of one flow in time; it has no independent jobs to shard"
+    );
+    let state = a.state.clone().context("dns-spectrum needs --state FILE (stencil-sim dns spinup)")?;
+    let args = experiments::dns_spectrum::Params {
+        state,
+        out: out.to_path_buf(),
+        samples: a.samples,
+        interval: a.interval,
+        k_lo: a.k_lo,
+        k_hi: a.k_hi,
+    };
+    let summary = experiments::dns_spectrum::run(&args)?;
+    println!("{}", serde_json::to_string_pretty(&summary)?);
+    Ok(())
 }
 
 /// `experiment modes --refit FILE`: the tail fit of a stored run, written as a new summary.

@@ -238,6 +238,10 @@ impl Fft2 {
     /// The transposes between the column and row passes move runs of [`FUSED_ROWS`] complex
     /// numbers: the products' half spectra are stored per block of physical rows
     /// (`blocks[b][kx][dj]`), which the row pass owns and the last column pass gathers.
+    ///
+    /// One long function on purpose: the three passes are one loop nest over the same task-local
+    /// scratch (the point of the fusion); split into functions, each would take the whole set of
+    /// buffers again.
     #[allow(clippy::too_many_arguments)]
     pub fn products(
         &self,
