@@ -19,6 +19,8 @@ pub mod harness;
 pub mod latency;
 pub mod pace;
 pub mod router;
+#[cfg(test)]
+mod router_tests;
 pub mod run;
 pub mod settings;
 pub mod stats;

@@ -47,11 +47,12 @@ pub enum Out {
 
 /// One daemon.
 pub struct Daemon {
-    s: Settings,
+    /// (The daemon's unit tests, `daemon::router_tests`, read the settings and the peers.)
+    pub(super) s: Settings,
     autopilot: Autopilot,
     control: FormationControl,
     flight: Flight,
-    peers: Peers<2>,
+    pub(super) peers: Peers<2>,
     /// Each peer's flight phase from its last HEARTBEAT: only peers flying the formation count
     /// as members of Ω (one still forming up is treated as missing).
     peer_phase: Vec<Option<Phase>>,
@@ -620,10 +621,3 @@ impl Daemon {
         self.subscribers.charge(bytes)
     }
 }
-
-#[cfg(test)]
-mod gcs_tests;
-#[cfg(test)]
-mod rates_tests;
-#[cfg(test)]
-mod tests;

@@ -1,17 +1,34 @@
 //! The router's behaviour against the command-path attacks of issue 10, on an in-memory swarm:
 //! every daemon a real `Daemon`, frames passed as messages between them.
 
+mod gcs;
+mod rates;
+
 use std::net::SocketAddr;
 
 use mavlink::dialects::common as cm;
 use mavlink::MavHeader;
 
-use super::*;
 use crate::daemon::harness::{self, flying, Flying};
+#[allow(unused_imports)]
+use crate::daemon::{
+    autopilot::{Autopilot, Own, Source},
+    control::{FormationControl, Members, Target},
+    flight::{Flight, Phase},
+    router::*,
+    settings::Settings,
+    stats::Stats,
+};
 use crate::formation::Pattern;
+#[allow(unused_imports)]
+use crate::formation::{Model, Point};
 use crate::mesh::mode::GOSSIP_STEP;
+#[allow(unused_imports)]
+use crate::mesh::protocol::{self, Beat, Command, Inbound, Order, COMPONENT};
 use crate::mesh::protocol::{CommandKey, Request, GROUND_SYSID, SEQ_NEXT};
 use crate::mesh::subscribers::MAX_CREDIT;
+#[allow(unused_imports)]
+use mavlink::dialects::ardupilotmega as apm;
 
 const N: usize = 8;
 
