@@ -238,18 +238,8 @@ fn start(mesh: Mesh) -> Flight {
     std::fs::write(dir.join("sim.toml"), sim_toml(&dir.join("truth.jsonl"))).unwrap();
 
     let mut net = Net::start();
-    let mut s = net
-        .on_bridge(&sim)
-        .args(["run", "--duration", "200", "--config"])
-        .arg(dir.join("sim.toml"))
-        .stdout(Stdio::piped())
-        .stderr(std::fs::File::create(dir.join("sim.log")).unwrap())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(s.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    let (s, eps) = rig::run_sim(net.on_bridge(&sim), &dir, 200);
     net.procs.0.push(s);
-    let eps: serde_json::Value = serde_json::from_str(&line).expect("the simulator's endpoints line");
     let links: Vec<String> = eps["endpoints"]
         .as_array()
         .unwrap()

@@ -49,6 +49,21 @@ fn sim(args: &[String]) -> Killer {
     Killer(child)
 }
 
+/// One vehicle whose onboard link streams to the client on `port`, no GCS link, for `secs`,
+/// its ground truth in `truth`, and `extra` flags.
+fn one_vehicle(port: u16, secs: u32, truth: &Path, extra: &[&str]) -> Vec<String> {
+    let mut a: Vec<String> = ["--vehicles=1", "--bind=127.0.0.1", "--listen-port=0", "--remote=127.0.0.1"]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    a.push(format!("--remote-port={port}"));
+    a.extend(["--no-gcs", "--readiness-delay=1"].iter().map(|s| s.to_string()));
+    a.push(format!("--duration={secs}"));
+    a.push(format!("--truth={}", truth.display()));
+    a.extend(extra.iter().map(|s| s.to_string()));
+    a
+}
+
 /// Runs a python script with a deadline; returns its last stdout line as JSON.
 fn python(py: &Path, args: &[String], deadline: Duration) -> serde_json::Value {
     let mut child = Command::new(py).args(args).stdout(Stdio::piped()).stderr(Stdio::piped()).spawn().unwrap();
@@ -92,19 +107,7 @@ fn pymavlink_arm_takeoff_offboard_acceleration_and_loss_fallback() {
     let py = venv_python();
     let port = free_udp_port();
     let truth_path = std::env::temp_dir().join(format!("stencil-pymavlink-{}.jsonl", std::process::id()));
-    let s = |x: &str| x.to_string();
-    let _sim = sim(&[
-        s("--vehicles=1"),
-        s("--bind=127.0.0.1"),
-        s("--listen-port=0"),
-        s("--remote=127.0.0.1"),
-        format!("--remote-port={port}"),
-        s("--no-gcs"),
-        s("--readiness-delay=1"),
-        s("--duration=120"),
-        format!("--truth={}", truth_path.display()),
-        s("--truth-rate=50"),
-    ]);
+    let _sim = sim(&one_vehicle(port, 120, &truth_path, &["--truth-rate=50"]));
     let script = root().join("firmware-sim/tests/python/pymavlink_flight.py");
     let (acc, secs) = (1.0, 4.0);
     let out = python(
@@ -167,18 +170,7 @@ fn mavsdk_connect_telemetry_arm_takeoff_offboard_acceleration_land() {
     let py = venv_python();
     let (port, grpc) = (free_udp_port(), free_tcp_port());
     let truth_path = std::env::temp_dir().join(format!("stencil-mavsdk-{}.jsonl", std::process::id()));
-    let s = |x: &str| x.to_string();
-    let _sim = sim(&[
-        s("--vehicles=1"),
-        s("--bind=127.0.0.1"),
-        s("--listen-port=0"),
-        s("--remote=127.0.0.1"),
-        format!("--remote-port={port}"),
-        s("--no-gcs"),
-        s("--readiness-delay=1"),
-        s("--duration=150"),
-        format!("--truth={}", truth_path.display()),
-    ]);
+    let _sim = sim(&one_vehicle(port, 150, &truth_path, &[]));
     let script = root().join("firmware-sim/tests/python/mavsdk_flight.py");
     let out =
         python(&py, &[script.display().to_string(), port.to_string(), grpc.to_string()], Duration::from_secs(100));

@@ -146,6 +146,22 @@ pub fn phase_reached(dir: &Path, slots: &[usize], phase: &str, deadline: Duratio
     all_there(&wait::until(deadline, wait::POLL, || slots.iter().map(|&i| stats_in(dir, i)).collect(), all_there))
 }
 
+/// `cmd` (the simulator, or a command that runs it) with `run --duration SECS` on `dir`/sim.toml,
+/// its log in `dir`/sim.log; returns it and the endpoints line it prints once bound.
+pub fn run_sim(mut cmd: Command, dir: &Path, secs: u32) -> (Child, serde_json::Value) {
+    let mut s = cmd
+        .args(["run", "--duration", &secs.to_string(), "--config"])
+        .arg(dir.join("sim.toml"))
+        .stdout(Stdio::piped())
+        .stderr(std::fs::File::create(dir.join("sim.log")).unwrap())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(s.stdout.take().unwrap()).read_line(&mut line).unwrap();
+    let eps = serde_json::from_str(&line).unwrap_or_else(|e| panic!("the simulator's endpoints line {line:?}: {e}"));
+    (s, eps)
+}
+
 pub struct Rig {
     pub stencil: PathBuf,
     pub dir: PathBuf,
@@ -186,16 +202,7 @@ impl Rig {
         };
         std::fs::write(&swarm, swarm_toml(&mesh, &signing)).unwrap();
         std::fs::write(dir.join("sim.toml"), sim_toml_with(&dir.join("truth.jsonl"), autopilot, gcs)).unwrap();
-        let mut s = Command::new(&sim)
-            .args(["run", "--duration", "170", "--config"])
-            .arg(dir.join("sim.toml"))
-            .stdout(Stdio::piped())
-            .stderr(std::fs::File::create(dir.join("sim.log")).unwrap())
-            .spawn()
-            .unwrap();
-        let mut line = String::new();
-        BufReader::new(s.stdout.take().unwrap()).read_line(&mut line).unwrap();
-        let eps: serde_json::Value = serde_json::from_str(&line).expect("endpoints line");
+        let (s, eps) = run_sim(Command::new(&sim), &dir, 170);
         let ports: Vec<u16> = eps["endpoints"]
             .as_array()
             .unwrap()
