@@ -11,6 +11,7 @@
 use serde::Serialize;
 
 use super::bootstrap::{Bootstrapped, Series, SEED};
+use super::breathing::without_breathing;
 pub use super::calibration::Calibration;
 use super::calibration::{implied, readout, Readout};
 use super::log::{Line, Log};
@@ -57,6 +58,9 @@ pub struct Phase {
     pub s_f: Estimate,
     /// S_F with its moving-block bootstrap intervals (None: no sample).
     pub s_f_ci: Option<Bootstrapped>,
+    /// The probe's estimator: S_F of the forces without their breathing mode (the pattern's
+    /// dilation, `probe::breathing`), with its intervals; the reading and verdict use it.
+    pub s_f_probe: Option<Bootstrapped>,
     /// The Eulerian S_U(r) that S_F implies, S_F / γ² (m² s⁻²), when γ is known.
     pub s_u_implied: Option<Vec<Bin>>,
 }
@@ -104,6 +108,7 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
     let models = Models::new(&log.swarm)?;
     let (lo, hi) = pair_range(&models);
     let mut sf = [Series::new(lo, hi, BINS), Series::new(lo, hi, BINS)];
+    let mut sfp = sf.clone();
     let mut series = Vec::new();
     let mut switches = Vec::new();
     let mut last_model: Option<String> = None;
@@ -133,6 +138,7 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
                 s.slots.iter().map(|x| x.force.map(|p| Point::<2>::new(p[0], p[1]))).collect();
             if t - last_switch >= settle_s {
                 sf[k].add(t, &pos, &f);
+                sfp[k].add(t, &pos, &without_breathing(&pos, &f));
             }
             sq[k].extend(fresh.iter().filter_map(|x| x.force_abs));
             series.push(Sample {
@@ -166,6 +172,7 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
             force_ground_mean: mean(of.iter().filter_map(|s| s.force_ground_mean)),
             s_f: est,
             s_f_ci: (!sf[k].is_empty()).then(|| sf[k].bootstrap(SEED)),
+            s_f_probe: (!sfp[k].is_empty()).then(|| sfp[k].bootstrap(SEED)),
             s_u_implied: implied,
         }
     };
@@ -219,7 +226,10 @@ pub fn truth_series(text: &str, window: (f64, f64), range: (f64, f64)) -> Series
 /// calibration, and with the truth its S_U (intervals), the amplitude readout and the verdict.
 #[derive(Clone, Debug, Serialize)]
 pub struct Reading {
+    /// The probe's S_F (breathing mode removed, `Phase::s_f_probe`; the literal one if absent).
     pub s_f: Bootstrapped,
+    /// The literal S_F of the forces as flown (the paper's reading), for comparison.
+    pub literal: Option<Bootstrapped>,
     pub calibration: Option<Calibration>,
     pub calibration_text: Option<String>,
     pub s_u_implied: Option<Vec<super::bootstrap::BinCi>>,
@@ -239,7 +249,8 @@ pub fn reading(
     gamma: Option<f64>,
     h_x: Option<f64>,
 ) -> Option<Reading> {
-    let s_f = a.rigid.s_f_ci.clone()?;
+    let literal = a.rigid.s_f_ci.clone();
+    let s_f = a.rigid.s_f_probe.clone().or_else(|| literal.clone())?;
     let s_u_implied = calibration.as_ref().map(|c| implied(&s_f, c));
     let truth = truth.filter(|t| !t.is_empty()).map(|t| t.bootstrap(SEED));
     let readout = truth.as_ref().zip(gamma).and_then(|(t, g)| readout(&s_f, t, g, h_x));
@@ -249,6 +260,7 @@ pub fn reading(
     Some(Reading {
         calibration_text: calibration.as_ref().map(Calibration::describe),
         s_f,
+        literal,
         calibration,
         s_u_implied,
         truth,
@@ -290,6 +302,13 @@ pub fn reading_lines(r: &Reading) -> Vec<String> {
             bin.ci.hi,
             u.map_or("–".into(), |u| format!("{:.3e} [{:.2e}, {:.2e}]", u.s, u.ci.lo, u.ci.hi)),
             t.map_or("–".into(), |t| format!("{:.3e} [{:.2e}, {:.2e}]", t.s, t.ci.lo, t.ci.hi)),
+        ));
+    }
+    if let Some(l) = r.literal.as_ref().filter(|_| r.s_f.slope.is_some()) {
+        out.push(format!(
+            "S_F above: the forces without their breathing mode (probe::breathing: the pattern's dilation, which an incompressible flow does not drive); the literal forces' S_F slope {} 95 % {}",
+            opt(l.slope),
+            l.slope_ci.as_ref().map_or("–".into(), ci)
         ));
     }
     if let Some(c) = &r.calibration_text {

@@ -8,7 +8,7 @@
 
 use serde::Serialize;
 
-use super::structure::{fit_power_law, Bin, Estimate, Structure};
+use super::structure::{fit_power_law, two_thirds_error, Bin, Estimate, Structure};
 use crate::formation::Point;
 
 /// Resamples drawn, and the default seed of the draws.
@@ -24,6 +24,8 @@ pub struct Series {
     t: Vec<f64>,
     /// Per configuration, per bin: Σ l², pair count, Σ r.
     rows: Vec<Vec<(f64, u64, f64)>>,
+    /// Per bin, a noise floor subtracted from S before the fit (empty: none; [`Series::with_floor`]).
+    floor: Vec<f64>,
 }
 
 /// A closed interval [lo, hi].
@@ -72,7 +74,7 @@ pub struct Bootstrapped {
 
 impl Series {
     pub fn new(r_min: f64, r_max: f64, bins: usize) -> Self {
-        Self { total: Structure::new(r_min, r_max, bins), t: Vec::new(), rows: Vec::new() }
+        Self { total: Structure::new(r_min, r_max, bins), t: Vec::new(), rows: Vec::new(), floor: Vec::new() }
     }
 
     /// Adds the configuration at time `t` (s): positions and the field's vectors at them.
@@ -96,9 +98,36 @@ impl Series {
         self.t.is_empty()
     }
 
-    /// The point estimate (the same as a [`Structure`] fed the same configurations).
+    /// Subtracts a noise floor, given as (r, S) points each placed in its bin, from every bin's
+    /// S in the estimate and in every resample (an instrument noise measured apart, e.g. the
+    /// probe's calm-air flight: noise independent of the flow adds its own structure function).
+    /// Bins left ≤ 0 drop out of the fit.
+    pub fn with_floor(mut self, floor: &[(f64, f64)]) -> Self {
+        self.floor = vec![0.0; self.bins()];
+        for (r, s) in floor {
+            if let Some(b) = self.total.bin(*r) {
+                self.floor[b] = *s;
+            }
+        }
+        self
+    }
+
+    fn floor_of(&self, b: usize) -> f64 {
+        self.floor.get(b).copied().unwrap_or(0.0)
+    }
+
+    /// The point estimate (the same as a [`Structure`] fed the same configurations, less the floor).
     pub fn estimate(&self) -> Estimate {
-        self.total.estimate()
+        let est = self.total.estimate();
+        if self.floor.is_empty() {
+            return est;
+        }
+        let (_, count, _) = self.total.sums();
+        let used = (0..count.len()).filter(|&b| count[b] > 0);
+        let bins: Vec<Bin> =
+            est.bins.iter().zip(used).map(|(x, b)| Bin { s: x.s - self.floor_of(b), ..x.clone() }).collect();
+        let (slope, prefactor) = fit_power_law(&bins);
+        Estimate { error_two_thirds: two_thirds_error(&bins), bins, slope, prefactor, samples: est.samples }
     }
 
     /// The first `n` configurations only (window-length studies).
@@ -108,7 +137,7 @@ impl Series {
         let rows = self.rows[..n].to_vec();
         let sums: Vec<(f64, u64, f64)> = (0..self.bins()).map(|b| sum_bin(rows.iter(), b)).collect();
         total.set_sums(&sums, n as u64);
-        Self { total, t: self.t[..n].to_vec(), rows }
+        Self { total, t: self.t[..n].to_vec(), rows, floor: self.floor.clone() }
     }
 
     fn bins(&self) -> usize {
@@ -133,12 +162,13 @@ impl Series {
                 idx.iter().map(|&b| sum_bin(picks.iter().map(|&i| &self.rows[i]), b)).collect();
             let bins: Vec<Bin> = sums
                 .iter()
-                .filter(|s| s.1 > 0)
-                .map(|s| Bin { r: s.2 / s.1 as f64, s: s.0 / s.1 as f64, pairs: s.1 })
+                .zip(&idx)
+                .filter(|(s, _)| s.1 > 0)
+                .map(|(s, &b)| Bin { r: s.2 / s.1 as f64, s: s.0 / s.1 as f64 - self.floor_of(b), pairs: s.1 })
                 .collect();
-            for (k, s) in sums.iter().enumerate() {
+            for (k, (s, &b)) in sums.iter().zip(&idx).enumerate() {
                 if s.1 > 0 {
-                    per_bin[k].push(s.0 / s.1 as f64);
+                    per_bin[k].push(s.0 / s.1 as f64 - self.floor_of(b));
                 }
             }
             if let (Some(m), _) = fit_power_law(&bins) {
@@ -270,6 +300,32 @@ mod tests {
     use super::super::known_slope::{Field, Flight};
     use super::*;
     use proptest::prelude::*;
+
+    /// Flow plus white noise independent of it: the noise's own (flat) structure function
+    /// flattens the slope; a floor measured on a noise-only flight of the same ring (the probe's
+    /// calm-air flight) restores it, in the estimate and in the resamples.
+    #[test]
+    fn a_floor_measured_apart_restores_the_slope_that_independent_noise_flattened() {
+        for seed in [2u64, 7] {
+            let flow = Field::new(2.0 / 3.0, 0.5, seed);
+            let fl = Flight { bots: 24, radius: 12.0, samples: 400, dt: 0.5, tau: 5.0, seed };
+            let (truth, noisy) = fl.fly(&flow, 1.0, 0.15, None);
+            let calm = Flight { seed: seed + 100, ..fl }.fly(&flow, 0.0, 0.15, None).1.estimate();
+            let floor: Vec<(f64, f64)> = calm.bins.iter().map(|b| (b.r, b.s)).collect();
+            let t = truth.estimate().slope.unwrap();
+            let raw = noisy.estimate().slope.unwrap();
+            let fixed = noisy.clone().with_floor(&floor);
+            let b = fixed.bootstrap(SEED);
+            assert!(t - raw > 0.15, "seed {seed}: raw {raw} truth {t}");
+            assert!((b.slope.unwrap() - t).abs() < 0.05, "seed {seed}: {:?} truth {t}", b.slope);
+            assert!(b.slope_ci.unwrap().contains(t), "seed {seed}: {:?} truth {t}", b.slope_ci);
+            assert_eq!(fixed.prefix(100).bootstrap(SEED).samples, 100);
+        }
+        // No floor: the same numbers as without the call.
+        let flow = Field::new(2.0 / 3.0, 0.5, 1);
+        let s = Flight { bots: 12, radius: 5.0, samples: 50, dt: 0.5, tau: 2.0, seed: 1 }.fly(&flow, 1.0, 0.0, None).0;
+        assert_eq!(s.clone().with_floor(&[]).estimate().slope, s.estimate().slope);
+    }
 
     #[test]
     fn the_interval_narrows_with_the_window_and_the_block_follows_the_correlation_time() {

@@ -36,6 +36,16 @@ impl Field {
         }
         Self { modes, seed }
     }
+
+    /// The same modes with each vector turned perpendicular to its wavevector: divergence-free,
+    /// as the paper's synthetic wind and the DNS (the probe's breathing correction assumes it).
+    pub fn solenoidal(mut self) -> Self {
+        for m in &mut self.modes {
+            let k = m.0.norm();
+            m.1 = Point::<2>::new(-m.0.y / k, m.0.x / k);
+        }
+        self
+    }
 }
 
 /// A flight: `bots` on a ring of `radius`, `samples` configurations `dt` apart, the field's
@@ -54,6 +64,30 @@ impl Flight {
     /// the same path — plus white noise of r.m.s. `noise` per component), in the bins a
     /// 24-chord ring spans.
     pub fn fly(&self, flow: &Field, gain: f64, noise: f64, other: Option<&Field>) -> (Series, Series) {
+        let (lo, hi) = self.range();
+        let (mut truth, mut forces) = (Series::new(lo, hi, 10), Series::new(lo, hi, 10));
+        self.fly_with(flow, gain, noise, other, |t, pos, u, f| {
+            truth.add(t, pos, u);
+            forces.add(t, pos, f);
+        });
+        (truth, forces)
+    }
+
+    /// The bins' range: from 0.7 × the neighbours' chord to 2.6 R.
+    pub fn range(&self) -> (f64, f64) {
+        let chord = 2.0 * self.radius * (std::f64::consts::PI / self.bots as f64).sin();
+        (0.7 * chord, 2.6 * self.radius)
+    }
+
+    /// The same flight, each configuration handed to `each(t, positions, flow, forces)`.
+    pub fn fly_with(
+        &self,
+        flow: &Field,
+        gain: f64,
+        noise: f64,
+        other: Option<&Field>,
+        mut each: impl FnMut(f64, &[Option<Point<2>>], &[Option<Point<2>>], &[Option<Point<2>>]),
+    ) {
         let mut rng = SplitMix(self.seed ^ flow.seed.rotate_left(17));
         let forced = other.unwrap_or(flow);
         let rho = (-self.dt / self.tau).exp();
@@ -62,9 +96,6 @@ impl Flight {
         };
         let mut a = amp(flow, &mut rng);
         let mut b = if other.is_some() { amp(forced, &mut rng) } else { a.clone() };
-        let chord = 2.0 * self.radius * (std::f64::consts::PI / self.bots as f64).sin();
-        let (mut truth, mut forces) =
-            (Series::new(0.7 * chord, 2.6 * self.radius, 10), Series::new(0.7 * chord, 2.6 * self.radius, 10));
         for k in 0..self.samples {
             let pos: Vec<Option<Point<2>>> = (0..self.bots)
                 .map(|i| {
@@ -88,8 +119,7 @@ impl Flight {
                 .map(|p| p.map(|p| gain * at(forced, &b, &p) + noise * Point::<2>::new(rng.normal(), rng.normal())))
                 .collect();
             let t = k as f64 * self.dt;
-            truth.add(t, &pos, &u);
-            forces.add(t, &pos, &f);
+            each(t, &pos, &u, &f);
             let s = (1.0 - rho * rho).sqrt();
             for (c, m) in a.iter_mut().zip(&flow.modes) {
                 *c = (rho * c.0 + s * m.2.sqrt() * rng.normal(), rho * c.1 + s * m.2.sqrt() * rng.normal());
@@ -102,6 +132,5 @@ impl Flight {
                 b.clone_from(&a);
             }
         }
-        (truth, forces)
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod analyze;
 pub mod bootstrap;
+pub mod breathing;
 pub mod calibration;
 #[cfg(test)]
 mod known_slope;

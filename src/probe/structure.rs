@@ -56,7 +56,8 @@ impl Structure {
         }
     }
 
-    fn bin(&self, r: f64) -> Option<usize> {
+    /// The bin of pair distance `r` (None: outside the range).
+    pub fn bin(&self, r: f64) -> Option<usize> {
         if !(r >= self.r_min && r <= self.r_max) {
             return None;
         }

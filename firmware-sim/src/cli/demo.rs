@@ -129,6 +129,10 @@ pub struct Args {
     /// With --in-process: the probe's A_sat from a calibration flight (S_U = S_F/(A_sat γ²)).
     #[arg(long)]
     pub probe_a_sat: Option<f64>,
+    /// With --in-process: the noise floor of a calm-air probe flight (its `probe/summary.json`,
+    /// flown with `--speed 0`), subtracted from S_F bin by bin before the fit.
+    #[arg(long)]
+    pub probe_floor: Option<std::path::PathBuf>,
 }
 
 /// `--mesh`.
@@ -221,6 +225,7 @@ impl From<Args> for Options {
             mesh_far_rate: a.mesh_far_rate,
             probe: a.probe,
             probe_a_sat: a.probe_a_sat,
+            probe_floor: a.probe_floor,
         }
     }
 }

@@ -74,6 +74,8 @@ pub struct Options {
     pub probe: bool,
     /// In-process: the probe's A_sat from a calibration flight.
     pub probe_a_sat: Option<f64>,
+    /// In-process: a calm-air probe flight's `probe/summary.json`, its S_F the noise floor.
+    pub probe_floor: Option<std::path::PathBuf>,
 }
 
 impl Default for Options {
@@ -112,6 +114,7 @@ impl Default for Options {
             mesh_far_rate: None,
             probe: false,
             probe_a_sat: None,
+            probe_floor: None,
         }
     }
 }

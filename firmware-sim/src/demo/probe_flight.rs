@@ -14,6 +14,7 @@ use stencil::config::SwarmFile;
 use stencil::formation::{Model, Point};
 use stencil::probe::analyze::{pair_range, reading, reading_lines, Analysis, Calibration, Phase, BINS};
 use stencil::probe::bootstrap::{Series, SEED};
+use stencil::probe::breathing::without_breathing;
 use stencil::probe::snapshot::{forces, Models};
 
 use super::error::{DemoError, Result};
@@ -47,12 +48,22 @@ pub fn apply(a: &mut Options) {
     a.rigid_duration = a.rigid_duration.or(Some(RIGID_S));
 }
 
-/// The probe's two series from a truth file: S_F of Model B's forces at the true positions and
-/// S_U of the true wind, both at `SAMPLE_HZ` over [from, to] (simulator seconds).
-pub fn truth_series(truth: &str, swarm: &SwarmFile, from: f64, to: f64) -> Result<(Series, Series)> {
+/// The probe's series from a truth file, at `SAMPLE_HZ` over [from, to] (simulator seconds).
+pub struct TruthSeries {
+    /// S_F of Model B's forces at the true positions, as flown (the paper's literal reading).
+    pub literal: Series,
+    /// The probe's estimator: the same forces without their breathing mode (`probe::breathing`).
+    pub probe: Series,
+    /// S_U of the true wind at the same vehicles.
+    pub truth: Series,
+}
+
+/// Reads the probe's three series from the truth file's `state` lines.
+pub fn truth_series(truth: &str, swarm: &SwarmFile, from: f64, to: f64) -> Result<TruthSeries> {
     let models = Models::new(swarm).map_err(DemoError::lib)?;
     let (lo, hi) = pair_range(&models);
     let (mut sf, mut su) = (Series::new(lo, hi, BINS), Series::new(lo, hi, BINS));
+    let mut sp = sf.clone();
     let mut next = from;
     for line in truth.lines() {
         let Ok(v) = serde_json::from_str::<serde_json::Value>(line) else { continue };
@@ -65,21 +76,40 @@ pub fn truth_series(truth: &str, swarm: &SwarmFile, from: f64, to: f64) -> Resul
         let xy = |x: &serde_json::Value| Some(Point::<2>::new(x[0].as_f64()?, x[1].as_f64()?));
         let pos: Vec<Option<Point<2>>> = vs.iter().map(|x| xy(&x["pos"])).collect();
         let wind: Vec<Option<Point<2>>> = vs.iter().map(|x| xy(&x["wind"])).collect();
-        sf.add(t, &pos, &forces(&models, Model::Rigid, &pos));
+        let f = forces(&models, Model::Rigid, &pos);
+        sf.add(t, &pos, &f);
+        sp.add(t, &pos, &without_breathing(&pos, &f));
         su.add(t, &pos, &wind);
     }
-    Ok((sf, su))
+    Ok(TruthSeries { literal: sf, probe: sp, truth: su })
 }
 
 /// Reads the probe of an in-process flight from its truth and prints it as the real-time demo
 /// prints `stencil analyze`: intervals, the window study, the implied S_U and the verdict.
-pub fn analyze_in_process(out: &Path, f: &Flown, from: f64, calibration: Option<f64>) -> Result<serde_json::Value> {
+pub fn analyze_in_process(
+    out: &Path,
+    f: &Flown,
+    from: f64,
+    calibration: Option<f64>,
+    floor: Option<&Path>,
+) -> Result<serde_json::Value> {
     let text = std::fs::read_to_string(out.join("truth.jsonl")).map_err(|e| DemoError::at("truth.jsonl", e))?;
     let swarm = SwarmFile::load(&out.join("swarm.toml")).map_err(DemoError::lib)?;
-    let (sf, su) = truth_series(&text, &swarm, from, f.t_end)?;
+    let TruthSeries { literal, probe: sf, truth: su } = truth_series(&text, &swarm, from, f.t_end)?;
+    let floor = floor.map(read_floor).transpose()?;
+    if let Some(fl) = &floor {
+        let txt: Vec<String> = fl.iter().map(|(r, s)| format!("{r:.2} m: {s:.3e}")).collect();
+        println!("probe: S_F less the calm-air noise floor (m² s⁻⁴): {}", txt.join(", "));
+    }
+    let sf = sf.with_floor(&floor.unwrap_or_default());
     let gamma = f.cfg.plant.gamma;
-    let rigid =
-        Phase { model: "rigid".into(), s_f: sf.estimate(), s_f_ci: Some(sf.bootstrap(SEED)), ..Default::default() };
+    let rigid = Phase {
+        model: "rigid".into(),
+        s_f: literal.estimate(),
+        s_f_ci: Some(literal.bootstrap(SEED)),
+        s_f_probe: Some(sf.bootstrap(SEED)),
+        ..Default::default()
+    };
     let a = Analysis {
         format: "in-process truth".into(),
         bots: f.cfg.vehicles,
@@ -120,6 +150,18 @@ pub fn analyze_in_process(out: &Path, f: &Flown, from: f64, calibration: Option<
     std::fs::create_dir_all(out.join("probe"))?;
     std::fs::write(out.join("probe").join("summary.json"), serde_json::to_string_pretty(&v)?)?;
     Ok(v)
+}
+
+/// The noise floor: the probe's S_F bins of a calm-air flight's `probe/summary.json`, the
+/// instrument's own structure function (position-estimate noise driven through the loop; the
+/// calm flight's S_F with the breathing mode removed, docs/results.md).
+fn read_floor(path: &Path) -> Result<Vec<(f64, f64)>> {
+    let text = std::fs::read_to_string(path).map_err(|e| DemoError::at(&path.display().to_string(), e))?;
+    let v: serde_json::Value = serde_json::from_str(&text)?;
+    let bins = v["reading"]["s_f"]["bins"]
+        .as_array()
+        .ok_or_else(|| DemoError::Flight("no reading.s_f.bins in the floor file".into()))?;
+    Ok(bins.iter().filter_map(|b| Some((b["r"].as_f64()?, b["s"].as_f64()?))).collect())
 }
 
 /// S_F's slope interval against the window's length: the first 30, 60, 120, … s of it.

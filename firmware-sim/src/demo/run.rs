@@ -81,7 +81,9 @@ fn check(a: &Options) -> Result<()> {
 fn read_probe(a: &Options, out: &Path, f: &Flown) {
     if !a.in_process {
         probe::analyze_flight(out, f, f.settled_from());
-    } else if let Err(e) = probe_flight::analyze_in_process(out, f, f.settled_from(), a.probe_a_sat) {
+    } else if let Err(e) =
+        probe_flight::analyze_in_process(out, f, f.settled_from(), a.probe_a_sat, a.probe_floor.as_deref())
+    {
         eprintln!("probe: {}", Chain(&e));
     }
 }
