@@ -156,7 +156,7 @@ pub fn analyze_in_process(
 /// instrument's own structure function (position-estimate noise driven through the loop; the
 /// calm flight's S_F with the breathing mode removed, docs/results.md).
 fn read_floor(path: &Path) -> Result<Vec<(f64, f64)>> {
-    let text = std::fs::read_to_string(path).map_err(|e| DemoError::at(&path.display().to_string(), e))?;
+    let text = std::fs::read_to_string(path).map_err(|e| DemoError::at(path.display().to_string(), e))?;
     let v: serde_json::Value = serde_json::from_str(&text)?;
     let bins = v["reading"]["s_f"]["bins"]
         .as_array()
