@@ -186,6 +186,10 @@ enum Command {
         /// (needs --gamma). Without --a-sat or --kappa: S_F / γ², uncalibrated.
         #[arg(long)]
         kappa: Option<f64>,
+        /// A calm-air probe flight's summary.json (the same swarm flown without wind): its S_F is
+        /// the instrument's noise floor, subtracted from Model B's S_F bin by bin before the fit.
+        #[arg(long)]
+        floor: Option<PathBuf>,
     },
     /// The flight sequence over the mesh: arm, takeoff, start (formation), land. Waits until
     /// every drone is there (armed; at altitude; in formation; landed and disarmed), prints each
@@ -251,13 +255,13 @@ fn run(command: Command) -> Result<()> {
             Ok(stencil::view::run(file, opts, shutdown_signal())?)
         }
         Command::Record { config, out, duration } => record(&config, &out, duration),
-        Command::Analyze { log, out, gamma, truth, truth_window, settle, a_sat, kappa } => {
+        Command::Analyze { log, out, gamma, truth, truth_window, settle, a_sat, kappa, floor } => {
             let window = match truth_window.as_deref() {
                 None => None,
                 Some([a, b]) => Some((*a, *b)),
                 Some(w) => anyhow::bail!("--truth-window takes T0,T1 (two numbers), got {w:?}"),
             };
-            analyze(&log, &out, (gamma, a_sat, kappa), settle, truth.as_deref(), window)
+            analyze(&log, &out, (gamma, a_sat, kappa), settle, truth.as_deref(), window, floor.as_deref())
         }
     }
 }
@@ -564,10 +568,22 @@ fn analyze(
     settle: f64,
     truth: Option<&std::path::Path>,
     window: Option<(f64, f64)>,
+    floor: Option<&std::path::Path>,
 ) -> Result<()> {
     use stencil::probe::analyze;
     let l = stencil::probe::log::read(log)?;
-    let a = analyze::analyze(&l, gamma, settle).with_context(|| format!("{}", log.display()))?;
+    let floor = match floor {
+        Some(p) => {
+            let text = std::fs::read_to_string(p).with_context(|| format!("cannot read {}", p.display()))?;
+            let v: serde_json::Value = serde_json::from_str(&text).with_context(|| format!("{}", p.display()))?;
+            let f = analyze::floor_of_summary(&v)
+                .with_context(|| format!("{}: no rigid.s_f_probe or reading.s_f bins", p.display()))?;
+            println!("probe: S_F less the calm-air noise floor of {} ({} bins)", p.display(), f.len());
+            f
+        }
+        None => Vec::new(),
+    };
+    let a = analyze::analyze(&l, gamma, settle, &floor).with_context(|| format!("{}", log.display()))?;
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     let truth_est = match truth {
         Some(p) => {

@@ -103,8 +103,10 @@ pub fn pair_range(models: &Models) -> (f64, f64) {
     (lo * 0.7, hi * 1.3)
 }
 
-/// `settle_s`: seconds after each model switch left out of S_F (the switch's transient).
-pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis, ModelsError> {
+/// `settle_s`: seconds after each model switch left out of S_F (the switch's transient);
+/// `floor`: a calm-air flight's S_F as (r, S) points ([`floor_of_summary`]; empty: none),
+/// subtracted from Model B's probe estimator (`Phase::s_f_probe`) bin by bin.
+pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64, floor: &[(f64, f64)]) -> Result<Analysis, ModelsError> {
     let models = Models::new(&log.swarm)?;
     let (lo, hi) = pair_range(&models);
     let mut sf = [Series::new(lo, hi, BINS), Series::new(lo, hi, BINS)];
@@ -153,6 +155,9 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
             });
         }
     }
+    if !floor.is_empty() {
+        sfp[1] = sfp[1].clone().with_floor(floor);
+    }
     let phase = |k: usize, name: &str| {
         let of: Vec<&Sample> =
             series.iter().filter(|s| usize::from(s.model.as_deref() == Some("rigid")) == k).collect();
@@ -192,6 +197,14 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
         rigid,
         series,
     })
+}
+
+/// The noise floor in a calm-air probe flight's summary.json, as (r, S) points: its probe
+/// estimator's bins (`rigid.s_f_probe`, from `stencil analyze`; or `reading.s_f`, from the
+/// in-process probe). None: neither is there.
+pub fn floor_of_summary(v: &serde_json::Value) -> Option<Vec<(f64, f64)>> {
+    let bins = v["rigid"]["s_f_probe"]["bins"].as_array().or_else(|| v["reading"]["s_f"]["bins"].as_array())?;
+    Some(bins.iter().filter_map(|b| Some((b["r"].as_f64()?, b["s"].as_f64()?))).collect())
 }
 
 /// The simulator's Eulerian S_U(r) of the same flight: ⟨((U_i − U_j)·r̂_ij)²⟩ of the true wind
@@ -404,7 +417,17 @@ mod tests {
             lines.push(Line::Status { unix: 100.0 + 0.5 * k as f64, rows });
         }
         let log = Log { unix0: 100.0, roster: models.roster.clone(), swarm, lines };
-        let a = analyze(&log, Some(0.5), 0.0).unwrap();
+        let a = analyze(&log, Some(0.5), 0.0, &[]).unwrap();
+        // A floor measured apart lowers the probe's bins by its S, and leaves the literal S_F.
+        let est = a.rigid.s_f_probe.as_ref().unwrap();
+        let floor: Vec<(f64, f64)> = est.bins.iter().map(|b| (b.r, 0.25 * b.s)).collect();
+        let v = serde_json::json!({ "rigid": { "s_f_probe": { "bins": est.bins } } });
+        assert_eq!(floor_of_summary(&v), Some(est.bins.iter().map(|b| (b.r, b.s)).collect()));
+        let f = analyze(&log, Some(0.5), 0.0, &floor).unwrap();
+        for (x, y) in f.rigid.s_f_probe.as_ref().unwrap().bins.iter().zip(&est.bins) {
+            assert!((x.s - 0.75 * y.s).abs() <= 1e-12 * y.s.abs(), "{x:?} {y:?}");
+        }
+        assert_eq!(f.rigid.s_f, a.rigid.s_f);
         assert_eq!((a.floppy.samples, a.rigid.samples), (10, 10));
         assert_eq!(a.switches, vec![(5.0, "rigid".to_string())]);
         assert_eq!(a.rigid.thrust_mean, Some(0.5));

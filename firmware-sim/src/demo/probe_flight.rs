@@ -12,7 +12,9 @@ use std::path::Path;
 
 use stencil::config::SwarmFile;
 use stencil::formation::{Model, Point};
-use stencil::probe::analyze::{pair_range, reading, reading_lines, Analysis, Calibration, Phase, BINS};
+use stencil::probe::analyze::{
+    floor_of_summary, pair_range, reading, reading_lines, Analysis, Calibration, Phase, BINS,
+};
 use stencil::probe::bootstrap::{Series, SEED};
 use stencil::probe::breathing::without_breathing;
 use stencil::probe::snapshot::{forces, Models};
@@ -158,10 +160,7 @@ pub fn analyze_in_process(
 fn read_floor(path: &Path) -> Result<Vec<(f64, f64)>> {
     let text = std::fs::read_to_string(path).map_err(|e| DemoError::at(path.display().to_string(), e))?;
     let v: serde_json::Value = serde_json::from_str(&text)?;
-    let bins = v["reading"]["s_f"]["bins"]
-        .as_array()
-        .ok_or_else(|| DemoError::Flight("no reading.s_f.bins in the floor file".into()))?;
-    Ok(bins.iter().filter_map(|b| Some((b["r"].as_f64()?, b["s"].as_f64()?))).collect())
+    floor_of_summary(&v).ok_or_else(|| DemoError::Flight("no reading.s_f.bins in the floor file".into()))
 }
 
 /// S_F's slope interval against the window's length: the first 30, 60, 120, … s of it.
