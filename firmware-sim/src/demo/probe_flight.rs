@@ -6,7 +6,9 @@
 //! the probe is read from the simulator's truth: the forces the ground would compute (the same
 //! `stencil::probe::snapshot::forces`) at the vehicles' true positions at the status rate, and
 //! the truth's S_U on the same pairs and window, with the same bootstrap and verdict as
-//! `stencil analyze`.
+//! `stencil analyze`. The reading uses the probe's estimator: the forces without their breathing
+//! mode (`stencil::probe::breathing`), less a calm-air flight's noise floor (`--probe-floor`);
+//! the literal S_F is printed beside it.
 
 use std::path::Path;
 
