@@ -11,6 +11,7 @@
 use serde::Serialize;
 
 use super::bootstrap::{Bootstrapped, Series, SEED};
+use super::breathing::without_breathing;
 pub use super::calibration::Calibration;
 use super::calibration::{implied, readout, Readout};
 use super::log::{Line, Log};
@@ -57,6 +58,9 @@ pub struct Phase {
     pub s_f: Estimate,
     /// S_F with its moving-block bootstrap intervals (None: no sample).
     pub s_f_ci: Option<Bootstrapped>,
+    /// The probe's estimator: S_F of the forces without their breathing mode (the pattern's
+    /// dilation, `probe::breathing`), with its intervals; the reading and verdict use it.
+    pub s_f_probe: Option<Bootstrapped>,
     /// The Eulerian S_U(r) that S_F implies, S_F / γ² (m² s⁻²), when γ is known.
     pub s_u_implied: Option<Vec<Bin>>,
 }
@@ -99,11 +103,14 @@ pub fn pair_range(models: &Models) -> (f64, f64) {
     (lo * 0.7, hi * 1.3)
 }
 
-/// `settle_s`: seconds after each model switch left out of S_F (the switch's transient).
-pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis, ModelsError> {
+/// `settle_s`: seconds after each model switch left out of S_F (the switch's transient);
+/// `floor`: a calm-air flight's S_F as (r, S) points ([`floor_of_summary`]; empty: none),
+/// subtracted from Model B's probe estimator (`Phase::s_f_probe`) bin by bin.
+pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64, floor: &[(f64, f64)]) -> Result<Analysis, ModelsError> {
     let models = Models::new(&log.swarm)?;
     let (lo, hi) = pair_range(&models);
     let mut sf = [Series::new(lo, hi, BINS), Series::new(lo, hi, BINS)];
+    let mut sfp = sf.clone();
     let mut series = Vec::new();
     let mut switches = Vec::new();
     let mut last_model: Option<String> = None;
@@ -133,6 +140,7 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
                 s.slots.iter().map(|x| x.force.map(|p| Point::<2>::new(p[0], p[1]))).collect();
             if t - last_switch >= settle_s {
                 sf[k].add(t, &pos, &f);
+                sfp[k].add(t, &pos, &without_breathing(&pos, &f));
             }
             sq[k].extend(fresh.iter().filter_map(|x| x.force_abs));
             series.push(Sample {
@@ -146,6 +154,9 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
                 fresh: fresh.len(),
             });
         }
+    }
+    if !floor.is_empty() {
+        sfp[1] = sfp[1].clone().with_floor(floor);
     }
     let phase = |k: usize, name: &str| {
         let of: Vec<&Sample> =
@@ -166,6 +177,7 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
             force_ground_mean: mean(of.iter().filter_map(|s| s.force_ground_mean)),
             s_f: est,
             s_f_ci: (!sf[k].is_empty()).then(|| sf[k].bootstrap(SEED)),
+            s_f_probe: (!sfp[k].is_empty()).then(|| sfp[k].bootstrap(SEED)),
             s_u_implied: implied,
         }
     };
@@ -185,6 +197,14 @@ pub fn analyze(log: &Log, gamma: Option<f64>, settle_s: f64) -> Result<Analysis,
         rigid,
         series,
     })
+}
+
+/// The noise floor in a calm-air probe flight's summary.json, as (r, S) points: its probe
+/// estimator's bins (`rigid.s_f_probe`, from `stencil analyze`; or `reading.s_f`, from the
+/// in-process probe). None: neither is there.
+pub fn floor_of_summary(v: &serde_json::Value) -> Option<Vec<(f64, f64)>> {
+    let bins = v["rigid"]["s_f_probe"]["bins"].as_array().or_else(|| v["reading"]["s_f"]["bins"].as_array())?;
+    Some(bins.iter().filter_map(|b| Some((b["r"].as_f64()?, b["s"].as_f64()?))).collect())
 }
 
 /// The simulator's Eulerian S_U(r) of the same flight: ⟨((U_i − U_j)·r̂_ij)²⟩ of the true wind
@@ -219,7 +239,10 @@ pub fn truth_series(text: &str, window: (f64, f64), range: (f64, f64)) -> Series
 /// calibration, and with the truth its S_U (intervals), the amplitude readout and the verdict.
 #[derive(Clone, Debug, Serialize)]
 pub struct Reading {
+    /// The probe's S_F (breathing mode removed, `Phase::s_f_probe`; the literal one if absent).
     pub s_f: Bootstrapped,
+    /// The literal S_F of the forces as flown (the paper's reading), for comparison.
+    pub literal: Option<Bootstrapped>,
     pub calibration: Option<Calibration>,
     pub calibration_text: Option<String>,
     pub s_u_implied: Option<Vec<super::bootstrap::BinCi>>,
@@ -239,7 +262,8 @@ pub fn reading(
     gamma: Option<f64>,
     h_x: Option<f64>,
 ) -> Option<Reading> {
-    let s_f = a.rigid.s_f_ci.clone()?;
+    let literal = a.rigid.s_f_ci.clone();
+    let s_f = a.rigid.s_f_probe.clone().or_else(|| literal.clone())?;
     let s_u_implied = calibration.as_ref().map(|c| implied(&s_f, c));
     let truth = truth.filter(|t| !t.is_empty()).map(|t| t.bootstrap(SEED));
     let readout = truth.as_ref().zip(gamma).and_then(|(t, g)| readout(&s_f, t, g, h_x));
@@ -249,6 +273,7 @@ pub fn reading(
     Some(Reading {
         calibration_text: calibration.as_ref().map(Calibration::describe),
         s_f,
+        literal,
         calibration,
         s_u_implied,
         truth,
@@ -290,6 +315,13 @@ pub fn reading_lines(r: &Reading) -> Vec<String> {
             bin.ci.hi,
             u.map_or("–".into(), |u| format!("{:.3e} [{:.2e}, {:.2e}]", u.s, u.ci.lo, u.ci.hi)),
             t.map_or("–".into(), |t| format!("{:.3e} [{:.2e}, {:.2e}]", t.s, t.ci.lo, t.ci.hi)),
+        ));
+    }
+    if let Some(l) = r.literal.as_ref().filter(|_| r.s_f.slope.is_some()) {
+        out.push(format!(
+            "S_F above: the forces without their breathing mode (probe::breathing: the pattern's dilation, which an incompressible flow does not drive); the literal forces' S_F slope {} 95 % {}",
+            opt(l.slope),
+            l.slope_ci.as_ref().map_or("–".into(), ci)
         ));
     }
     if let Some(c) = &r.calibration_text {
@@ -385,7 +417,17 @@ mod tests {
             lines.push(Line::Status { unix: 100.0 + 0.5 * k as f64, rows });
         }
         let log = Log { unix0: 100.0, roster: models.roster.clone(), swarm, lines };
-        let a = analyze(&log, Some(0.5), 0.0).unwrap();
+        let a = analyze(&log, Some(0.5), 0.0, &[]).unwrap();
+        // A floor measured apart lowers the probe's bins by its S, and leaves the literal S_F.
+        let est = a.rigid.s_f_probe.as_ref().unwrap();
+        let floor: Vec<(f64, f64)> = est.bins.iter().map(|b| (b.r, 0.25 * b.s)).collect();
+        let v = serde_json::json!({ "rigid": { "s_f_probe": { "bins": est.bins } } });
+        assert_eq!(floor_of_summary(&v), Some(est.bins.iter().map(|b| (b.r, b.s)).collect()));
+        let f = analyze(&log, Some(0.5), 0.0, &floor).unwrap();
+        for (x, y) in f.rigid.s_f_probe.as_ref().unwrap().bins.iter().zip(&est.bins) {
+            assert!((x.s - 0.75 * y.s).abs() <= 1e-12 * y.s.abs(), "{x:?} {y:?}");
+        }
+        assert_eq!(f.rigid.s_f, a.rigid.s_f);
         assert_eq!((a.floppy.samples, a.rigid.samples), (10, 10));
         assert_eq!(a.switches, vec![(5.0, "rigid".to_string())]);
         assert_eq!(a.rigid.thrust_mean, Some(0.5));
