@@ -174,9 +174,17 @@ fn a_signed_swarm_flies_arm_to_land_and_shrugs_off_storms_replays_and_spoofs() {
         state.streams.iter().any(|s| (s.0, s.1, s.2) == (42, 255, 190)),
         "capture's stream not persisted: {state:?}"
     );
-    // The restarted daemon picks its airborne vehicle up; fly it again.
+    // The restarted daemon picks its airborne vehicle up; fly it again. Its autopilot may still
+    // be leaving OFFBOARD for its offboard-loss hold (the killed daemon's stream stopped): a
+    // `start` taken in that second is undone by the failsafe and the daemon waits for the next
+    // one, as an operator would send it.
     rig.wait_phase(&[victim], "hovering", Duration::from_secs(10));
-    rig.swarm_cmd("start", Duration::from_secs(10));
+    for _ in 0..3 {
+        rig.swarm_cmd("start", Duration::from_secs(10));
+        if phase_reached(&rig.dir, &[victim], "formation", Duration::from_secs(10)) {
+            break;
+        }
+    }
     rig.wait_phase(&all, "formation", Duration::from_secs(45));
 
     // Land with the tool; every daemon stops within 1 s of SIGTERM.
