@@ -11,6 +11,11 @@ pub fn memory_bytes(pid: &str, field: &str) -> Option<u64> {
 }
 
 /// utime + stime (fields 14 and 15 of proc(5)), in clock ticks of 1/100 s (USER_HZ on Linux).
+/// A plain count of `/proc/PID/status` (`voluntary_ctxt_switches`, …).
+pub fn status_count(pid: &str, field: &str) -> Option<u64> {
+    parse_status(&std::fs::read_to_string(format!("/proc/{pid}/status")).ok()?, field).map(|b| b / 1024)
+}
+
 fn parse_stat(s: &str) -> Option<f64> {
     // The command name (field 2) may contain spaces: the fields after it start at the last ')'.
     let rest = s.get(s.rfind(')')? + 2..)?;
@@ -35,6 +40,7 @@ mod tests {
         assert_eq!(parse_status(status, "VmRSS"), Some(6144 * 1024));
         assert_eq!(parse_status(status, "VmHWM"), Some(6200 * 1024));
         assert_eq!(parse_status(status, "VmSwap"), None);
+        assert!(status_count("self", "voluntary_ctxt_switches").is_some());
         assert!(cpu_seconds("self").is_some_and(|c| c >= 0.0));
     }
 }

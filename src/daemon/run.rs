@@ -21,7 +21,7 @@ use crate::config::SwarmFile;
 use crate::fcu::link::{Link, LinkError};
 use crate::mesh::admission::{Admission, Budgets};
 use crate::mesh::signing::GuardState;
-use crate::mesh::socket::MeshSocket;
+use crate::mesh::socket::{Batch, MeshSocket, BATCH};
 use crate::mesh::wire::{Codec, COMPONENT};
 
 #[derive(Debug, Error)]
@@ -187,20 +187,25 @@ pub async fn run(
     let (mut watchdog, mut status, mut stats_tick) = (tick(WATCHDOG_HZ), tick(STATUS_HZ), tick(STATS_HZ));
     let mut latency = Latency::default();
     let admission = Admission::new(&roster, Budgets::for_swarm(bots, mesh_cfg.rate_hz));
-    let mut mesh_in = MeshIn { max_reads: max_reads(bots), buf: vec![0u8; 2048], admission };
-    let mut fcu_seq = 0u8;
+    let mut mesh_in = MeshIn { max_reads: max_reads(bots), batch: Batch::default(), admission };
+    let mut mesh = Mesh { socket: mesh, frame: Vec::with_capacity(FRAME), sent: 0, bytes: 0 };
+    let mut fcu = FcuOut { seq: 0, frame: Vec::with_capacity(FRAME), calls: 0 };
     let (mut tick_sum, mut ticks) = (0.0f64, 0u64);
     let mut byte_rates = ByteRates::default();
     let deadline = opts.duration;
+    // Reused every wake-up: the steady loop allocates no buffers of its own.
+    let (mut frames, mut outs, mut handled) = (Vec::new(), Vec::new(), Vec::new());
     tokio::pin!(shutdown);
 
     loop {
         let mut sensed: Option<Instant> = None;
-        let outs = tokio::select! {
-            (from, frames) = link.recv() => {
+        outs.clear();
+        tokio::select! {
+            from = link.recv_into(&mut frames) => {
                 let read = Instant::now();
                 let t = clock.now();
-                let mut handled = Vec::new();
+                fcu.calls += 1;
+                handled.clear();
                 let mut position = false;
                 for (h, m) in &frames {
                     let (o, p) = daemon.on_fcu(t, from, h, m);
@@ -210,90 +215,64 @@ pub async fn run(
                 link.set_peer(daemon.fcu_source().flatten());
                 match position.then(|| pace.on_position(t)).flatten() {
                     Some(tick) => {
-                        let drained = mesh_in.drain(&mesh, &mut codec, &mut daemon, &clock, pace.drained_at(t));
                         // The setpoint goes out first; the latency is taken when it has been written.
-                        let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
-                        if !o.is_empty() {
+                        let drained_at = pace.drained_at(t);
+                        let mut drained = std::mem::take(&mut handled);
+                        mesh_in.drain(&mut mesh.socket, &mut codec, &mut daemon, &clock, drained_at, &mut drained);
+                        outs.extend(timed_control(&mut daemon, t, &mut tick_sum, &mut ticks));
+                        if !outs.is_empty() {
                             sensed = Some(read);
                         }
-                        o.extend(handled);
-                        o.extend(drained);
+                        outs.append(&mut drained);
+                        handled = drained;
                         if tick.publish {
-                            o.extend(daemon.publish(t));
+                            outs.extend(daemon.publish(t));
                         }
-                        o
                     }
-                    None => handled,
+                    None => outs.append(&mut handled),
                 }
             }
             _ = watchdog.tick() => {
                 let t = clock.now();
                 if pace.on_watchdog(t) {
-                    let mut o = timed_control(&mut daemon, t, &mut tick_sum, &mut ticks);
-                    o.extend(mesh_in.drain(&mesh, &mut codec, &mut daemon, &clock, pace.drained_at(t)));
-                    o
-                } else {
-                    Vec::new()
+                    outs.extend(timed_control(&mut daemon, t, &mut tick_sum, &mut ticks));
+                    mesh_in.drain(&mut mesh.socket, &mut codec, &mut daemon, &clock, pace.drained_at(t), &mut outs);
                 }
             }
-            _ = status.tick() => daemon.status(clock.now()),
+            _ = status.tick() => outs.extend(daemon.status(clock.now())),
             _ = stats_tick.tick() => {
-                daemon.counters_mut().sense_to_setpoint = latency.summary();
-                daemon.counters_mut().fcu_foreign_datagrams = link.foreign();
-                byte_rates.update(clock.now(), daemon.counters_mut());
+                let st = daemon.counters_mut();
+                st.sense_to_setpoint = latency.summary();
+                st.fcu_foreign_datagrams = link.foreign();
+                st.mesh_calls = mesh.socket.calls();
+                st.fcu_calls = fcu.calls;
+                byte_rates.update(clock.now(), st);
                 write_stats(&opts.stats, &mut daemon);
                 save_state(&state_file, &mut codec);
                 if deadline.is_some_and(|d| clock.now() >= d) {
                     break;
                 }
-                Vec::new()
             }
             _ = &mut shutdown => break,
         };
-        let (mut sent, mut bytes) = (0usize, 0usize);
-        for o in outs {
-            match o {
-                Out::Fcu(m) => {
-                    let h = MavHeader { system_id: sysid as u32, component_id: COMPONENT, sequence: fcu_seq };
-                    fcu_seq = fcu_seq.wrapping_add(1);
-                    let mut frame = Vec::with_capacity(64);
-                    if mavlink::write_v2_msg(&mut frame, h, &m).is_ok() {
-                        link.send(&frame).await;
-                    }
-                    if let Some(read) = sensed.take() {
-                        latency.record(read.elapsed().as_secs_f64() * 1e6);
-                    }
+        daemon.counters_mut().shell_wakeups += 1;
+        for o in outs.drain(..) {
+            if let Out::Fcu(m) = o {
+                fcu.send(&mut link, sysid, &m).await;
+                if let Some(read) = sensed.take() {
+                    latency.record(read.elapsed().as_secs_f64() * 1e6);
                 }
-                Out::Mesh(m) => {
-                    let frame = codec.encode(clock.unix(), &m);
-                    let k = mesh.fan_out(&frame);
-                    (sent, bytes) = (sent + k, bytes + k * frame.len());
-                }
-                Out::Peers(slots, m) => {
-                    let frame = codec.encode(clock.unix(), &m);
-                    for to in slots.iter().filter_map(|&s| mesh_cfg.send_to.get(s)) {
-                        mesh.send_to(&frame, *to);
-                        (sent, bytes) = (sent + 1, bytes + frame.len());
-                    }
-                }
-                Out::Reply(to, m) => {
-                    let frame = codec.encode(clock.unix(), &m);
-                    mesh.send_to(&frame, to);
-                    (sent, bytes) = (sent + 1, bytes + frame.len());
-                }
-                Out::Subscribers(m) => {
-                    let frame = codec.encode(clock.unix(), &m);
-                    for to in daemon.charge_subscribers(frame.len()) {
-                        mesh.send_to(&frame, to);
-                        (sent, bytes) = (sent + 1, bytes + frame.len());
-                    }
-                }
+            } else {
+                mesh.send(o, &mut codec, &clock, &mut daemon, &mesh_cfg.send_to);
             }
         }
         let st = daemon.counters_mut();
-        st.mesh_out += sent as u64;
-        st.mesh_bytes_out += bytes as u64;
+        st.mesh_out += std::mem::take(&mut mesh.sent);
+        st.mesh_bytes_out += std::mem::take(&mut mesh.bytes);
     }
+    let st = daemon.counters_mut();
+    st.mesh_calls = mesh.socket.calls();
+    st.fcu_calls = fcu.calls;
     daemon.counters_mut().sense_to_setpoint = latency.summary();
     write_stats(&opts.stats, &mut daemon);
     save_state(&state_file, &mut codec);
@@ -301,39 +280,108 @@ pub async fn run(
     Ok(())
 }
 
-/// The mesh socket's side of the loop.
+/// Room for one MAVLink 2 frame, bytes.
+const FRAME: usize = 280;
+
+/// The autopilot link's sending side: the sequence number and a reused frame buffer.
+struct FcuOut {
+    seq: u8,
+    frame: Vec<u8>,
+    /// Datagrams read and frames written.
+    calls: u64,
+}
+
+impl FcuOut {
+    async fn send(&mut self, link: &mut Link, sysid: u8, m: &mavlink::dialects::ardupilotmega::MavMessage) {
+        let h = MavHeader { system_id: sysid as u32, component_id: COMPONENT, sequence: self.seq };
+        self.seq = self.seq.wrapping_add(1);
+        self.frame.clear();
+        if mavlink::write_v2_msg(&mut self.frame, h, m).is_ok() {
+            self.calls += 1;
+            link.send(&self.frame).await;
+        }
+    }
+}
+
+/// The mesh socket's sending side: a reused frame buffer and what went out since the last
+/// count.
+struct Mesh {
+    socket: MeshSocket,
+    frame: Vec<u8>,
+    sent: u64,
+    bytes: u64,
+}
+
+impl Mesh {
+    /// One of the daemon's mesh outputs (not [`Out::Fcu`]), encoded and sent.
+    fn send(&mut self, o: Out, codec: &mut Codec, clock: &impl Clock, daemon: &mut Daemon, send_to: &[SocketAddr]) {
+        let f = &mut self.frame;
+        let k = match o {
+            Out::Fcu(_) => return,
+            Out::Mesh(m) => {
+                codec.encode_into(clock.unix(), &m, f);
+                self.socket.fan_out(f)
+            }
+            Out::Peers(slots, m) => {
+                codec.encode_into(clock.unix(), &m, f);
+                self.socket.send_each(f, slots.iter().filter_map(|&s| send_to.get(s).copied()))
+            }
+            Out::Reply(to, m) => {
+                codec.encode_into(clock.unix(), &m, f);
+                self.socket.send_each(f, [to])
+            }
+            Out::Subscribers(m) => {
+                codec.encode_into(clock.unix(), &m, f);
+                self.socket.send_each(f, daemon.charge_subscribers(f.len()))
+            }
+        };
+        self.sent += k as u64;
+        self.bytes += (k * self.frame.len()) as u64;
+    }
+}
+
+/// The mesh socket's receiving side.
 struct MeshIn {
     max_reads: usize,
-    buf: Vec<u8>,
+    batch: Batch,
     admission: Admission,
 }
 
 impl MeshIn {
-    /// What waits on the mesh socket (at most `max_reads` datagrams), handed to the daemon as
-    /// heard at `arrived` ([`Pace::drained_at`]).
+    /// What waits on the mesh socket (at most `max_reads` datagrams, read in batches), handed
+    /// to the daemon as heard at `arrived` ([`Pace::drained_at`]); what it answers goes to
+    /// `out`.
     fn drain(
         &mut self,
-        mesh: &MeshSocket,
+        mesh: &mut MeshSocket,
         codec: &mut Codec,
         daemon: &mut Daemon,
         clock: &impl Clock,
         arrived: f64,
-    ) -> Vec<Out> {
+        out: &mut Vec<Out>,
+    ) {
         let unix = clock.unix();
-        let mut out = Vec::new();
-        for k in 0..=self.max_reads {
-            if k == self.max_reads {
+        let mut read = 0;
+        loop {
+            if read == self.max_reads {
                 daemon.counters_mut().mesh_reads_deferred += 1;
                 break;
             }
-            let Some((n, from)) = mesh.try_recv(&mut self.buf) else { break };
-            daemon.counters_mut().mesh_bytes_in += n as u64;
-            if self.admission.admit(arrived, from, &self.buf[..n]) {
-                out.extend(daemon.on_datagram(arrived, unix, codec, from, &self.buf[..n]));
+            let want = (self.max_reads - read).min(BATCH);
+            let n = mesh.recv_batch(&mut self.batch, want);
+            for i in 0..n {
+                let (datagram, from) = self.batch.get(i);
+                daemon.counters_mut().mesh_bytes_in += datagram.len() as u64;
+                if self.admission.admit(arrived, from, datagram) {
+                    out.extend(daemon.on_datagram(arrived, unix, codec, from, datagram));
+                }
+            }
+            read += n;
+            if n < want {
+                break;
             }
         }
         daemon.counters_mut().mesh_flood_dropped = self.admission.dropped();
-        out
     }
 }
 
@@ -345,6 +393,7 @@ fn timed_control(daemon: &mut Daemon, t: f64, sum: &mut f64, n: &mut u64) -> Vec
     *sum += us;
     *n += 1;
     let st = daemon.counters_mut();
+    st.control_ticks = *n;
     st.tick_us_mean = *sum / *n as f64;
     st.tick_us_max = st.tick_us_max.max(us);
     o

@@ -93,6 +93,15 @@ pub struct Stats {
     pub last_force: f64,
     pub last_chi: Option<f64>,
     pub last_x: Option<f64>,
+    /// The shell's cost counters (src/daemon/run.rs), since start: control ticks run, times
+    /// the shell's loop woke (one per event it handled), system calls made on the mesh socket
+    /// (batched: `recvmmsg`/`sendmmsg` on Linux) and on the autopilot link (datagrams read and
+    /// frames written). The async runtime's own calls (its `epoll_wait`, the read that finds
+    /// a socket empty) are not counted here: docs/performance-daemon.md measures them.
+    pub control_ticks: u64,
+    pub shell_wakeups: u64,
+    pub mesh_calls: u64,
+    pub fcu_calls: u64,
     /// Control-tick compute time (µs): mean and max since start.
     pub tick_us_mean: f64,
     pub tick_us_max: f64,

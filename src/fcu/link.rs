@@ -34,6 +34,8 @@ pub enum Link {
         peer: Option<SocketAddr>,
         fixed: bool,
         foreign: u64,
+        /// The receive buffer, reused (not zeroed again for every datagram).
+        buf: Box<[u8; 2048]>,
     },
     /// A byte stream (serial port or TCP) served by threads.
     Stream {
@@ -48,7 +50,7 @@ impl Link {
         match Endpoint::parse(spec)? {
             Endpoint::UdpIn(addr) => {
                 let sock = UdpSocket::bind(addr).await.map_err(io_err)?;
-                Ok(Link::Udp { sock, peer: None, fixed: false, foreign: 0 })
+                Ok(Link::Udp { sock, peer: None, fixed: false, foreign: 0, buf: Box::new([0; 2048]) })
             }
             Endpoint::UdpOut { host, port } => {
                 let peer = tokio::net::lookup_host((host.as_str(), port))
@@ -58,7 +60,7 @@ impl Link {
                     .ok_or_else(|| LinkError::Unresolved(spec.to_string()))?;
                 let local = if peer.ip().is_loopback() { "127.0.0.1:0" } else { "0.0.0.0:0" };
                 let sock = UdpSocket::bind(local).await.map_err(io_err)?;
-                Ok(Link::Udp { sock, peer: Some(peer), fixed: true, foreign: 0 })
+                Ok(Link::Udp { sock, peer: Some(peer), fixed: true, foreign: 0, buf: Box::new([0; 2048]) })
             }
             Endpoint::Serial { path, baud } => Ok(serial(path, baud)),
             Endpoint::TcpOut { host, port } => Ok(tcp_out(host, port)),
@@ -80,19 +82,31 @@ impl Link {
     /// The next frames (a datagram may hold several) and where they came from (`None`: the
     /// serial port). Malformed bytes are skipped.
     pub async fn recv(&mut self) -> (Option<SocketAddr>, Vec<(MavHeader, MavMessage)>) {
+        let mut frames = Vec::new();
+        let from = self.recv_into(&mut frames).await;
+        (from, frames)
+    }
+
+    /// [`Self::recv`] into `frames` (cleared first), which the daemon's loop reuses.
+    pub async fn recv_into(&mut self, frames: &mut Vec<(MavHeader, MavMessage)>) -> Option<SocketAddr> {
+        frames.clear();
         match self {
-            Link::Udp { sock, peer, fixed, foreign } => {
-                let mut buf = [0u8; 2048];
-                let Ok((n, from)) = sock.recv_from(&mut buf).await else { return (None, Vec::new()) };
+            Link::Udp { sock, peer, fixed, foreign, buf } => {
+                let Ok((n, from)) = sock.recv_from(&mut buf[..]).await else { return None };
                 if *fixed && Some(from) != *peer {
                     *foreign += 1;
-                    return (Some(from), Vec::new());
+                    return Some(from);
                 }
-                let mut r = MavlinkReader::new(&buf[..n]);
-                (Some(from), std::iter::from_fn(|| r.read_any_message::<MavMessage>().ok()).collect())
+                // One frame's read-ahead (280 bytes), not the default 16 KiB, allocated per datagram.
+                let mut r = MavlinkReader::with_capacity(1, &buf[..n]);
+                frames.extend(std::iter::from_fn(|| r.read_any_message::<MavMessage>().ok()));
+                Some(from)
             }
             Link::Stream { rx, .. } => match rx.recv().await {
-                Some(f) => (None, vec![f]),
+                Some(f) => {
+                    frames.push(f);
+                    None
+                }
                 None => std::future::pending().await,
             },
         }

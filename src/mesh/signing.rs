@@ -16,7 +16,7 @@
 //! between 20 Hz reports — so the "bitmap" is a sorted list of the accepted ones). Pure: the
 //! wall time is passed in.
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{HashMap, VecDeque};
 
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
@@ -62,16 +62,28 @@ impl Default for Reorder {
 }
 
 /// One stream: every timestamp ≤ `floor` is refused, and so is every one in `seen`; `seen`
-/// holds the accepted timestamps above `floor` (its largest is the newest accepted).
+/// holds the accepted timestamps above `floor`, ascending (its last is the newest accepted).
+/// A sorted ring rather than a tree: frames arrive nearly in order, so an insert is at or near
+/// the back, and once its capacity has grown to the window it never allocates again.
 #[derive(Clone, Debug, PartialEq)]
 struct Window {
     floor: u64,
-    seen: BTreeSet<u64>,
+    seen: VecDeque<u64>,
 }
 
 impl Window {
     fn newest(&self) -> u64 {
-        self.seen.last().copied().unwrap_or(self.floor)
+        self.seen.back().copied().unwrap_or(self.floor)
+    }
+
+    fn contains(&self, ts: u64) -> bool {
+        self.seen.binary_search(&ts).is_ok()
+    }
+
+    fn insert(&mut self, ts: u64) {
+        if let Err(at) = self.seen.binary_search(&ts) {
+            self.seen.insert(at, ts);
+        }
     }
 }
 
@@ -101,7 +113,7 @@ impl ReplayGuard {
     pub fn from_state(window_s: f64, state: &GuardState) -> Self {
         let mut g = Self::new(window_s);
         g.streams =
-            state.streams.iter().map(|&(l, s, c, t)| ((l, s, c), Window { floor: t, seen: BTreeSet::new() })).collect();
+            state.streams.iter().map(|&(l, s, c, t)| ((l, s, c), Window { floor: t, seen: VecDeque::new() })).collect();
         g
     }
 
@@ -128,7 +140,7 @@ impl ReplayGuard {
         }
         match self.streams.get(&stream) {
             Some(w) if ts <= w.floor => Err(Refusal::BelowWindow),
-            Some(w) if w.seen.contains(&ts) => Err(Refusal::Replay),
+            Some(w) if w.contains(ts) => Err(Refusal::Replay),
             Some(_) => Ok(()),
             None if ts.saturating_add(self.window) < now => Err(Refusal::OutsideWindow),
             None => Ok(()),
@@ -142,16 +154,18 @@ impl ReplayGuard {
                 self.streams.remove(&oldest);
             }
         }
-        let w = self.streams.entry(stream).or_insert_with(|| Window { floor: 0, seen: BTreeSet::new() });
-        w.seen.insert(ts);
+        let w = self.streams.entry(stream).or_insert_with(|| Window { floor: 0, seen: VecDeque::new() });
+        w.insert(ts);
         let span = (self.reorder.span_s * 1e5) as u64;
         w.floor = w.floor.max(w.newest().saturating_sub(span));
         // Everything at or below the floor is refused by it: forget it, then keep the newest
         // `frames` (the floor is then the next older accepted one; with 0 frames, the newest:
         // strictly increasing, as the standard).
-        w.seen = w.seen.split_off(&(w.floor + 1));
+        while w.seen.front().is_some_and(|&low| low <= w.floor) {
+            w.seen.pop_front();
+        }
         while w.seen.len() > self.reorder.frames {
-            if let Some(low) = w.seen.pop_first() {
+            if let Some(low) = w.seen.pop_front() {
                 w.floor = low;
             }
         }

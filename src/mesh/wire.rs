@@ -89,12 +89,21 @@ impl Codec {
 
     /// One MAVLink 2 frame from this endpoint, signed at `unix_now` if the mesh is.
     pub fn encode(&mut self, unix_now: f64, msg: &MavMessage) -> Vec<u8> {
+        let mut frame = Vec::new();
+        self.encode_into(unix_now, msg, &mut frame);
+        frame
+    }
+
+    /// [`Self::encode`] into `frame` (cleared first), which a sender reuses.
+    pub fn encode_into(&mut self, unix_now: f64, msg: &MavMessage, frame: &mut Vec<u8>) {
         let header = MavHeader { system_id: self.sysid as u32, component_id: self.component, sequence: self.seq };
         self.seq = self.seq.wrapping_add(1);
         let mut raw = MAVLinkV2MessageRaw::new();
+        frame.clear();
         let Some(s) = &mut self.signing else {
             raw.serialize_message(header, msg);
-            return raw.raw_bytes().to_vec();
+            frame.extend_from_slice(raw.raw_bytes());
+            return;
         };
         raw.serialize_message_for_signing(header, msg);
         let ts = s.stamper.next(timestamp(unix_now));
@@ -103,13 +112,15 @@ impl Codec {
         let mut sig = [0u8; 6];
         raw.calculate_signature(&s.key, &mut sig);
         raw.signature_value_mut().copy_from_slice(&sig);
-        raw.raw_bytes().to_vec()
+        frame.extend_from_slice(raw.raw_bytes());
     }
 
     /// The frame in one datagram, checked against the key and the replay guard at `unix_now`.
     /// Trailing bytes after a valid frame are ignored.
     pub fn decode(&mut self, unix_now: f64, datagram: &[u8]) -> Result<(MavHeader, MavMessage), WireError> {
-        let mut reader = MavlinkReader::new(datagram);
+        // The smallest read-ahead (one frame's 280 bytes): `MavlinkReader::new` allocated and
+        // zeroed 16 KiB for every datagram.
+        let mut reader = MavlinkReader::with_capacity(1, datagram);
         let raw = match reader.read_raw_message::<MavMessage>(MavlinkVersion::V2) {
             Ok(MAVLinkMessageRaw::V2(raw)) => raw,
             Ok(MAVLinkMessageRaw::V1(_)) => return Err(WireError::Malformed("MAVLink 1 frame".into())),

@@ -13,7 +13,7 @@ use super::flown::{Flown, Health};
 use super::ground::{fly, new_key, start_recorder, swarm_cmd, swarm_cmd_without};
 use super::judge;
 use super::options::{Law, MeshKind, Options};
-use super::processes::{binaries, cpu_of, proc_report, reserve_ports, Children, ProcReport};
+use super::processes::{binaries, costs_of, cpu_of, proc_report, reserve_ports, Children, ProcReport};
 use super::relay::{Impairment, Relay};
 use super::sim_config::{grid_centre, sim_config};
 use super::swarm_file::{swarm_file, write, MeshPlan, Signing};
@@ -218,7 +218,7 @@ fn fly_sequence(a: &Options, rig: &mut Rig, out: &Path, until: Option<f64>) -> R
     swarm_cmd(stencil, swarm_path, "start", Duration::from_secs(120))?;
     let t_floppy = truth_time(truth);
     let children = &mut rig.children;
-    let (wall0, cpu0) = (Instant::now(), cpu_of(children));
+    let (wall0, cpu0, costs0) = (Instant::now(), cpu_of(children), costs_of(children, out));
     println!("flying floppy (Model A) for {} s", a.duration);
     let killed: Vec<usize> = (1..=a.kill_daemons).collect();
     let mut t_kill = None;
@@ -252,7 +252,7 @@ fn fly_sequence(a: &Options, rig: &mut Rig, out: &Path, until: Option<f64>) -> R
         }
     }
     let t_end = truth_time(truth);
-    let procs = proc_report(children, &cpu0, wall0.elapsed().as_secs_f64(), t_end - t_floppy);
+    let procs = proc_report(children, (&cpu0, &costs0), out, wall0.elapsed().as_secs_f64(), t_end - t_floppy);
     Ok(Sequence { t_floppy, t_switch, t_end, mode_line, unix_switch, procs, killed, t_kill, health: samples_h })
 }
 

@@ -204,6 +204,62 @@ pub struct ProcReport {
     pub sim_cpu_percent: f64,
     /// Simulated seconds per wall second over the same time (1 = real time).
     pub sim_realtime_factor: f64,
+    /// Per control tick, mean over the daemons, over the same time: wake-ups (the kernel's
+    /// voluntary context switches, /proc/PID/status), the shell's own wake-ups (events its
+    /// loop handled) and the system calls it made on its sockets (mesh and autopilot link;
+    /// the runtime's `epoll_wait` and empty reads come on top: docs/performance-daemon.md).
+    /// NaN without the counters.
+    pub daemon_wakeups_per_tick: f64,
+    pub daemon_shell_wakeups_per_tick: f64,
+    pub daemon_io_calls_per_tick: f64,
+}
+
+/// One daemon's cost counters at one moment: the kernel's count of its voluntary context
+/// switches, and its stats file's control ticks, shell wake-ups and socket calls.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Costs {
+    switches: Option<u64>,
+    ticks: u64,
+    wakeups: u64,
+    io_calls: u64,
+}
+
+/// Every daemon's [`Costs`] now, in slot order (their stats files are in `out`).
+pub fn costs_of(children: &Children, out: &std::path::Path) -> Vec<Costs> {
+    let count = |v: &serde_json::Value, k: &str| v[k].as_u64().unwrap_or(0);
+    children.list[1..]
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let text = std::fs::read_to_string(out.join(format!("stats-{i}.json"))).unwrap_or_default();
+            let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
+            Costs {
+                switches: crate::procstat::status_count(&c.id().to_string(), "voluntary_ctxt_switches"),
+                ticks: count(&v, "control_ticks"),
+                wakeups: count(&v, "shell_wakeups"),
+                io_calls: count(&v, "mesh_calls") + count(&v, "fcu_calls"),
+            }
+        })
+        .collect()
+}
+
+/// Mean over the daemons of (wake-ups, shell wake-ups, socket calls) per control tick between
+/// `a` and `b`.
+fn per_tick(a: &[Costs], b: &[Costs]) -> (f64, f64, f64) {
+    let d: Vec<(Costs, Costs)> = a.iter().zip(b).filter(|(a, b)| b.ticks > a.ticks).map(|(a, b)| (*a, *b)).collect();
+    let mean = |f: &dyn Fn(&Costs, &Costs) -> Option<f64>| {
+        let v: Vec<f64> = d.iter().filter_map(|(a, b)| f(a, b).map(|x| x / (b.ticks - a.ticks) as f64)).collect();
+        if v.is_empty() {
+            f64::NAN
+        } else {
+            v.iter().sum::<f64>() / v.len() as f64
+        }
+    };
+    (
+        mean(&|a, b| Some(b.switches?.checked_sub(a.switches?)? as f64)),
+        mean(&|a, b| Some(b.wakeups.saturating_sub(a.wakeups) as f64)),
+        mean(&|a, b| Some(b.io_calls.saturating_sub(a.io_calls) as f64)),
+    )
 }
 
 /// Every child's CPU seconds now (the simulator first).
@@ -220,8 +276,17 @@ pub fn rss_of(children: &Children) -> Vec<f64> {
         .collect()
 }
 
-pub fn proc_report(children: &Children, cpu0: &[Option<f64>], wall_s: f64, sim_s: f64) -> ProcReport {
+/// The children's CPU and memory since `cpu0` (and the daemons' costs since `costs0`, their
+/// stats files in `out`), over `wall_s` in which the simulator flew `sim_s`.
+pub fn proc_report(
+    children: &Children,
+    (cpu0, costs0): (&[Option<f64>], &[Costs]),
+    out: &std::path::Path,
+    wall_s: f64,
+    sim_s: f64,
+) -> ProcReport {
     let cpu1 = cpu_of(children);
+    let (wakeups, shell, calls) = per_tick(costs0, &costs_of(children, out));
     let pct: Vec<f64> =
         cpu0.iter().zip(&cpu1).map(|(a, b)| b.zip(*a).map_or(f64::NAN, |(b, a)| 100.0 * (b - a) / wall_s)).collect();
     let rss = rss_of(children);
@@ -237,5 +302,8 @@ pub fn proc_report(children: &Children, cpu0: &[Option<f64>], wall_s: f64, sim_s
         daemon_rss_mib_max: max(&rss),
         sim_cpu_percent: pct[0],
         sim_realtime_factor: sim_s / wall_s,
+        daemon_wakeups_per_tick: wakeups,
+        daemon_shell_wakeups_per_tick: shell,
+        daemon_io_calls_per_tick: calls,
     }
 }

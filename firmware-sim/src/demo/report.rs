@@ -138,6 +138,10 @@ fn print_relay_and_processes(a: &Options, f: &Flown, l: &serde_json::Value) {
         p.daemon_rss_mib_max,
         p.sim_realtime_factor
     );
+        println!(
+            "per control tick (mean daemon): {:.2} wake-ups (kernel), {:.2} shell wake-ups, {:.2} socket system calls (the runtime's epoll_wait and empty reads not counted)",
+            p.daemon_wakeups_per_tick, p.daemon_shell_wakeups_per_tick, p.daemon_io_calls_per_tick
+        );
     }
 }
 
