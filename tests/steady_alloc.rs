@@ -41,7 +41,13 @@ impl Swarm {
     }
 
     fn beat(&mut self, t: f64) {
-        let beat = Beat { model: stencil::formation::Model::Floppy, seq: 0, phase: Phase::Formation, holding: false, fcu_link: true };
+        let beat = Beat {
+            model: stencil::formation::Model::Floppy,
+            seq: 0,
+            phase: Phase::Formation,
+            holding: false,
+            fcu_link: true,
+        };
         for (c, tx) in &mut self.peers {
             c.encode_into(UNIX0 + t, &beat.heartbeat(), &mut self.frame);
             tx.fan_out(&self.frame);

@@ -38,10 +38,7 @@ pub enum Link {
         buf: Box<[u8; 2048]>,
     },
     /// A byte stream (serial port or TCP) served by threads.
-    Stream {
-        rx: mpsc::Receiver<(MavHeader, MavMessage)>,
-        tx: std::sync::mpsc::Sender<Vec<u8>>,
-    },
+    Stream { rx: mpsc::Receiver<(MavHeader, MavMessage)>, tx: std::sync::mpsc::Sender<Vec<u8>> },
 }
 
 impl Link {
