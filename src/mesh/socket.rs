@@ -194,7 +194,8 @@ mod sys {
                 Ok(read) => {
                     let mut n = 0;
                     for (slot, m) in got.iter_mut().zip(read) {
-                        *slot = (m.bytes, m.address.as_ref().and_then(std_addr).unwrap_or(slot.1));
+                        let from = m.address.as_ref().and_then(std_addr);
+                        *slot = (m.bytes, from.unwrap_or(SocketAddr::from(([0, 0, 0, 0], 0))));
                         n += 1;
                     }
                     (n, 1)
