@@ -95,10 +95,12 @@ fn a_steady_tick_allocates_nothing_in_the_shell_and_one_frame_per_datagram() {
         let t = 3.0 + 0.02 * k as f64;
         f.t = t;
         f.fcu_ms = 3000 + 20 * k;
+        let expected = if k % 25 == 0 { 30 } else { 15 };
         if k % 25 == 0 {
             swarm.beat(t);
         }
         swarm.report(t);
+        let give_up = std::time::Instant::now() + std::time::Duration::from_secs(2);
         let position = local_position(f.fcu_ms, me.x as f32, me.y as f32, -10.0);
         let r = Region::new(GLOBAL);
         let (o, sensed) = f.daemon.on_fcu(t, Some(fcu), &fcu_header, &position);
@@ -123,8 +125,13 @@ fn a_steady_tick_allocates_nothing_in_the_shell_and_one_frame_per_datagram() {
             }
             add(&mut parts.mesh, &r);
             got += n;
-            if n < BATCH {
+            // Loopback delivers in the sender's call, unless the kernel defers it under load:
+            // then wait for the rest (a short read is not the end).
+            if n < BATCH && (got >= expected || std::time::Instant::now() > give_up) {
                 break;
+            }
+            if n < BATCH {
+                std::thread::sleep(std::time::Duration::from_millis(1));
             }
         }
         let r = Region::new(GLOBAL);

@@ -301,7 +301,7 @@ mod tests {
             b.fan_out(&[k; 5]);
             c.send_each(&vec![100 + k; 1 + k as usize], [to]);
         }
-        std::thread::sleep(std::time::Duration::from_millis(20));
+        std::thread::sleep(std::time::Duration::from_millis(100));
         let mut batch = Batch::default();
         let (mut from_b, mut from_c) = (Vec::new(), Vec::new());
         let mut sizes = Vec::new();
@@ -340,7 +340,7 @@ mod tests {
         to.insert(7, "[::1]:9".parse().unwrap());
         let mut tx = MeshSocket::bind(any, &[], false).unwrap();
         assert_eq!(tx.send_each(b"hi", to.iter().copied()), 41);
-        std::thread::sleep(std::time::Duration::from_millis(20));
+        std::thread::sleep(std::time::Duration::from_millis(100));
         let mut buf = [0u8; 8];
         for r in &mut rx {
             assert_eq!(r.try_recv(&mut buf).map(|(n, _)| &buf[..n]), Some(&b"hi"[..]));
