@@ -662,6 +662,31 @@ pub struct FcuConfig {
     /// docs/security.md.
     #[serde(default = "default_accept_gcs_commands")]
     pub accept_gcs_commands: bool,
+    /// What a PX4 vehicle's formation setpoints carry (ArduPilot: always acceleration).
+    #[serde(default)]
+    pub px4_setpoint: Px4Setpoint,
+    /// Drag rate γ of the model whose velocity `px4_setpoint = "velocity"` sends, s⁻¹ (the
+    /// vehicle's linear drag per unit mass; PX4 SIH's `SIH_KDV` / mass = 1 s⁻¹).
+    #[serde(default = "default_reference_drag")]
+    pub reference_drag_per_s: f64,
+}
+
+/// What a PX4 vehicle's SET_POSITION_TARGET_LOCAL_NED carries in formation (docs/deploy.md,
+/// "Real PX4").
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Px4Setpoint {
+    /// Acceleration only (type mask 0x0C3F): PX4 flies it open loop.
+    #[default]
+    Acceleration,
+    /// The horizontal acceleration as feed-forward plus the velocity it implies
+    /// ([`crate::fcu::reference`]), which PX4's velocity loop closes; vertical acceleration as
+    /// before.
+    Velocity,
+}
+
+fn default_reference_drag() -> f64 {
+    1.0
 }
 
 fn default_accept_gcs_commands() -> bool {
@@ -723,11 +748,14 @@ impl FcuConfig {
             unused_streams: default_unused_streams(),
             readiness_rate_hz: default_readiness_rate(),
             accept_gcs_commands: default_accept_gcs_commands(),
+            px4_setpoint: Px4Setpoint::default(),
+            reference_drag_per_s: default_reference_drag(),
         }
     }
 
     pub fn validate(&self) -> Result<(), FieldError> {
         rate("fcu.heartbeat_timeout_s", self.heartbeat_timeout_s, 0.1, 60.0)?;
+        rate("fcu.reference_drag_per_s", self.reference_drag_per_s, 0.01, 10.0)?;
         crate::fcu::endpoint::Endpoint::parse(&self.link).map_err(|e| FieldError::new("fcu.link", e.to_string()))?;
         if !(self.readiness_rate_hz == 0.0 || (0.2..=50.0).contains(&self.readiness_rate_hz)) {
             return Err(FieldError::new(

@@ -30,6 +30,8 @@ const HOME_SAME_M: f64 = 0.05;
 /// acceleration ignored, 10 yaw, 11 yaw rate ignored).
 pub const MASK_ACCEL: u16 = 0b111 | 0b111 << 3 | 1024 | 2048;
 pub const MASK_POSITION: u16 = 0b111 << 3 | 0b111 << 6 | 1024 | 2048;
+/// Horizontal velocity and acceleration, vertical acceleration (PX4 reads each axis on its own).
+pub const MASK_VELOCITY_ACCEL: u16 = 0b111 | 0b100 << 3 | 1024 | 2048;
 /// Message ids the daemon asks for.
 const MSG_SYS_STATUS: u32 = 1;
 const MSG_GPS_RAW_INT: u32 = 24;
@@ -583,10 +585,16 @@ impl Autopilot {
     }
 
     fn target(&self, mask: u16, pos: [f64; 3], acc: [f64; 3]) -> apm::MavMessage {
+        self.target_with_velocity(mask, pos, [0.0; 2], acc)
+    }
+
+    fn target_with_velocity(&self, mask: u16, pos: [f64; 3], vel: [f64; 2], acc: [f64; 3]) -> apm::MavMessage {
         apm::MavMessage::SET_POSITION_TARGET_LOCAL_NED(apm::SET_POSITION_TARGET_LOCAL_NED_DATA {
             x: pos[0] as f32,
             y: pos[1] as f32,
             z: pos[2] as f32,
+            vx: vel[0] as f32,
+            vy: vel[1] as f32,
             afx: acc[0] as f32,
             afy: acc[1] as f32,
             afz: acc[2] as f32,
@@ -607,6 +615,12 @@ impl Autopilot {
     /// An acceleration setpoint (frame-independent: every local frame is NED-aligned).
     pub fn accel_setpoint(&self, a: [f64; 3]) -> apm::MavMessage {
         self.target(MASK_ACCEL, [0.0; 3], a)
+    }
+
+    /// An acceleration setpoint with the horizontal velocity it implies (both NED, frame-independent
+    /// like the acceleration): PX4 closes its velocity loop on `v` with `a` as feed-forward.
+    pub fn velocity_accel_setpoint(&self, v: [f64; 2], a: [f64; 3]) -> apm::MavMessage {
+        self.target_with_velocity(MASK_VELOCITY_ACCEL, [0.0; 3], v, a)
     }
 
     /// The companion's HEARTBEAT to the autopilot, with the daemon's status word

@@ -18,6 +18,8 @@ use super::gcs;
 use super::settings::Settings;
 use super::stats::Stats;
 use crate::config::{AnySwarm, ConfigError};
+use crate::fcu::flavour::Flavour;
+use crate::fcu::reference::VelocityReference;
 use crate::formation::{Model, Point};
 use crate::mesh::commands::{Budget, Recent};
 use crate::mesh::mode::{ModeAgreement, Outcome};
@@ -71,6 +73,8 @@ pub struct Daemon {
     refusal: Option<(f64, u16, String)>,
     /// Who gets every report (`mesh.far`; None: every peer).
     rates: Option<Rates>,
+    /// PX4 with `fcu.px4_setpoint = "velocity"`: the velocity the formation's acceleration implies.
+    reference: Option<VelocityReference>,
     stats: Stats,
 }
 
@@ -126,6 +130,7 @@ impl Daemon {
                 interval_us: (1e6 / s.mesh_rate) as f32,
                 horizon: far.horizon(s.stale_after),
             }),
+            reference: s.px4_velocity_drag.map(VelocityReference::new),
             stats,
             s,
         })
@@ -437,12 +442,30 @@ impl Daemon {
         st.hold_ticks += (d.held && phase == Phase::Formation) as u64;
         st.reduced_ticks += d.reduced as u64;
         st.outliers_left_out += d.outliers as u64;
-        let Some(target) = d.target else { return Vec::new() };
+        let Some(target) = d.target else {
+            self.reset_reference();
+            return Vec::new();
+        };
         st.setpoints_sent += 1;
-        vec![Out::Fcu(match target {
-            Target::Accel(a) => self.autopilot.accel_setpoint(a),
-            Target::Position(p) => self.autopilot.position_setpoint(p),
+        let px4 = self.autopilot.flavour() == Some(Flavour::Px4);
+        let reference = match (target, own, self.reference.as_mut()) {
+            (Target::Accel(a), Ok(o), Some(r)) if px4 => Some(r.step(now, [a[0], a[1]], [o.vel[0], o.vel[1]])),
+            _ => None,
+        };
+        if reference.is_none() {
+            self.reset_reference();
+        }
+        vec![Out::Fcu(match (target, reference) {
+            (Target::Accel(a), Some(v)) => self.autopilot.velocity_accel_setpoint(v, a),
+            (Target::Accel(a), None) => self.autopilot.accel_setpoint(a),
+            (Target::Position(p), _) => self.autopilot.position_setpoint(p),
         })]
+    }
+
+    fn reset_reference(&mut self) {
+        if let Some(r) = self.reference.as_mut() {
+            r.reset();
+        }
     }
 
     /// Who is still with the swarm, and the re-slot when that changes: a peer is with it

@@ -1,6 +1,6 @@
 //! What the swarm file says, for one daemon's slot: read once at start-up.
 
-use crate::config::daemon::{ControlLaw, Damping};
+use crate::config::daemon::{ControlLaw, Damping, Px4Setpoint};
 use crate::config::{ConfigError, GeoPoint, PatternSpec, SwarmFile};
 use crate::formation::swarm::{FloppySpec, RigidSpec};
 use crate::mesh::peers::Plausibility;
@@ -43,6 +43,9 @@ pub struct Settings {
     pub readiness_rate: f64,
     /// Swarm commands from a ground station over the autopilot link are taken (`fcu.accept_gcs_commands`).
     pub accept_gcs_commands: bool,
+    /// PX4's formation setpoints: Some(γ) sends the velocity reference of drag rate γ with the
+    /// acceleration (`fcu.px4_setpoint = "velocity"`), None acceleration only.
+    pub px4_velocity_drag: Option<f64>,
     /// UNIX time at the shell's `now` = 0 (for the stats file only).
     pub unix_at_zero: f64,
 }
@@ -90,6 +93,10 @@ impl Settings {
             unused_streams,
             readiness_rate: fcu.readiness_rate_hz,
             accept_gcs_commands: fcu.accept_gcs_commands,
+            px4_velocity_drag: match fcu.px4_setpoint {
+                Px4Setpoint::Acceleration => None,
+                Px4Setpoint::Velocity => Some(fcu.reference_drag_per_s),
+            },
             unix_at_zero: 0.0,
         })
     }

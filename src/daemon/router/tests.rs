@@ -271,3 +271,44 @@ fn a_dead_drones_last_position_pushes_a_neighbour_away() {
     let Some(Out::Fcu(apm::MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp))) = out.first() else { panic!("{out:?}") };
     assert!(sp.afy < -1.0, "pushed away from the dead drone (east of it): {sp:?}");
 }
+
+#[test]
+fn px4_velocity_setpoints_carry_the_acceleration_and_the_velocity_it_implies() {
+    use crate::config::daemon::Px4Setpoint;
+    use crate::daemon::autopilot::{MASK_ACCEL, MASK_VELOCITY_ACCEL};
+    let n = 8;
+    let first = |out: &[Out]| match out.first() {
+        Some(Out::Fcu(apm::MavMessage::SET_POSITION_TARGET_LOCAL_NED(sp))) => sp.clone(),
+        other => panic!("{other:?}"),
+    };
+    let mut plain = flying("floppy", n, 0);
+    let sp = first(&plain.daemon.control(plain.t));
+    assert_eq!(sp.type_mask.bits(), MASK_ACCEL, "acceleration only by default");
+    let mut file = harness::swarm_file("floppy", n);
+    file.fcu.as_mut().unwrap().px4_setpoint = Px4Setpoint::Velocity;
+    let mut f = harness::flying_with(&file, n, 0);
+    // Displaced 1 m outward from its slot at rest: the ring pulls it back.
+    let me = Pattern::ring(n, harness::RADIUS).unwrap().points()[0];
+    let mut v_prev: Option<[f64; 2]> = None;
+    for k in 0..10 {
+        f.t += 0.02;
+        f.fcu_ms += 20;
+        f.fcu(&harness::local_position(f.fcu_ms, me.x as f32 * 1.125, me.y as f32 * 1.125, -10.0));
+        let sp = first(&f.daemon.control(f.t));
+        assert_eq!(sp.type_mask.bits(), MASK_VELOCITY_ACCEL);
+        let (v, a) = ([sp.vx as f64, sp.vy as f64], [sp.afx as f64, sp.afy as f64]);
+        match v_prev {
+            None => assert_eq!(v, [0.0, 0.0], "starts at the measured velocity"),
+            // v̇ = a − γ v over 20 ms, γ = 1 s⁻¹ (f32 on the wire).
+            Some(p) => {
+                for i in 0..2 {
+                    let step = (v[i] - p[i]) / 0.02;
+                    assert!((step - (a[i] - p[i])).abs() < 0.05, "k {k}: v {v:?} after {p:?} under {a:?}");
+                }
+            }
+        }
+        v_prev = Some(v);
+    }
+    let v = v_prev.unwrap();
+    assert!(v[0] * me.x + v[1] * me.y < 0.0, "inward, towards the slot: {v:?}");
+}
