@@ -29,9 +29,6 @@ pub const SUB_LAND: u8 = 6;
 /// PX4's force-arm/disarm magic number (COMPONENT_ARM_DISARM param2).
 pub const FORCE_MAGIC: f32 = 21196.0;
 
-/// Setpoints must have been arriving faster than this many Hz for OFFBOARD to be accepted.
-pub const OFFBOARD_MIN_RATE_HZ: f64 = 2.0;
-
 /// The navigation states emulated.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Mode {
@@ -193,7 +190,6 @@ pub struct Px4 {
     hold: Target,
     offboard: Option<Target>,
     last_sp: f64,
-    prev_sp: f64,
     takeoff_z: f64,
     gains: Gains,
     rtl: Option<Rtl>,
@@ -216,7 +212,6 @@ impl Px4 {
             mode: Mode::Hold,
             offboard: None,
             last_sp: f64::NEG_INFINITY,
-            prev_sp: f64::NEG_INFINITY,
             takeoff_z: origin.z,
             gains,
             rtl: None,
@@ -248,9 +243,10 @@ impl Px4 {
         self.mode = mode;
     }
 
+    /// PX4 master's offboard signal (`OffboardChecks`): a setpoint within the last COM_OF_LOSS_T
+    /// (no rate of its own; older PX4 documented "> 2 Hz").
     fn offboard_signal(&self, now: f64) -> bool {
-        let gap = 1.0 / OFFBOARD_MIN_RATE_HZ;
-        now - self.last_sp <= gap && self.last_sp - self.prev_sp <= gap
+        now - self.last_sp <= self.p("COM_OF_LOSS_T")
     }
 
     /// Arms or disarms with commander's texts ("Armed by external command", "Disarmed by …").
@@ -390,7 +386,6 @@ impl Autopilot for Px4 {
             {
                 match setpoint::px4(m, &self.core.est, self.core.origin) {
                     Ok(t) => {
-                        self.prev_sp = self.last_sp;
                         self.last_sp = now;
                         self.offboard = Some(t);
                     }

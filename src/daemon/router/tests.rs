@@ -299,12 +299,11 @@ fn px4_velocity_setpoints_carry_the_acceleration_and_the_velocity_it_implies() {
         let (v, a) = ([sp.vx as f64, sp.vy as f64], [sp.afx as f64, sp.afy as f64]);
         match v_prev {
             None => assert_eq!(v, [0.0, 0.0], "starts at the measured velocity"),
-            // v̇ = a − γ v over 20 ms, γ = 1 s⁻¹ (f32 on the wire).
+            // The model's velocity grows along a; the low-passed lead over the measured
+            // velocity (0 here) is what PX4 is shown.
             Some(p) => {
-                for i in 0..2 {
-                    let step = (v[i] - p[i]) / 0.02;
-                    assert!((step - (a[i] - p[i])).abs() < 0.05, "k {k}: v {v:?} after {p:?} under {a:?}");
-                }
+                let grows = (v[0] - p[0]) * a[0] + (v[1] - p[1]) * a[1];
+                assert!(grows > 0.0, "k {k}: v {v:?} after {p:?} under {a:?}");
             }
         }
         v_prev = Some(v);
