@@ -21,7 +21,7 @@ use mavlink::{MavHeader, MavlinkReader, MavlinkVersion, Message};
 use crate::config::{GeoPoint, PatternSpec, SwarmFile};
 use crate::daemon::harness::{self, Flying, FCU_ADDR, GROUND_ADDR, PX4_HOLD, PX4_OFFBOARD, RADIUS};
 use crate::daemon::{Daemon, Out, Settings};
-use crate::formation::{Model, Pattern};
+use crate::formation::{Model, Pattern, Point};
 use crate::mesh::protocol::{
     self, Beat, Command, CommandKey, Phase, Request, CMD_FLIGHT, CMD_SET_MODEL, COMPONENT, GROUND_COMPONENT,
     GROUND_SYSID,
@@ -89,6 +89,12 @@ fn number(u: &mut Unstructured) -> Result<f32> {
 /// Near a reference place (a small offset) or anywhere (any float).
 fn near(u: &mut Unstructured, c: f64) -> Result<f32> {
     Ok(if u.arbitrary()? { (c + u.arbitrary::<i8>()? as f64 / 16.0) as f32 } else { number(u)? })
+}
+
+/// A position near a slot, 10 m up, and a velocity near rest (LOCAL_POSITION_NED's x…vz): both
+/// dialects' messages carry the same six numbers.
+fn near_slot(u: &mut Unstructured, p: Point<2>) -> Result<[f32; 6]> {
+    Ok([near(u, p.x)?, near(u, p.y)?, near(u, -10.0)?, near(u, 0.0)?, near(u, 0.0)?, near(u, 0.0)?])
 }
 
 /// The next wall time: `now`, or skewed by up to ±2 min (the signing window and the replay
@@ -332,15 +338,9 @@ impl Mesh {
             2 => {
                 let slot = (sysid as usize).saturating_sub(1).min(self.n - 1);
                 let p = self.ring.points()[slot];
-                cm::MavMessage::LOCAL_POSITION_NED(cm::LOCAL_POSITION_NED_DATA {
-                    time_boot_ms: ms(u)?,
-                    x: near(u, p.x)?,
-                    y: near(u, p.y)?,
-                    z: near(u, -10.0)?,
-                    vx: near(u, 0.0)?,
-                    vy: near(u, 0.0)?,
-                    vz: near(u, 0.0)?,
-                })
+                let time_boot_ms = ms(u)?;
+                let [x, y, z, vx, vy, vz] = near_slot(u, p)?;
+                cm::MavMessage::LOCAL_POSITION_NED(cm::LOCAL_POSITION_NED_DATA { time_boot_ms, x, y, z, vx, vy, vz })
             }
             3 => {
                 let beat = Beat {
@@ -508,15 +508,8 @@ impl Fcu {
                 }
                 let slot = self.f.daemon.sysid() as usize - 1;
                 let p = Pattern::ring(self.n, RADIUS).expect("ring").points()[slot];
-                apm::MavMessage::LOCAL_POSITION_NED(apm::LOCAL_POSITION_NED_DATA {
-                    time_boot_ms,
-                    x: near(u, p.x)?,
-                    y: near(u, p.y)?,
-                    z: near(u, -10.0)?,
-                    vx: near(u, 0.0)?,
-                    vy: near(u, 0.0)?,
-                    vz: near(u, 0.0)?,
-                })
+                let [x, y, z, vx, vy, vz] = near_slot(u, p)?;
+                apm::MavMessage::LOCAL_POSITION_NED(apm::LOCAL_POSITION_NED_DATA { time_boot_ms, x, y, z, vx, vy, vz })
             }
             2 => {
                 let deg = |u: &mut Unstructured, c: f64| -> Result<i32> {

@@ -12,16 +12,7 @@ use stencil_sim::sim::world::World;
 const H: MavHeader = MavHeader { system_id: 255, component_id: 190, sequence: 0 };
 
 fn cmd(command: MavCmd, p: [f32; 7]) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p[0],
-        param2: p[1],
-        param3: p[2],
-        param7: p[6],
-        command,
-        target_system: 1,
-        target_component: 1,
-        ..Default::default()
-    })
+    stencil::fcu::command::long(1, 1, command, p)
 }
 
 fn world(flavour: Flavour, params: &[(&str, f64)]) -> World {

@@ -10,16 +10,7 @@ use stencil_sim::sim::world::World;
 const H: MavHeader = MavHeader { system_id: 255, component_id: 190, sequence: 0 };
 
 fn cmd(target: u8, command: MavCmd, p: [f32; 7]) -> MavMessage {
-    MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-        param1: p[0],
-        param2: p[1],
-        param3: p[2],
-        param7: p[6],
-        command,
-        target_system: target,
-        target_component: 1,
-        ..Default::default()
-    })
+    stencil::fcu::command::long(target, 1, command, p)
 }
 
 fn acks(out: &mut Outbox) -> Vec<MavResult> {

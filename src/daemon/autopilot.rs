@@ -545,19 +545,7 @@ impl Autopilot {
     }
 
     fn command(&self, command: apm::MavCmd, p: [f32; 7]) -> apm::MavMessage {
-        apm::MavMessage::COMMAND_LONG(apm::COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command,
-            target_system: self.sysid,
-            target_component: self.component,
-            confirmation: 0,
-        })
+        crate::fcu::command::long(self.sysid, self.component, command, p)
     }
 
     /// The autopilot command for a step of the flight sequence.

@@ -83,15 +83,7 @@ pub struct One {
 }
 
 pub fn wind(cfg: &Config) -> SyntheticParams {
-    let c = &cfg.common;
-    SyntheticParams {
-        v0: cfg.v0,
-        n_modes: c.n_modes,
-        zeta: cfg.box_size,
-        seed: c.seed,
-        phase: c.phase,
-        ..Default::default()
-    }
+    cfg.common.synthetic(cfg.v0, cfg.box_size)
 }
 
 /// Job j is realisation j mod ensembles of controller j div ensembles.

@@ -131,6 +131,11 @@ impl Common {
     pub fn paper(ensembles: usize) -> Self {
         Self { ensembles, steps: 100_000, seed: 1, dt: 0.001, n_modes: 500, phase: PhaseMode::Literal }
     }
+
+    /// The synthetic field of these modes, seed and phase at r.m.s. V₀ in a box of side ζ.
+    pub fn synthetic(&self, v0: f64, zeta: f64) -> SyntheticParams {
+        SyntheticParams { v0, n_modes: self.n_modes, zeta, seed: self.seed, phase: self.phase, ..Default::default() }
+    }
 }
 
 /// Makes wind realisation r (the structure experiment can be handed another field, e.g. DNS).

@@ -431,15 +431,7 @@ impl Batch for Config {
         let (u, m, r) = (j / (e * m_count), (j / e) % m_count, (j % e) as u64);
         let row = &self.rows[self.flights().0[u]];
         let n_modes = self.modes[m];
-        let wind = SyntheticParams {
-            v0: row.v0,
-            c: row.c,
-            n_modes,
-            zeta: row.box_size,
-            seed: c.seed,
-            phase: c.phase,
-            ..Default::default()
-        };
+        let wind = SyntheticParams { c: row.c, n_modes, ..c.synthetic(row.v0, row.box_size) };
         let controller = ControllerSpec::non_affine(row.model, row.h_x);
         let swarm = SwarmSpec { n_bots: row.n_bots, radius: row.radius, controller };
         let plant = PlantParams { dt: c.dt, gamma: row.gamma, ..Default::default() };

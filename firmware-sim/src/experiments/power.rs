@@ -17,7 +17,6 @@ use super::plot::{self, Chart, Series, Style};
 use super::{fly, mean_std, synthetic_factory, Common, Context, ControllerSpec, ExperimentError, Flight, SwarmSpec};
 use crate::plant::PlantParams;
 use crate::wind::synthetic::PhaseMode;
-use crate::wind::SyntheticParams;
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Case {
@@ -187,14 +186,7 @@ impl Batch for Config {
         let (c, n) = (&self.common, self.n_bots);
         let (case, start, end) = self.blocks()[j];
         let case = &self.cases[case];
-        let wind = SyntheticParams {
-            v0: case.v0,
-            n_modes: c.n_modes,
-            zeta: self.box_size,
-            seed: c.seed,
-            phase: c.phase,
-            ..Default::default()
-        };
+        let wind = c.synthetic(case.v0, self.box_size);
         let factory = synthetic_factory(&wind);
         let swarm = SwarmSpec { n_bots: n, radius: self.radius, controller: case.controller };
         let plant = PlantParams { dt: c.dt, gamma: case.gamma, ..Default::default() };

@@ -15,7 +15,6 @@ use super::{
     SteadyMean, SwarmSpec,
 };
 use crate::plant::PlantParams;
-use crate::wind::SyntheticParams;
 
 /// One point of the grid.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -140,14 +139,7 @@ impl Batch for Config {
     fn job(&self, j: usize, ctx: &Context<'_>) -> Result<Outcome, ExperimentError> {
         let c = &self.common;
         let (gp, r) = (self.grid[j / c.ensembles], (j % c.ensembles) as u64);
-        let wind = SyntheticParams {
-            v0: gp.v0,
-            n_modes: c.n_modes,
-            zeta: self.box_size,
-            seed: c.seed,
-            phase: c.phase,
-            ..Default::default()
-        };
+        let wind = c.synthetic(gp.v0, self.box_size);
         let controller = ControllerSpec::non_affine(gp.model, gp.h_x);
         let swarm = SwarmSpec { n_bots: self.n_bots, radius: self.radius, controller };
         let plant = PlantParams { dt: c.dt, gamma: gp.gamma, ..Default::default() };

@@ -89,15 +89,7 @@ impl Config {
     pub fn sized(common: Common) -> Self {
         let make = |controller, v0| PanelSpec {
             swarm: SwarmSpec { n_bots: 32, radius: 1.0, controller },
-            wind: SyntheticParams {
-                v0,
-                n_modes: common.n_modes,
-                zeta: 20.0,
-                seed: common.seed,
-                phase: common.phase,
-                lambda: LambdaSpec::constant(1.0),
-                ..Default::default()
-            },
+            wind: SyntheticParams { lambda: LambdaSpec::constant(1.0), ..common.synthetic(v0, 20.0) },
             plant: PlantParams { dt: common.dt, ..Default::default() },
             steps: common.steps,
             half_width: 3.0,

@@ -229,15 +229,7 @@ pub fn run(cfg: &Config, ctx: &Context<'_>) -> Result<Summary, ExperimentError> 
 
 /// The synthetic field of the experiment's V₀, box and modes.
 pub fn synthetic_wind(cfg: &Config) -> SyntheticParams {
-    let c = &cfg.common;
-    SyntheticParams {
-        v0: cfg.v0,
-        n_modes: c.n_modes,
-        zeta: cfg.box_size,
-        seed: c.seed,
-        phase: c.phase,
-        ..Default::default()
-    }
+    cfg.common.synthetic(cfg.v0, cfg.box_size)
 }
 
 /// What one run samples: S_F from its bots' forces, S_U at random Eulerian chords near it.

@@ -18,7 +18,7 @@ pub enum Line<'a> {
 
 impl Line<'_> {
     pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("ground-truth lines serialise")
+        crate::sim::truth::json_line(self)
     }
 }
 

@@ -68,8 +68,13 @@ pub enum Line<'a> {
 
 impl Line<'_> {
     pub fn to_json(&self) -> String {
-        serde_json::to_string(self).expect("ground-truth lines serialise")
+        json_line(self)
     }
+}
+
+/// One line of any ground-truth file (`run`, `json-physics`, `px4-hil`): compact JSON.
+pub fn json_line(line: &impl Serialize) -> String {
+    serde_json::to_string(line).expect("ground-truth lines serialise")
 }
 
 #[cfg(test)]

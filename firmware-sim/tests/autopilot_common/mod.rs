@@ -110,20 +110,7 @@ impl Client {
     }
 
     pub fn command(&mut self, target: u8, cmd: MavCmd, p: [f32; 7]) -> MavResult {
-        let msg = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-            param1: p[0],
-            param2: p[1],
-            param3: p[2],
-            param4: p[3],
-            param5: p[4],
-            param6: p[5],
-            param7: p[6],
-            command: cmd,
-            target_system: target,
-            target_component: 1,
-            confirmation: 0,
-        });
-        self.send(&msg);
+        self.send(&stencil::fcu::command::long(target, 1, cmd, p));
         self.wait(Duration::from_secs(3), |_, m| match m {
             MavMessage::COMMAND_ACK(a) if a.command == cmd => Some(a.result),
             _ => None,
