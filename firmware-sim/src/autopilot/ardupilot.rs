@@ -309,11 +309,8 @@ impl ArduPilot {
     /// Arms or disarms with ArduCopter's texts (AP_Arming_Copter.cpp: "Arming motors",
     /// "Disarming motors").
     fn set_armed(&mut self, now: f64, armed: bool, reason: &'static str) {
-        if armed != self.core.armed {
-            let text = if armed { "Arming motors" } else { "Disarming motors" };
-            self.core.text(MavSeverity::MAV_SEVERITY_INFO, text);
-        }
-        self.core.set_armed(now, armed, reason);
+        let text = if armed { "Arming motors" } else { "Disarming motors" };
+        self.core.set_armed_saying(now, armed, reason, text);
     }
 
     fn guided_setpoint(&mut self, now: f64, m: &SET_POSITION_TARGET_LOCAL_NED_DATA) {
@@ -507,13 +504,7 @@ impl Autopilot for ArduPilot {
         self.core.fly(dt, &g, est, &target)
     }
 
-    fn core(&self) -> &Core {
-        &self.core
-    }
-
-    fn core_mut(&mut self) -> &mut Core {
-        &mut self.core
-    }
+    super::core_access!();
 
     fn snapshot(&self, now: f64) -> Snapshot {
         let c = &self.core;
@@ -523,26 +514,19 @@ impl Autopilot for ArduPilot {
         if c.armed && self.mode != Mode::Stabilize {
             base |= MavModeFlag::MAV_MODE_FLAG_GUIDED_ENABLED;
         }
-        if c.armed {
-            base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
-        }
         let landed_state = match (c.est.landed, self.mode) {
             (true, _) => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
             (false, Mode::Land) => MavLandedState::MAV_LANDED_STATE_LANDING,
             (false, _) if self.takeoff_z.is_some() => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
             _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
         };
-        let heartbeat = HEARTBEAT_DATA {
-            custom_mode: self.mode.number(),
-            mavtype: MavType::MAV_TYPE_QUADROTOR,
-            autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
-            base_mode: base,
-            system_status: if c.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
-            mavlink_version: 3,
-        };
+        let heartbeat = c.heartbeat(MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA, self.mode.number(), base);
         c.snapshot(now, heartbeat, landed_state, (4 << 24) | (5 << 16) | (7 << 8) | 0xff)
     }
 
+    // Parallel to px4.rs's `command` on purpose: each branch mirrors its own firmware's handler
+    // (AP_Arming, Copter::set_mode against PX4's commander), whose checks, texts and results
+    // differ in every branch; only the custom-mode flag test is alike.
     fn command(&mut self, now: f64, c: &Command) -> MavResult {
         match c.command {
             MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {

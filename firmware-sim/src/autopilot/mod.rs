@@ -135,6 +135,20 @@ impl Command {
 }
 
 /// One emulated autopilot.
+/// The accessors of the shared [`Core`] that every flavour implements alike (its `core` field).
+macro_rules! core_access {
+    () => {
+        fn core(&self) -> &Core {
+            &self.core
+        }
+
+        fn core_mut(&mut self) -> &mut Core {
+            &mut self.core
+        }
+    };
+}
+use core_access;
+
 pub trait Autopilot: Send {
     /// A frame received on `link`: passed on to the links its target was seen on
     /// ([`routing`]), then handled.
@@ -485,6 +499,28 @@ impl Core {
             self.event(now, EventKind::Armed);
         } else {
             self.event(now, EventKind::Disarmed { reason });
+        }
+    }
+
+    /// Arms or disarms, printing the flavour's `text` when the state changes.
+    pub fn set_armed_saying(&mut self, now: f64, armed: bool, reason: &'static str, text: &str) {
+        if armed != self.armed {
+            self.text(MavSeverity::MAV_SEVERITY_INFO, text);
+        }
+        self.set_armed(now, armed, reason);
+    }
+
+    /// A quadrotor's HEARTBEAT from `autopilot` in `custom_mode` with the flavour's `base` mode
+    /// flags: SAFETY_ARMED and the ACTIVE state added while armed, as both firmwares do.
+    pub fn heartbeat(&self, autopilot: MavAutopilot, custom_mode: u32, base: MavModeFlag) -> HEARTBEAT_DATA {
+        let armed = if self.armed { MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED } else { MavModeFlag::empty() };
+        HEARTBEAT_DATA {
+            custom_mode,
+            mavtype: MavType::MAV_TYPE_QUADROTOR,
+            autopilot,
+            base_mode: base | armed,
+            system_status: if self.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
+            mavlink_version: 3,
         }
     }
 

@@ -251,16 +251,13 @@ impl Px4 {
 
     /// Arms or disarms with commander's texts ("Armed by external command", "Disarmed by …").
     fn set_armed(&mut self, now: f64, armed: bool, reason: &'static str) {
-        if armed != self.core.armed {
-            let text = match (armed, reason) {
-                (true, _) => "Armed by external command",
-                (false, "landed") => "Disarmed by landing",
-                (false, "preflight_timeout") => "Disarmed by auto preflight disarming",
-                (false, _) => "Disarmed by external command",
-            };
-            self.core.text(MavSeverity::MAV_SEVERITY_INFO, text);
-        }
-        self.core.set_armed(now, armed, reason);
+        let text = match (armed, reason) {
+            (true, _) => "Armed by external command",
+            (false, "landed") => "Disarmed by landing",
+            (false, "preflight_timeout") => "Disarmed by auto preflight disarming",
+            (false, _) => "Disarmed by external command",
+        };
+        self.core.set_armed_saying(now, armed, reason, text);
     }
 
     /// A refused mode switch, as commander reports it.
@@ -448,13 +445,7 @@ impl Autopilot for Px4 {
         self.core.fly(dt, &g, est, &target)
     }
 
-    fn core(&self) -> &Core {
-        &self.core
-    }
-
-    fn core_mut(&mut self) -> &mut Core {
-        &mut self.core
-    }
+    super::core_access!();
 
     fn snapshot(&self, now: f64) -> Snapshot {
         let c = &self.core;
@@ -467,28 +458,19 @@ impl Autopilot for Px4 {
         } else {
             MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED
         };
-        if c.armed {
-            base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
-        }
         let landed_state = match (c.est.landed, self.mode) {
             (true, _) => MavLandedState::MAV_LANDED_STATE_ON_GROUND,
             (false, Mode::Takeoff) => MavLandedState::MAV_LANDED_STATE_TAKEOFF,
             (false, Mode::Land) => MavLandedState::MAV_LANDED_STATE_LANDING,
             _ => MavLandedState::MAV_LANDED_STATE_IN_AIR,
         };
-        let heartbeat = HEARTBEAT_DATA {
-            custom_mode: custom_mode(main, sub),
-            mavtype: MavType::MAV_TYPE_QUADROTOR,
-            autopilot: MavAutopilot::MAV_AUTOPILOT_PX4,
-            base_mode: base,
-            system_status: if c.armed { MavState::MAV_STATE_ACTIVE } else { MavState::MAV_STATE_STANDBY },
-            mavlink_version: 3,
-        };
+        let heartbeat = c.heartbeat(MavAutopilot::MAV_AUTOPILOT_PX4, custom_mode(main, sub), base);
         let mut snap = c.snapshot(now, heartbeat, landed_state, (1 << 24) | (15 << 16) | 0xff);
         snap.sensors = sys_status(c.ready);
         snap
     }
 
+    // Parallel to ardupilot.rs's `command` on purpose (commander's checks and texts).
     fn command(&mut self, now: f64, c: &Command) -> MavResult {
         match c.command {
             MavCmd::MAV_CMD_COMPONENT_ARM_DISARM => {

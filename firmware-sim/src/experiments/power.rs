@@ -28,6 +28,8 @@ pub struct Case {
     pub seed_mean_std: (f64, f64),
 }
 
+// The fields are this experiment's published summary.json schema (docs/figures/*/summary.json):
+// each experiment lists its ring's size and box itself, so that the file reads flat.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Config {
     pub common: Common,

@@ -32,6 +32,8 @@ impl GridPoint {
     }
 }
 
+// The fields are this experiment's published summary.json schema (docs/figures/*/summary.json):
+// each experiment lists its ring's size and box itself, so that the file reads flat.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Config {
     pub common: Common,

@@ -25,6 +25,8 @@ use crate::plant::{Plant, PlantParams};
 use crate::wind::dns::Evolution;
 use crate::wind::{SyntheticParams, WindField};
 
+// The fields are this experiment's published summary.json schema (docs/figures/*/summary.json):
+// each experiment lists its ring's size and box itself, so that the file reads flat.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Config {
     pub common: Common,

@@ -64,7 +64,8 @@ impl Client {
         Self { sock, to, seq: 0, use_v1: false }
     }
 
-    pub fn send(&mut self, msg: &MavMessage) {
+    /// Sends a message of either dialect (their frames are alike).
+    pub fn send(&mut self, msg: &impl mavlink::Message) {
         let h = MavHeader { system_id: 255, component_id: 190, sequence: self.seq };
         self.seq = self.seq.wrapping_add(1);
         let mut buf = Vec::new();
@@ -126,15 +127,9 @@ impl Client {
         .expect("heartbeat")
     }
 
+    /// The HEARTBEAT `stencil` ground tools send.
     pub fn gcs_heartbeat(&mut self) {
-        self.send(&MavMessage::HEARTBEAT(HEARTBEAT_DATA {
-            custom_mode: 0,
-            mavtype: MavType::MAV_TYPE_GCS,
-            autopilot: MavAutopilot::MAV_AUTOPILOT_INVALID,
-            base_mode: MavModeFlag::empty(),
-            system_status: MavState::MAV_STATE_ACTIVE,
-            mavlink_version: 3,
-        }));
+        self.send(&stencil::mesh::protocol::ground_heartbeat());
     }
 
     /// Waits until SYS_STATUS reports the GPS healthy (the readiness delay is over).

@@ -128,6 +128,8 @@ impl Fft2 {
         self.inverse_from_split(fill, phys, kx_keep, work, s, 1);
     }
 
+    // The public entry points differ only in the split they pass to `inverse_from_split`: one
+    // signature each, so that callers name the threading they need.
     /// [`Fft2::inverse_from`] on the calling thread only (same bits): for callers that hold a
     /// lock or a `OnceLock` initialisation, where a rayon join could make this thread steal a
     /// task that waits on the same lock.
