@@ -23,7 +23,7 @@ use tokio::sync::watch;
 
 use crate::config::SwarmFile;
 use crate::formation::{Model, Point};
-use crate::ground::Ground;
+use crate::ground::{Ground, Row};
 use crate::mesh::protocol::Request;
 use crate::probe::analyze::{pair_range, BINS};
 use crate::probe::log::{Line, Writer};
@@ -304,16 +304,94 @@ impl WindFile {
 
 /// The mesh listener: hears the swarm, samples the probe and the recording at 2 Hz, publishes
 /// a frame at [`FRAME_HZ`].
+/// What the page's samples have gathered so far: the two models' force structure functions,
+/// the last model seen and switch, and the X history's newest point.
+struct Samples {
+    sf: [Structure; 2],
+    last_model: Option<String>,
+    last_switch: Option<Value>,
+    sample_id: u64,
+    last_point: Option<[Option<f64>; 4]>,
+}
+
+impl Samples {
+    fn new(models: &Models) -> Self {
+        let (lo, hi) = pair_range(models);
+        let sf = [Structure::new(lo, hi, BINS), Structure::new(lo, hi, BINS)];
+        Self { sf, last_model: None, last_switch: None, sample_id: 0, last_point: None }
+    }
+
+    /// One sample at `t` s: logs the table, notes a switch, adds the settled formation's forces
+    /// to S_F and the X point to the history.
+    fn take(&mut self, t: f64, rows: Vec<Row>, models: &Models, s: &Shared) {
+        if let Ok(mut rec) = s.recorder.lock() {
+            if let Some(w) = rec.as_mut() {
+                if let Err(e) = w.line(&Line::Status { unix: unix_now(), rows: rows.clone() }) {
+                    tracing::warn!(error = %e, "flight log");
+                }
+            }
+        }
+        let snap = snapshot(models, &rows, None);
+        if snap.model != self.last_model {
+            if let (Some(m), Some(_)) = (&snap.model, &self.last_model) {
+                let seq = rows.iter().filter_map(|r| r.model_seq).max();
+                self.last_switch = Some(json!({ "t": round(t, 2), "model": m, "seq": seq, "unix": unix_now() }));
+            }
+            self.last_model.clone_from(&snap.model);
+        }
+        let formation = snap.slots.iter().filter(|x| !x.stale && x.phase.as_deref() == Some("formation")).count();
+        let settled = self.last_switch.as_ref().and_then(|v| v["t"].as_f64()).is_none_or(|ts| t - ts >= SETTLE_S);
+        if snap.model.is_some() && formation == models.len() && settled {
+            let k = usize::from(snap.model.as_deref() == Some("rigid"));
+            let pos: Vec<Option<Point<2>>> =
+                snap.slots.iter().map(|x| x.pos.map(|p| Point::<2>::new(p[0], p[1]))).collect();
+            let f: Vec<Option<Point<2>>> =
+                snap.slots.iter().map(|x| x.force.map(|p| Point::<2>::new(p[0], p[1]))).collect();
+            self.sf[k].add(&pos, &f);
+        }
+        let point = [Some(round(t, 2)), snap.x_floppy, snap.x_rigid, snap.x_daemons];
+        if snap.x_floppy.is_some() || snap.x_daemons.is_some() {
+            self.sample_id += 1;
+            self.last_point = Some(point);
+            if let Ok(mut h) = s.history.lock() {
+                h.push_back(point);
+                while h.len() > HISTORY {
+                    h.pop_front();
+                }
+            }
+        }
+    }
+
+    /// The page's frame at `t` s.
+    fn frame(&self, t: f64, g: &mut Ground, models: &Models, s: &Shared, wind: Option<&WindFile>) -> Value {
+        let rows = g.table();
+        let snap = snapshot(models, &rows, Some(0.5));
+        let last_command = s.last_command.lock().ok().and_then(|l| l.clone());
+        json!({
+            "type": "frame",
+            "t": round(t, 2),
+            "bots": models.len(),
+            "signed": g.signed(),
+            "controls": s.commander.is_some(),
+            "model": snap.model,
+            "last_switch": self.last_switch,
+            "slots": snap.slots,
+            "affine": snap.affine,
+            "x": { "floppy": snap.x_floppy, "rigid": snap.x_rigid, "daemons": snap.x_daemons },
+            "sample": { "id": self.sample_id, "point": self.last_point },
+            "sf": { "floppy": self.sf[0].estimate(), "rigid": self.sf[1].estimate() },
+            "wind": wind.map(|w| &w.value),
+            "refused_frames": g.refused_frames(),
+            "last_command": last_command,
+        })
+    }
+}
+
 fn listen(mut g: Ground, models: Models, wind: Option<PathBuf>, s: &Shared, stop: &std::sync::atomic::AtomicBool) {
     let t0 = Instant::now();
-    let (lo, hi) = pair_range(&models);
-    let mut sf = [Structure::new(lo, hi, BINS), Structure::new(lo, hi, BINS)];
+    let mut samples = Samples::new(&models);
     let mut wind = wind.map(|path| WindFile { path, modified: None, value: Value::Null });
     let (mut next_frame, mut next_sample) = (t0, t0);
-    let mut last_model: Option<String> = None;
-    let mut last_switch: Option<Value> = None;
-    let mut sample_id = 0u64;
-    let mut last_point: Option<[Option<f64>; 4]> = None;
     let frame_every = Duration::from_secs_f64(1.0 / FRAME_HZ);
     while !stop.load(std::sync::atomic::Ordering::Relaxed) {
         g.listen(Duration::from_millis(10));
@@ -321,43 +399,7 @@ fn listen(mut g: Ground, models: Models, wind: Option<PathBuf>, s: &Shared, stop
         let t = (now - t0).as_secs_f64();
         if now >= next_sample {
             next_sample += SAMPLE_EVERY;
-            let rows = g.table();
-            if let Ok(mut rec) = s.recorder.lock() {
-                if let Some(w) = rec.as_mut() {
-                    if let Err(e) = w.line(&Line::Status { unix: unix_now(), rows: rows.clone() }) {
-                        tracing::warn!(error = %e, "flight log");
-                    }
-                }
-            }
-            let snap = snapshot(&models, &rows, None);
-            if snap.model != last_model {
-                if let (Some(m), Some(_)) = (&snap.model, &last_model) {
-                    let seq = rows.iter().filter_map(|r| r.model_seq).max();
-                    last_switch = Some(json!({ "t": round(t, 2), "model": m, "seq": seq, "unix": unix_now() }));
-                }
-                last_model.clone_from(&snap.model);
-            }
-            let formation = snap.slots.iter().filter(|x| !x.stale && x.phase.as_deref() == Some("formation")).count();
-            let settled = last_switch.as_ref().and_then(|v| v["t"].as_f64()).is_none_or(|ts| t - ts >= SETTLE_S);
-            if snap.model.is_some() && formation == models.len() && settled {
-                let k = usize::from(snap.model.as_deref() == Some("rigid"));
-                let pos: Vec<Option<Point<2>>> =
-                    snap.slots.iter().map(|x| x.pos.map(|p| Point::<2>::new(p[0], p[1]))).collect();
-                let f: Vec<Option<Point<2>>> =
-                    snap.slots.iter().map(|x| x.force.map(|p| Point::<2>::new(p[0], p[1]))).collect();
-                sf[k].add(&pos, &f);
-            }
-            let point = [Some(round(t, 2)), snap.x_floppy, snap.x_rigid, snap.x_daemons];
-            if snap.x_floppy.is_some() || snap.x_daemons.is_some() {
-                sample_id += 1;
-                last_point = Some(point);
-                if let Ok(mut h) = s.history.lock() {
-                    h.push_back(point);
-                    while h.len() > HISTORY {
-                        h.pop_front();
-                    }
-                }
-            }
+            samples.take(t, g.table(), &models, s);
             if let Some(w) = wind.as_mut() {
                 w.poll();
             }
@@ -367,26 +409,7 @@ fn listen(mut g: Ground, models: Models, wind: Option<PathBuf>, s: &Shared, stop
             if next_frame < now {
                 next_frame = now + frame_every;
             }
-            let rows = g.table();
-            let snap = snapshot(&models, &rows, Some(0.5));
-            let last_command = s.last_command.lock().ok().and_then(|l| l.clone());
-            let f = json!({
-                "type": "frame",
-                "t": round(t, 2),
-                "bots": models.len(),
-                "signed": g.signed(),
-                "controls": s.commander.is_some(),
-                "model": snap.model,
-                "last_switch": last_switch,
-                "slots": snap.slots,
-                "affine": snap.affine,
-                "x": { "floppy": snap.x_floppy, "rigid": snap.x_rigid, "daemons": snap.x_daemons },
-                "sample": { "id": sample_id, "point": last_point },
-                "sf": { "floppy": sf[0].estimate(), "rigid": sf[1].estimate() },
-                "wind": wind.as_ref().map(|w| &w.value),
-                "refused_frames": g.refused_frames(),
-                "last_command": last_command,
-            });
+            let f = samples.frame(t, &mut g, &models, s, wind.as_ref());
             let _ = s.frames.send(Arc::new(f.to_string()));
         }
     }

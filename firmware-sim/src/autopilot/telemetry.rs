@@ -127,13 +127,11 @@ pub fn attitude(acc: &nalgebra::Vector3<f64>, yaw: f64) -> (f64, f64) {
 
 /// The message `id` from `s`, or None when this autopilot would not send it now.
 pub fn build(id: u32, s: &Snapshot) -> Option<MavMessage> {
-    let ms = (s.now * 1e3) as u32;
-    let e = &s.est;
-    let rel = e.pos - s.origin;
-    let (lat, lon) = s.home.geodetic(e.pos.x, e.pos.y);
-    let alt_rel = -e.pos.z;
-    let speed = (e.vel.x * e.vel.x + e.vel.y * e.vel.y).sqrt();
-    let heading_deg = e.yaw.to_degrees().rem_euclid(360.0);
+    status(id, s).or_else(|| global(id, s)).or_else(|| local(id, s))
+}
+
+/// What the vehicle says of itself: heartbeat, health, battery, landed state, EKF, version.
+fn status(id: u32, s: &Snapshot) -> Option<MavMessage> {
     Some(match id {
         HEARTBEAT => MavMessage::HEARTBEAT(s.heartbeat.clone()),
         SYS_STATUS => {
@@ -164,80 +162,9 @@ pub fn build(id: u32, s: &Snapshot) -> Option<MavMessage> {
                 ..Default::default()
             })
         }
-        GPS_RAW_INT => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
-            time_usec: (s.now * 1e6) as u64,
-            lat: (lat * 1e7) as i32,
-            lon: (lon * 1e7) as i32,
-            alt: ((s.home.alt + alt_rel) * 1e3) as i32,
-            eph: 70,
-            epv: 100,
-            vel: (speed * 100.0) as u16,
-            cog: (e.vel.y.atan2(e.vel.x).to_degrees().rem_euclid(360.0) * 100.0) as u16,
-            fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
-            satellites_visible: 16,
-            ..Default::default()
-        }),
-        ATTITUDE => {
-            let (roll, pitch) = attitude(&e.acc, e.yaw);
-            MavMessage::ATTITUDE(ATTITUDE_DATA {
-                time_boot_ms: ms,
-                roll: roll as f32,
-                pitch: pitch as f32,
-                yaw: e.yaw as f32,
-                ..Default::default()
-            })
-        }
-        LOCAL_POSITION_NED if s.position_ok => MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
-            time_boot_ms: ms,
-            x: rel.x as f32,
-            y: rel.y as f32,
-            z: rel.z as f32,
-            vx: e.vel.x as f32,
-            vy: e.vel.y as f32,
-            vz: e.vel.z as f32,
-        }),
-        GLOBAL_POSITION_INT if s.position_ok => MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
-            time_boot_ms: ms,
-            lat: (lat * 1e7) as i32,
-            lon: (lon * 1e7) as i32,
-            alt: ((s.home.alt + alt_rel) * 1e3) as i32,
-            relative_alt: (alt_rel * 1e3) as i32,
-            vx: (e.vel.x * 100.0) as i16,
-            vy: (e.vel.y * 100.0) as i16,
-            vz: (e.vel.z * 100.0) as i16,
-            hdg: (heading_deg * 100.0) as u16,
-        }),
-        HOME_POSITION if s.position_ok => {
-            let (hlat, hlon) = s.home.geodetic(s.origin.x, s.origin.y);
-            MavMessage::HOME_POSITION(HOME_POSITION_DATA {
-                latitude: (hlat * 1e7) as i32,
-                longitude: (hlon * 1e7) as i32,
-                altitude: (s.home.alt * 1e3) as i32,
-                q: [1.0, 0.0, 0.0, 0.0],
-                time_usec: (s.now * 1e6) as u64,
-                ..Default::default()
-            })
-        }
         EXTENDED_SYS_STATE => MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
             vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
             landed_state: s.landed_state,
-        }),
-        ALTITUDE if s.position_ok => MavMessage::ALTITUDE(ALTITUDE_DATA {
-            time_usec: (s.now * 1e6) as u64,
-            altitude_monotonic: (s.home.alt + alt_rel) as f32,
-            altitude_amsl: (s.home.alt + alt_rel) as f32,
-            altitude_local: alt_rel as f32,
-            altitude_relative: alt_rel as f32,
-            altitude_terrain: f32::NAN,
-            bottom_clearance: f32::NAN,
-        }),
-        VFR_HUD => MavMessage::VFR_HUD(VFR_HUD_DATA {
-            airspeed: speed as f32,
-            groundspeed: speed as f32,
-            alt: (s.home.alt + alt_rel) as f32,
-            climb: -e.vel.z as f32,
-            heading: heading_deg as i16,
-            throttle: s.throttle,
         }),
         EKF_STATUS_REPORT => {
             // Healthy ArduPilot EKF: attitude, velocities, positions (rel/abs/vert/AGL) and predicted
@@ -262,6 +189,103 @@ pub fn build(id: u32, s: &Snapshot) -> Option<MavMessage> {
             flight_sw_version: s.flight_sw_version,
             uid: 0x5354_454e_0000_0000 | s.sysid as u64,
             ..Default::default()
+        }),
+        _ => return None,
+    })
+}
+
+/// The estimate on the globe: GPS fix, global position, home.
+fn global(id: u32, s: &Snapshot) -> Option<MavMessage> {
+    let ms = (s.now * 1e3) as u32;
+    let e = &s.est;
+    let (lat, lon) = s.home.geodetic(e.pos.x, e.pos.y);
+    let alt_rel = -e.pos.z;
+    let speed = (e.vel.x * e.vel.x + e.vel.y * e.vel.y).sqrt();
+    let heading_deg = e.yaw.to_degrees().rem_euclid(360.0);
+    Some(match id {
+        GPS_RAW_INT => MavMessage::GPS_RAW_INT(GPS_RAW_INT_DATA {
+            time_usec: (s.now * 1e6) as u64,
+            lat: (lat * 1e7) as i32,
+            lon: (lon * 1e7) as i32,
+            alt: ((s.home.alt + alt_rel) * 1e3) as i32,
+            eph: 70,
+            epv: 100,
+            vel: (speed * 100.0) as u16,
+            cog: (e.vel.y.atan2(e.vel.x).to_degrees().rem_euclid(360.0) * 100.0) as u16,
+            fix_type: GpsFixType::GPS_FIX_TYPE_3D_FIX,
+            satellites_visible: 16,
+            ..Default::default()
+        }),
+        GLOBAL_POSITION_INT if s.position_ok => MavMessage::GLOBAL_POSITION_INT(GLOBAL_POSITION_INT_DATA {
+            time_boot_ms: ms,
+            lat: (lat * 1e7) as i32,
+            lon: (lon * 1e7) as i32,
+            alt: ((s.home.alt + alt_rel) * 1e3) as i32,
+            relative_alt: (alt_rel * 1e3) as i32,
+            vx: (e.vel.x * 100.0) as i16,
+            vy: (e.vel.y * 100.0) as i16,
+            vz: (e.vel.z * 100.0) as i16,
+            hdg: (heading_deg * 100.0) as u16,
+        }),
+        HOME_POSITION if s.position_ok => {
+            let (hlat, hlon) = s.home.geodetic(s.origin.x, s.origin.y);
+            MavMessage::HOME_POSITION(HOME_POSITION_DATA {
+                latitude: (hlat * 1e7) as i32,
+                longitude: (hlon * 1e7) as i32,
+                altitude: (s.home.alt * 1e3) as i32,
+                q: [1.0, 0.0, 0.0, 0.0],
+                time_usec: (s.now * 1e6) as u64,
+                ..Default::default()
+            })
+        }
+        _ => return None,
+    })
+}
+
+/// The estimate in the local frame: attitude, position and velocity, altitude, HUD.
+fn local(id: u32, s: &Snapshot) -> Option<MavMessage> {
+    let ms = (s.now * 1e3) as u32;
+    let e = &s.est;
+    let alt_rel = -e.pos.z;
+    let rel = e.pos - s.origin;
+    let speed = (e.vel.x * e.vel.x + e.vel.y * e.vel.y).sqrt();
+    let heading_deg = e.yaw.to_degrees().rem_euclid(360.0);
+    Some(match id {
+        ATTITUDE => {
+            let (roll, pitch) = attitude(&e.acc, e.yaw);
+            MavMessage::ATTITUDE(ATTITUDE_DATA {
+                time_boot_ms: ms,
+                roll: roll as f32,
+                pitch: pitch as f32,
+                yaw: e.yaw as f32,
+                ..Default::default()
+            })
+        }
+        LOCAL_POSITION_NED if s.position_ok => MavMessage::LOCAL_POSITION_NED(LOCAL_POSITION_NED_DATA {
+            time_boot_ms: ms,
+            x: rel.x as f32,
+            y: rel.y as f32,
+            z: rel.z as f32,
+            vx: e.vel.x as f32,
+            vy: e.vel.y as f32,
+            vz: e.vel.z as f32,
+        }),
+        ALTITUDE if s.position_ok => MavMessage::ALTITUDE(ALTITUDE_DATA {
+            time_usec: (s.now * 1e6) as u64,
+            altitude_monotonic: (s.home.alt + alt_rel) as f32,
+            altitude_amsl: (s.home.alt + alt_rel) as f32,
+            altitude_local: alt_rel as f32,
+            altitude_relative: alt_rel as f32,
+            altitude_terrain: f32::NAN,
+            bottom_clearance: f32::NAN,
+        }),
+        VFR_HUD => MavMessage::VFR_HUD(VFR_HUD_DATA {
+            airspeed: speed as f32,
+            groundspeed: speed as f32,
+            alt: (s.home.alt + alt_rel) as f32,
+            climb: -e.vel.z as f32,
+            heading: heading_deg as i16,
+            throttle: s.throttle,
         }),
         _ => return None,
     })
