@@ -30,8 +30,8 @@ pub struct Args {
     #[arg(long)]
     pub spacing: Option<f64>,
     /// Uniform wind NORTH,EAST, m/s.
-    #[arg(long, value_delimiter = ',', num_args = 2, allow_hyphen_values = true, conflicts_with = "turbulence")]
-    pub wind: Option<Vec<f64>>,
+    #[arg(long, value_parser = super::numbers::<2>, allow_hyphen_values = true, conflicts_with = "turbulence")]
+    pub wind: Option<[f64; 2]>,
     /// The synthetic turbulent field (eqs. S1–S5) with this r.m.s. speed, m/s.
     #[arg(long)]
     pub turbulence: Option<f64>,

@@ -7,6 +7,7 @@ use std::path::PathBuf;
 use anyhow::{bail, Context as _, Result};
 
 use super::experiment::go;
+use super::{number, ArgError};
 use crate::experiments::batch::Shard;
 use crate::regime::sweep::Sweep;
 use crate::regime::{self, Axis, Config};
@@ -43,7 +44,7 @@ pub struct Args {
     pub autopilot: Option<crate::autopilot::Flavour>,
     /// An autopilot parameter for every vehicle, NAME=VALUE (repeatable), e.g.
     /// `--param GUID_OPTIONS=32` (ArduPilot: acceleration targets as pure feed-forward).
-    #[arg(long, value_parser = parse_param)]
+    #[arg(long, value_parser = super::name_value)]
     pub param: Vec<(String, f64)>,
     /// Worker threads (default: all cores).
     #[arg(long)]
@@ -56,29 +57,16 @@ pub struct Args {
     pub shard: Option<Shard>,
 }
 
-/// `NAME=VALUE`.
-fn parse_param(s: &str) -> Result<(String, f64), String> {
-    let (name, value) = s.split_once('=').ok_or_else(|| format!("{s:?}: expected NAME=VALUE"))?;
-    let v: f64 = value.trim().parse().map_err(|e| format!("{value:?}: {e}"))?;
-    if name.trim().is_empty() || !v.is_finite() {
-        return Err(format!("{s:?}: a name and a finite value"));
-    }
-    Ok((name.trim().to_string(), v))
-}
-
 /// `AXIS=v1,v2,…`.
-fn parse_axis(s: &str) -> Result<(Axis, Vec<f64>), String> {
-    let (name, values) = s.split_once('=').ok_or_else(|| format!("{s:?}: expected AXIS=v1,v2,…"))?;
+fn parse_axis(s: &str) -> Result<(Axis, Vec<f64>), ArgError> {
+    let (name, values) = s.split_once('=').ok_or_else(|| ArgError::Shape(s.to_string(), "AXIS=v1,v2,…"))?;
     let axis = Axis::ALL.into_iter().find(|a| a.name().eq_ignore_ascii_case(name.trim())).ok_or_else(|| {
         let names: Vec<&str> = Axis::ALL.iter().map(|a| a.name()).collect();
-        format!("{name:?}: axes are {}", names.join(", "))
+        ArgError::UnknownAxis(name.to_string(), names.join(", "))
     })?;
-    let values = values
-        .split(',')
-        .map(|v| v.trim().parse::<f64>().map_err(|e| format!("{v:?}: {e}")))
-        .collect::<Result<Vec<_>, _>>()?;
+    let values = values.split(',').map(number).collect::<Result<Vec<_>, _>>()?;
     if values.is_empty() || values.iter().any(|v| !v.is_finite()) {
-        return Err(format!("{s:?}: finite values needed"));
+        return Err(ArgError::NotFinite(s.to_string()));
     }
     Ok((axis, values))
 }
@@ -144,9 +132,9 @@ mod tests {
         for bad in ["length", "speed=1", "tau=", "tau=1,x", "tau=inf"] {
             assert!(parse_axis(bad).is_err(), "{bad}");
         }
-        assert_eq!(parse_param("GUID_OPTIONS=32").unwrap(), ("GUID_OPTIONS".into(), 32.0));
+        assert_eq!(crate::cli::name_value("GUID_OPTIONS=32").unwrap(), ("GUID_OPTIONS".into(), 32.0));
         for bad in ["GUID_OPTIONS", "=3", "X=nan"] {
-            assert!(parse_param(bad).is_err(), "{bad}");
+            assert!(crate::cli::name_value(bad).is_err(), "{bad}");
         }
     }
 }

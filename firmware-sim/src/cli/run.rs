@@ -33,11 +33,11 @@ pub struct RunArgs {
     #[arg(long)]
     pub readiness_delay: Option<f64>,
     /// Home as LAT,LON,ALT (degrees, degrees, m AMSL).
-    #[arg(long, value_delimiter = ',', num_args = 3)]
-    pub home: Option<Vec<f64>>,
+    #[arg(long, value_parser = super::numbers::<3>, allow_hyphen_values = true)]
+    pub home: Option<[f64; 3]>,
     /// Uniform wind NORTH,EAST in m/s.
-    #[arg(long, value_delimiter = ',', num_args = 2, allow_hyphen_values = true)]
-    pub wind: Option<Vec<f64>>,
+    #[arg(long, value_parser = super::numbers::<2>, allow_hyphen_values = true)]
+    pub wind: Option<[f64; 2]>,
     #[arg(long)]
     pub seed: Option<u64>,
     #[command(flatten)]
@@ -49,10 +49,10 @@ pub struct RunArgs {
     #[arg(long)]
     pub truth_rate: Option<f64>,
     /// Parameter override NAME=VALUE (repeatable).
-    #[arg(long = "param", value_parser = parse_kv)]
+    #[arg(long = "param", value_parser = super::name_value)]
     pub params: Vec<(String, f64)>,
     /// Onboard stream rate override MESSAGE=HZ (repeatable), e.g. LOCAL_POSITION_NED=50.
-    #[arg(long = "rate", value_parser = parse_kv)]
+    #[arg(long = "rate", value_parser = super::name_value)]
     pub rates: Vec<(String, f64)>,
     /// Stop after this many simulated seconds.
     #[arg(long)]
@@ -93,11 +93,6 @@ pub struct EndpointArgs {
     /// GCS remote as HOST:PORT.
     #[arg(long)]
     pub gcs_remote: Option<String>,
-}
-
-fn parse_kv(s: &str) -> Result<(String, f64), String> {
-    let (k, v) = s.split_once('=').ok_or_else(|| format!("expected NAME=VALUE, got {s}"))?;
-    Ok((k.to_string(), v.parse::<f64>().map_err(|e| format!("{s}: {e}"))?))
 }
 
 /// The configuration: file, then command-line overrides, validated once.
@@ -208,4 +203,26 @@ pub fn main(args: Args) -> anyhow::Result<()> {
         println!("{report}");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        run: RunArgs,
+    }
+
+    /// `--wind 1,2` used to take the next flag as its second value and refuse the line.
+    #[test]
+    fn wind_and_home_are_one_comma_separated_value_each_negative_ones_too() {
+        let c = Cli::try_parse_from(["run", "--wind", "-1,2", "--home", "47.4,8.5,488", "--duration", "0.5"]).unwrap();
+        assert_eq!((c.run.wind, c.run.home, c.run.duration), (Some([-1.0, 2.0]), Some([47.4, 8.5, 488.0]), Some(0.5)));
+        for bad in ["1", "1,2,3", "1,x", "1,nan"] {
+            assert!(Cli::try_parse_from(["run", "--wind", bad]).is_err(), "{bad}");
+        }
+    }
 }
