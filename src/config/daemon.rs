@@ -669,6 +669,23 @@ pub struct FcuConfig {
     /// vehicle's linear drag per unit mass; PX4 SIH's `SIH_KDV` / mass = 1 s⁻¹).
     #[serde(default = "default_reference_drag")]
     pub reference_drag_per_s: f64,
+    /// Whose time the daemon runs on: the host's (default) or the autopilot's own
+    /// (`time_boot_ms`), for lock-stepped simulators that run slower or faster than the wall
+    /// clock (docs/deploy.md, "The daemon on the autopilot's clock").
+    #[serde(default)]
+    pub clock: FcuClock,
+}
+
+/// Where the daemon's time (pacing, ages, timers, report times) comes from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum FcuClock {
+    /// The host's monotonic clock.
+    #[default]
+    Host,
+    /// The autopilot's boot clock, read from the `time_boot_ms` of its LOCAL_POSITION_NED and
+    /// SYSTEM_TIME: a paused autopilot stops the daemon, a faster one speeds it up.
+    Autopilot,
 }
 
 /// What a PX4 vehicle's SET_POSITION_TARGET_LOCAL_NED carries in formation (docs/deploy.md,
@@ -750,6 +767,7 @@ impl FcuConfig {
             accept_gcs_commands: default_accept_gcs_commands(),
             px4_setpoint: Px4Setpoint::default(),
             reference_drag_per_s: default_reference_drag(),
+            clock: FcuClock::default(),
         }
     }
 

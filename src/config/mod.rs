@@ -13,8 +13,8 @@ use crate::setpoint::Limits;
 pub mod daemon;
 
 pub use daemon::{
-    ControlConfig, ControlLaw, Damping, FarRate, FcuConfig, FieldError, GeoPoint, KeyError, MeshConfig, ReadError,
-    Roster, RosterError, UnknownMessage,
+    ControlConfig, ControlLaw, Damping, FarRate, FcuClock, FcuConfig, FieldError, GeoPoint, KeyError, MeshConfig,
+    ReadError, Roster, RosterError, UnknownMessage,
 };
 
 /// Largest |h_X| a swarm file may give, s⁻² per unit mass (kg s⁻²).

@@ -438,11 +438,7 @@ impl Autopilot {
     /// Link supervision and stream requests (the status tick); true when the link was just lost.
     pub fn tick(&mut self, now: f64, out: &mut Vec<apm::MavMessage>) -> bool {
         if self.up && now - self.last_heartbeat > self.timeout {
-            self.up = false;
-            self.local = None;
-            self.landed = None;
-            self.battery_sys = None;
-            self.battery_status = None;
+            self.lose();
             self.counters.link_losses += 1;
             tracing::warn!(sysid = self.sysid, "autopilot link lost: its own failsafe acts; reconnecting");
             return true;
@@ -451,6 +447,27 @@ impl Autopilot {
             self.request_streams(now, out);
         }
         false
+    }
+
+    /// The session's state from the autopilot, forgotten: the link counts as down until the
+    /// next HEARTBEAT (which asks for the streams again).
+    fn lose(&mut self) {
+        self.up = false;
+        self.local = None;
+        self.landed = None;
+        self.battery_sys = None;
+        self.battery_status = None;
+    }
+
+    /// The autopilot restarted (its time went back, `fcu.clock = "autopilot"`): what it said
+    /// before is void, as after a lost link (its positions start again from a new
+    /// `time_boot_ms`, its streams must be asked for again); true if the link was up.
+    pub fn restarted(&mut self) -> bool {
+        let was_up = self.up;
+        self.lose();
+        self.fault = None;
+        self.counters.link_losses += was_up as u64;
+        was_up
     }
 
     /// Asks for LOCAL_POSITION_NED at the control rate, the readiness streams, turns the unused

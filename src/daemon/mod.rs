@@ -7,10 +7,11 @@
 //! position, what is sent), [`control`] (positions in → setpoint out), [`flight`] (the flight
 //! sequence), [`gcs`] (ground stations behind the autopilot), [`settings`], [`stats`]; the mesh
 //! protocol is [`crate::mesh`]. Also pure: [`frame`] (local ↔ swarm frame), [`latency`], [`pace`]
-//! (when the shell ticks, on any clock). The shell: [`run`] (sockets, timers, the
-//! clock, the state directory).
+//! (when the shell ticks, on any clock), [`clock`] (the daemon's time from the autopilot's).
+//! The shell: [`run`] (sockets, timers, the clock, the state directory).
 
 pub mod autopilot;
+pub mod clock;
 pub mod control;
 pub mod flight;
 pub mod frame;

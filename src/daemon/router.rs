@@ -12,6 +12,7 @@ use mavlink::dialects::common as cm;
 use mavlink::MavHeader;
 
 use super::autopilot::{Autopilot, Own, Source};
+use super::clock::Source as TimeSource;
 use super::control::{FormationControl, Members, Target};
 use super::flight::{Flight, Phase};
 use super::gcs;
@@ -201,6 +202,33 @@ impl Daemon {
             self.advance_flight(now, &mut out);
         }
         (out, heard.position)
+    }
+
+    /// The autopilot's own time on a frame from the link (`time_boot_ms`, ms, and which
+    /// message carried it), if the frame is the autopilot's: the roster's (system, component),
+    /// from the address the session is locked onto (any, before the first lock). Only
+    /// LOCAL_POSITION_NED and SYSTEM_TIME count: both PX4 and ArduPilot send them on their
+    /// boot clock, which in lock-step is the simulator's (`fcu.clock = "autopilot"`,
+    /// [`super::clock`]).
+    pub fn autopilot_time(&self, from: Source, h: &MavHeader, msg: &apm::MavMessage) -> Option<(u32, TimeSource)> {
+        let ours = h.system_id == self.s.sysid as u32 && h.component_id == self.s.fcu_component;
+        if !ours || self.autopilot.source().is_some_and(|s| s != from) {
+            return None;
+        }
+        match msg {
+            apm::MavMessage::LOCAL_POSITION_NED(p) => Some((p.time_boot_ms, TimeSource::Position)),
+            apm::MavMessage::SYSTEM_TIME(t) => Some((t.time_boot_ms, TimeSource::SystemTime)),
+            _ => None,
+        }
+    }
+
+    /// The autopilot restarted (its time went back by more than [`super::clock::RESTART_MS`]):
+    /// the session starts afresh as after a lost link, and a formation flight waits in hover
+    /// to rejoin when the autopilot is back and airborne.
+    pub fn autopilot_restarted(&mut self, now: f64) {
+        if self.autopilot.restarted() {
+            self.flight.link_lost(now);
+        }
     }
 
     /// A ground station's command that the autopilot passed on (`None`: not one for this

@@ -8,16 +8,19 @@ use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::time::Duration;
 
+use mavlink::dialects::ardupilotmega as apm;
 use mavlink::MavHeader;
 use thiserror::Error;
 use tokio::time::{interval, Instant, MissedTickBehavior};
 
+use super::autopilot::Source;
+use super::clock::{AutopilotClock, Step, STALL_S};
 use super::latency::Latency;
-use super::pace::{Pace, STATS_HZ, STATUS_HZ, WATCHDOG_HZ};
+use super::pace::{Every, Pace, STATS_HZ, STATUS_HZ, WATCHDOG_HZ};
 use super::router::{Daemon, Out};
 use super::settings::Settings;
 use super::stats::ByteRates;
-use crate::config::SwarmFile;
+use crate::config::{FcuClock, SwarmFile};
 use crate::fcu::link::{Link, LinkError};
 use crate::mesh::admission::{Admission, Budgets};
 use crate::mesh::signing::GuardState;
@@ -88,6 +91,78 @@ impl Clock for SystemClock {
     }
 }
 
+/// The daemon's time: the host's [`Clock`] or, with `fcu.clock = "autopilot"`, the autopilot's
+/// ([`AutopilotClock`], fed from the link's frames) on top of it. Signing, the stats file's
+/// byte rates, `--duration` and the latency stay on the host's clock.
+struct Time<C> {
+    host: C,
+    autopilot: Option<AutopilotClock>,
+    sysid: u8,
+}
+
+impl<C: Clock> Time<C> {
+    fn new(host: C, choice: FcuClock, sysid: u8) -> Self {
+        let autopilot = (choice == FcuClock::Autopilot).then(AutopilotClock::new);
+        Self { host, autopilot, sysid }
+    }
+
+    /// The daemon's `now`, s.
+    fn now(&self) -> f64 {
+        let host = self.host.now();
+        self.autopilot.as_ref().map_or(host, |a| a.now(host))
+    }
+
+    /// A frame from the autopilot link: its time taken if it carries the autopilot's; true if
+    /// the daemon's time moved (or re-synced). A restart resets the autopilot session.
+    fn hear(&mut self, daemon: &mut Daemon, from: Source, h: &MavHeader, m: &apm::MavMessage) -> bool {
+        let Some(a) = self.autopilot.as_mut() else { return false };
+        let Some((ms, source)) = daemon.autopilot_time(from, h, m) else { return false };
+        let host = self.host.now();
+        let stood_s = a.still_for(host);
+        let step = a.observe(ms, source, host);
+        let (sysid, daemon_s) = (self.sysid, a.now(host));
+        match step {
+            Step::Held => return false,
+            Step::Advanced if stood_s >= STALL_S => {
+                tracing::info!(sysid, autopilot_ms = ms, stood_s, daemon_s, "the autopilot's time moves again")
+            }
+            Step::Advanced => {}
+            Step::Synced => {
+                tracing::info!(sysid, autopilot_ms = ms, daemon_s, "the daemon runs on the autopilot's time")
+            }
+            Step::Restarted { from_ms, to_ms } => {
+                tracing::warn!(
+                    sysid,
+                    from_ms,
+                    to_ms,
+                    daemon_s,
+                    "the autopilot's time went back (a restart): re-synced, the session starts afresh"
+                );
+                daemon.autopilot_restarted(daemon_s);
+            }
+        }
+        true
+    }
+
+    /// The stats tick: logs a stop of the autopilot's time, counts into `st`.
+    fn supervise(&mut self, daemon: &mut Daemon) {
+        let host = self.host.now();
+        let now = self.now();
+        let st = daemon.counters_mut();
+        st.clock_s = now;
+        let Some(a) = self.autopilot.as_mut() else { return };
+        if a.stopped(host) {
+            tracing::warn!(
+                sysid = self.sysid,
+                autopilot_s = a.autopilot_s(),
+                daemon_s = now,
+                "the autopilot's time stopped: no control ticks, setpoints or timeouts until it moves"
+            );
+        }
+        (st.autopilot_restarts, st.autopilot_time_stops) = (a.restarts, a.stalls);
+    }
+}
+
 /// Mesh datagrams read per drain, at most: a flood waits in the kernel buffer (and is dropped
 /// there) instead of starving the control loop and the shutdown signal.
 fn max_reads(bots: usize) -> usize {
@@ -141,6 +216,8 @@ pub async fn run(
     let control_rate = settings.control_rate;
     let roster = settings.roster.clone();
     let mut daemon = Daemon::new(settings, swarm)?;
+    daemon.counters_mut().clock = format!("{:?}", fcu_cfg.clock).to_lowercase();
+    let mut time = Time::new(clock, fcu_cfg.clock, sysid);
 
     let key = file.mesh_key()?;
     let (state_file, mut codec) = match key {
@@ -185,6 +262,9 @@ pub async fn run(
     // The watchdog is never reset: tokio wakes for a reset timer's old deadline anyway, which
     // at 50 resets a second doubled the daemon's wake-ups.
     let (mut watchdog, mut status, mut stats_tick) = (tick(WATCHDOG_HZ), tick(STATUS_HZ), tick(STATS_HZ));
+    // On the autopilot's clock the host's watchdog and status timers only wake the loop; the
+    // ticks are these, on the daemon's time (which moves only when the autopilot's does).
+    let mut on_autopilot = time.autopilot.is_some().then(|| (Every::new(WATCHDOG_HZ, 0.0), Every::new(STATUS_HZ, 0.0)));
     let mut latency = Latency::default();
     let admission = Admission::new(&roster, Budgets::for_swarm(bots, mesh_cfg.rate_hz));
     let mut mesh_in = MeshIn { max_reads: max_reads(bots), batch: Batch::default(), admission };
@@ -199,15 +279,19 @@ pub async fn run(
 
     loop {
         let mut sensed: Option<Instant> = None;
+        let (mut dog, mut beat) = (false, false);
         outs.clear();
         tokio::select! {
             from = link.recv_into(&mut frames) => {
                 let read = Instant::now();
-                let t = clock.now();
+                let mut t = time.now();
                 fcu.calls += 1;
                 handled.clear();
                 let mut position = false;
                 for (h, m) in &frames {
+                    if time.hear(&mut daemon, from, h, m) {
+                        t = time.now();
+                    }
                     let (o, p) = daemon.on_fcu(t, from, h, m);
                     handled.extend(o);
                     position |= p;
@@ -218,7 +302,7 @@ pub async fn run(
                         // The setpoint goes out first; the latency is taken when it has been written.
                         let drained_at = pace.drained_at(t);
                         let mut drained = std::mem::take(&mut handled);
-                        mesh_in.drain(&mut mesh.socket, &mut codec, &mut daemon, &clock, drained_at, &mut drained);
+                        mesh_in.drain(&mut mesh.socket, &mut codec, &mut daemon, &time.host, drained_at, &mut drained);
                         outs.extend(timed_control(&mut daemon, t, &mut tick_sum, &mut ticks));
                         if !outs.is_empty() {
                             sensed = Some(read);
@@ -232,29 +316,35 @@ pub async fn run(
                     None => outs.append(&mut handled),
                 }
             }
-            _ = watchdog.tick() => {
-                let t = clock.now();
-                if pace.on_watchdog(t) {
-                    outs.extend(timed_control(&mut daemon, t, &mut tick_sum, &mut ticks));
-                    mesh_in.drain(&mut mesh.socket, &mut codec, &mut daemon, &clock, pace.drained_at(t), &mut outs);
-                }
-            }
-            _ = status.tick() => outs.extend(daemon.status(clock.now())),
+            _ = watchdog.tick() => dog = on_autopilot.is_none(),
+            _ = status.tick() => beat = on_autopilot.is_none(),
             _ = stats_tick.tick() => {
+                time.supervise(&mut daemon);
                 let st = daemon.counters_mut();
                 st.sense_to_setpoint = latency.summary();
                 st.fcu_foreign_datagrams = link.foreign();
                 st.mesh_calls = mesh.socket.calls();
                 st.fcu_calls = fcu.calls;
-                byte_rates.update(clock.now(), st);
+                byte_rates.update(time.host.now(), st);
                 write_stats(&opts.stats, &mut daemon);
                 save_state(&state_file, &mut codec);
-                if deadline.is_some_and(|d| clock.now() >= d) {
+                if deadline.is_some_and(|d| time.host.now() >= d) {
                     break;
                 }
             }
             _ = &mut shutdown => break,
         };
+        let t = time.now();
+        if let Some((w, s)) = on_autopilot.as_mut() {
+            (dog, beat) = (w.fired(t), s.fired(t));
+        }
+        if dog && pace.on_watchdog(t) {
+            outs.extend(timed_control(&mut daemon, t, &mut tick_sum, &mut ticks));
+            mesh_in.drain(&mut mesh.socket, &mut codec, &mut daemon, &time.host, pace.drained_at(t), &mut outs);
+        }
+        if beat {
+            outs.extend(daemon.status(t));
+        }
         daemon.counters_mut().shell_wakeups += 1;
         for o in outs.drain(..) {
             if let Out::Fcu(m) = o {
@@ -263,7 +353,7 @@ pub async fn run(
                     latency.record(read.elapsed().as_secs_f64() * 1e6);
                 }
             } else {
-                mesh.send(o, &mut codec, &clock, &mut daemon, &mesh_cfg.send_to);
+                mesh.send(o, &mut codec, &time.host, &mut daemon, &mesh_cfg.send_to);
             }
         }
         let st = daemon.counters_mut();
@@ -274,6 +364,7 @@ pub async fn run(
     st.mesh_calls = mesh.socket.calls();
     st.fcu_calls = fcu.calls;
     daemon.counters_mut().sense_to_setpoint = latency.summary();
+    time.supervise(&mut daemon);
     write_stats(&opts.stats, &mut daemon);
     save_state(&state_file, &mut codec);
     tracing::info!(sysid, "stencil daemon stopped");
@@ -292,7 +383,7 @@ struct FcuOut {
 }
 
 impl FcuOut {
-    async fn send(&mut self, link: &mut Link, sysid: u8, m: &mavlink::dialects::ardupilotmega::MavMessage) {
+    async fn send(&mut self, link: &mut Link, sysid: u8, m: &apm::MavMessage) {
         let h = MavHeader { system_id: sysid as u32, component_id: COMPONENT, sequence: self.seq };
         self.seq = self.seq.wrapping_add(1);
         self.frame.clear();

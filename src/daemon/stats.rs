@@ -107,6 +107,14 @@ pub struct Stats {
     pub tick_us_max: f64,
     /// Sense-to-setpoint latency of the live loop (LOCAL_POSITION_NED read → setpoint written).
     pub sense_to_setpoint: LatencySummary,
+    /// `fcu.clock` ("host" or "autopilot") and the daemon's time on it at the last write, s
+    /// (on the autopilot's clock: its time plus an offset fixed at the first sample and at
+    /// each restart); the autopilot restarts seen (its time went back) and the stops of its
+    /// time (no newer sample for `daemon::clock::STALL_S` of host time).
+    pub clock: String,
+    pub clock_s: f64,
+    pub autopilot_restarts: u64,
+    pub autopilot_time_stops: u64,
 }
 
 /// The mesh's byte rates between two stats writes.

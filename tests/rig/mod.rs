@@ -148,9 +148,16 @@ pub fn phase_reached(dir: &Path, slots: &[usize], phase: &str, deadline: Duratio
 
 /// `cmd` (the simulator, or a command that runs it) with `run --duration SECS` on `dir`/sim.toml,
 /// its log in `dir`/sim.log; returns it and the endpoints line it prints once bound.
-pub fn run_sim(mut cmd: Command, dir: &Path, secs: u32) -> (Child, serde_json::Value) {
+pub fn run_sim(cmd: Command, dir: &Path, secs: u32) -> (Child, serde_json::Value) {
+    run_sim_with(cmd, dir, secs, &[])
+}
+
+/// As [`run_sim`], with `args` added to `run`'s.
+pub fn run_sim_with(mut cmd: Command, dir: &Path, secs: u32, args: &[&str]) -> (Child, serde_json::Value) {
     let mut s = cmd
-        .args(["run", "--duration", &secs.to_string(), "--config"])
+        .args(["run", "--duration", &secs.to_string()])
+        .args(args)
+        .arg("--config")
         .arg(dir.join("sim.toml"))
         .stdout(Stdio::piped())
         .stderr(std::fs::File::create(dir.join("sim.log")).unwrap())
@@ -160,6 +167,17 @@ pub fn run_sim(mut cmd: Command, dir: &Path, secs: u32) -> (Child, serde_json::V
     BufReader::new(s.stdout.take().unwrap()).read_line(&mut line).unwrap();
     let eps = serde_json::from_str(&line).unwrap_or_else(|e| panic!("the simulator's endpoints line {line:?}: {e}"));
     (s, eps)
+}
+
+/// What a rig flies beyond the defaults ([`Rig::start_extra`]).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Extra<'a> {
+    /// Lines added to the swarm file's `[fcu]` section.
+    pub fcu: &'a str,
+    /// Options added to `stencil-sim run`'s.
+    pub sim_args: &'a [&'a str],
+    /// The simulator's `--duration`, simulated s (default 170: the daemons stop after 160 wall s).
+    pub sim_s: Option<u32>,
 }
 
 pub struct Rig {
@@ -184,6 +202,11 @@ impl Rig {
     /// As [`Self::start`], with `autopilot` as the simulator's `[autopilot]` section and, with
     /// `gcs`, GCS links on the vehicles.
     pub fn start_with(name: &str, signed: bool, autopilot: &str, gcs: bool) -> Self {
+        Self::start_extra(name, signed, autopilot, gcs, Extra::default())
+    }
+
+    /// As [`Self::start_with`], with [`Extra`] lines and simulator options.
+    pub fn start_extra(name: &str, signed: bool, autopilot: &str, gcs: bool, extra: Extra) -> Self {
         let (stencil, sim) = bins();
         let dir = std::env::temp_dir().join(format!("stencil-e2e-{name}-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
@@ -200,9 +223,10 @@ impl Rig {
         } else {
             String::new()
         };
-        std::fs::write(&swarm, swarm_toml(&mesh, &signing)).unwrap();
+        // `[fcu]` is the swarm file's last section: the extra lines go into it.
+        std::fs::write(&swarm, swarm_toml(&mesh, &signing) + extra.fcu).unwrap();
         std::fs::write(dir.join("sim.toml"), sim_toml_with(&dir.join("truth.jsonl"), autopilot, gcs)).unwrap();
-        let (s, eps) = run_sim(Command::new(&sim), &dir, 170);
+        let (s, eps) = run_sim_with(Command::new(&sim), &dir, extra.sim_s.unwrap_or(170), extra.sim_args);
         let ports: Vec<u16> = eps["endpoints"]
             .as_array()
             .unwrap()

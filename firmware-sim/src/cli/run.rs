@@ -57,9 +57,14 @@ pub struct RunArgs {
     /// Stop after this many simulated seconds.
     #[arg(long)]
     pub duration: Option<f64>,
-    /// Simulated seconds per wall second (0 = as fast as possible).
-    #[arg(long, default_value_t = 1.0)]
+    /// Simulated seconds per wall second, the emulated autopilots' clock rate (their
+    /// time_boot_ms, streams and physics; 0 = as fast as possible).
+    #[arg(long, visible_alias = "clock-rate", default_value_t = 1.0)]
     pub speed: f64,
+    /// Stop the whole world at simulated time AT s for WALL wall seconds (a stalled
+    /// lock-step: no physics, streams or answers), then run on: AT,WALL.
+    #[arg(long, value_name = "AT,WALL", value_delimiter = ',', num_args = 2)]
+    pub pause: Option<Vec<f64>>,
     /// Print a performance report (JSON) at the end; needs --duration.
     #[arg(long)]
     pub bench: bool,
@@ -180,7 +185,15 @@ pub fn main(args: Args) -> anyhow::Result<()> {
         anyhow::bail!("--bench needs --duration");
     }
     let rt = tokio::runtime::Builder::new_current_thread().enable_all().build()?;
-    let opts = RunOptions { duration: args.duration, speed: args.speed, wind_file: args.view.clone() };
+    if !(args.speed.is_finite() && args.speed >= 0.0) {
+        anyhow::bail!("--speed must be ≥ 0 (0: as fast as possible), got {}", args.speed);
+    }
+    let pause = match args.pause.as_deref() {
+        Some(&[at, wall_s]) if at >= 0.0 && (0.0..=3600.0).contains(&wall_s) => Some(runner::Pause { at, wall_s }),
+        Some(p) => anyhow::bail!("--pause AT,WALL: AT ≥ 0 s of simulated time, WALL 0 … 3600 wall s, got {p:?}"),
+        None => None,
+    };
+    let opts = RunOptions { duration: args.duration, speed: args.speed, wind_file: args.view.clone(), pause };
     let (vehicles, hz) = (cfg.vehicles, cfg.physics_hz);
     tracing::info!(vehicles, physics_hz = hz, flavour = ?cfg.autopilot.flavour, "stencil-sim run");
     let (cpu0, _) = cpu_and_rss();

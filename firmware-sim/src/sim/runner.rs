@@ -33,11 +33,25 @@ pub enum RunError {
 pub struct RunOptions {
     /// Stop after this much simulated time, s.
     pub duration: Option<f64>,
-    /// Simulated seconds per wall second; 0 = as fast as possible (virtual clock).
+    /// Simulated seconds per wall second (the autopilots' clock rate: their `time_boot_ms`,
+    /// streams and physics all run on it); 0 = as fast as possible (virtual clock).
     pub speed: f64,
+    /// A pause of the whole world: at this simulated time, s, it stands still for this many
+    /// wall seconds — no physics, no streams, no answers, as a lock-stepped autopilot whose
+    /// simulator stalls — then runs on at `speed`.
+    pub pause: Option<Pause>,
     /// Rewrite this file with the wind's vorticity around the vehicles (`super::truth::WindGrid` JSON,
     /// for `stencil view --wind`) every [`WIND_FILE_EVERY_S`] of simulated time.
     pub wind_file: Option<std::path::PathBuf>,
+}
+
+/// A window in which the world stands still ([`RunOptions::pause`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Pause {
+    /// Simulated time at which it starts, s.
+    pub at: f64,
+    /// How long it lasts, wall s.
+    pub wall_s: f64,
 }
 
 /// Simulated seconds between rewrites of `RunOptions::wind_file`.
@@ -338,10 +352,20 @@ pub async fn run(cfg: SimConfig, opts: RunOptions, on_bound: impl FnOnce(&[Endpo
     let mut truth_buf: Vec<VehicleTruth> = Vec::with_capacity(n);
     let mut tick_times = Vec::new();
     let start = Instant::now();
+    // Where the tick schedule starts: moved on by a pause, so the world resumes at its rate.
+    let mut schedule = start;
+    let mut pause = opts.pause;
     let period = if opts.speed > 0.0 { Some(Duration::from_secs_f64(dt / opts.speed)) } else { None };
     loop {
+        if let Some(w) = pause.filter(|w| world.time() >= w.at - 1e-9) {
+            pause = None;
+            tracing::info!(t = world.time(), wall_s = w.wall_s, "world paused");
+            tokio::time::sleep(Duration::from_secs_f64(w.wall_s)).await;
+            schedule += Duration::from_secs_f64(w.wall_s);
+            tracing::info!(t = world.time(), "world resumed");
+        }
         if let Some(p) = period {
-            let due = start + p.mul_f64(stats.ticks as f64);
+            let due = schedule + p.mul_f64(stats.ticks as f64);
             let now = Instant::now();
             if due > now {
                 tokio::time::sleep_until(due.into()).await;

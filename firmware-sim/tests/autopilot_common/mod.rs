@@ -32,7 +32,7 @@ pub fn start(cfg: SimConfig, duration: f64) -> Vec<SocketAddr> {
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || {
         let rt = tokio::runtime::Builder::new_current_thread().enable_all().build().unwrap();
-        let opts = RunOptions { duration: Some(duration), speed: 1.0, wind_file: None };
+        let opts = RunOptions { duration: Some(duration), speed: 1.0, wind_file: None, pause: None };
         rt.block_on(runner::run(cfg, opts, |eps| {
             tx.send(eps.iter().map(|e| e.onboard).collect::<Vec<_>>()).unwrap();
         }))
