@@ -63,7 +63,7 @@ pub struct RunArgs {
     pub speed: f64,
     /// Stop the whole world at simulated time AT s for WALL wall seconds (a stalled
     /// lock-step: no physics, streams or answers), then run on: AT,WALL.
-    #[arg(long, value_name = "AT,WALL", value_delimiter = ',', num_args = 2)]
+    #[arg(long, value_name = "AT,WALL", value_delimiter = ',')]
     pub pause: Option<Vec<f64>>,
     /// Print a performance report (JSON) at the end; needs --duration.
     #[arg(long)]
