@@ -1,6 +1,7 @@
 //! The router's behaviour against the command-path attacks of issue 10, on an in-memory swarm:
 //! every daemon a real `Daemon`, frames passed as messages between them.
 
+mod clock;
 mod gcs;
 mod rates;
 
