@@ -546,4 +546,52 @@ mod tests {
         assert!((19..=21).contains(&beats), "{beats} heartbeats in 10 virtual seconds at 2 Hz");
         assert!(wall.elapsed() < Duration::from_secs(5), "virtual time: {:?} of wall clock", wall.elapsed());
     }
+
+    /// `fcu.clock = "autopilot"` in the shell: a fake autopilot streams LOCAL_POSITION_NED at
+    /// 50 Hz of (tokio's paused) host time, its `time_boot_ms` running 3× for 5 s, then standing
+    /// still for 5 s. The daemon's 2 Hz status heartbeat follows the autopilot's time: 6 a
+    /// second of host time, then none.
+    #[tokio::test(start_paused = true)]
+    async fn on_the_autopilots_clock_the_status_tick_follows_its_time_and_stops_with_it() {
+        let fcu = tokio::net::UdpSocket::bind("127.0.0.1:0").await.unwrap();
+        let mut file = harness::swarm_file("floppy", 8);
+        file.mesh.as_mut().unwrap().send_to = vec!["127.0.0.1:9".parse().unwrap()];
+        file.fcu.as_mut().unwrap().clock = FcuClock::Autopilot;
+        let opts = Options {
+            fcu_link: Some(format!("udpout:{}", fcu.local_addr().unwrap())),
+            mesh_bind: Some("127.0.0.1:0".parse().unwrap()),
+            ..Default::default()
+        };
+        let mut daemon = tokio::spawn(run(file, opts, SystemClock::new(), tokio::time::sleep(Duration::from_secs(10))));
+        let mut buf = [0u8; 512];
+        let (_, to) = fcu.recv_from(&mut buf).await.unwrap();
+        let start = Instant::now();
+        let (mut beats, mut next, mut frame) = ([0; 2], start, Vec::new());
+        loop {
+            tokio::select! {
+                r = &mut daemon => break r.unwrap().unwrap(),
+                r = fcu.recv_from(&mut buf) => {
+                    let (n, _) = r.unwrap();
+                    let mut r = mavlink::MavlinkReader::new(&buf[..n]);
+                    if let Ok((_, apm::MavMessage::HEARTBEAT(_))) = r.read_any_message::<apm::MavMessage>() {
+                        beats[(start.elapsed() >= Duration::from_secs(5)) as usize] += 1;
+                    }
+                }
+                _ = tokio::time::sleep_until(next) => {
+                    let host = start.elapsed().as_secs_f64().min(5.0);
+                    let p = harness::local_position((3.0 * host * 1e3) as u32, 0.0, 0.0, 0.0);
+                    frame.clear();
+                    mavlink::write_v2_msg(&mut frame, MavHeader { system_id: 1, component_id: 1, sequence: 0 }, &p).unwrap();
+                    fcu.send_to(&frame, to).await.unwrap();
+                    next += Duration::from_millis(20);
+                }
+            }
+        }
+        assert!(
+            (29..=31).contains(&beats[0]),
+            "{} heartbeats in 5 s of a 3× autopilot (15 s of its time at 2 Hz)",
+            beats[0]
+        );
+        assert!(beats[1] <= 1, "{} heartbeats while the autopilot's time stood still", beats[1]);
+    }
 }
