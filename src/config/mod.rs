@@ -436,11 +436,22 @@ mod tests {
                 ),
                 "fcu.unused_streams",
             ),
+            (("link = \"udpin:0.0.0.0:14540\"", "link = \"udpin:0.0.0.0:14540\"\nclock = \"gps\""), "clock"),
         ];
         for ((from, to), field) in cases {
             let e = error_of("", (from, to));
             assert!(e.contains(field), "{from} → {to}: {e}");
         }
+    }
+
+    #[test]
+    fn the_daemons_clock_is_the_hosts_unless_the_autopilots_is_asked_for() {
+        let clock = |text: &str| SwarmFile::parse(text, Path::new("t")).unwrap().fcu.unwrap().clock;
+        let file = format!("{BASE}{DAEMON}");
+        assert_eq!(clock(&file), FcuClock::Host);
+        let link = "link = \"udpin:0.0.0.0:14540\"";
+        let autopilot = file.replace(link, &format!("{link}\nclock = \"autopilot\""));
+        assert_eq!(clock(&autopilot), FcuClock::Autopilot);
     }
 
     #[test]
