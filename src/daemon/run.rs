@@ -1,7 +1,9 @@
 //! The daemon's async shell: the autopilot link, the mesh socket, the timers, the stats file and
 //! the state directory. It only moves bytes and time: everything it decides comes from
 //! [`super::router::Daemon`]. The clock is passed in ([`Clock`]; the system one runs on tokio's
-//! clock, so `tokio::time::pause` drives it in tests) and so is the shutdown signal.
+//! clock, so `tokio::time::pause` drives it in tests) and so is the shutdown signal. With
+//! `fcu.clock = "autopilot"` the daemon's time is the autopilot's instead (`Time`, over
+//! [`super::clock`]): the host's timers then only wake the loop.
 
 use std::future::Future;
 use std::net::SocketAddr;
