@@ -1,7 +1,8 @@
 //! `px4-hil` over real TCP on loopback, with a client playing PX4's side of `simulator_mavlink`:
 //! byte-exact MAVLink 2 HIL messages, the lock-step rules (PX4's clock is the sensor time
 //! stamps; no new sensors before the answer once locked), a reconnecting instance, and a
-//! closed-loop hover through the interface with an in-test controller.
+//! closed-loop hover through the interface with an in-test controller; and the sensors as PX4's
+//! `sensors` module judges them (no stale fields, the field PX4's magnetic model expects).
 
 use mavlink::dialects::ardupilotmega::*;
 use mavlink::MavHeader;
@@ -9,14 +10,18 @@ use std::io::Write;
 use std::net::{SocketAddr, TcpStream};
 use std::time::Duration;
 use stencil_sim::json_physics::JsonPhysicsConfig;
+use stencil_sim::px4_hil::noise::NoiseParams;
+use stencil_sim::px4_hil::protocol::MagField;
 use stencil_sim::px4_hil::server::{serve, ServeOptions};
+use stencil_sim::px4_hil::sim::Sensors;
 
-fn start(vehicles: usize, duration: f64, truth: Option<std::path::PathBuf>) -> Vec<SocketAddr> {
+fn start(vehicles: usize, duration: f64, truth: Option<std::path::PathBuf>, noise: NoiseParams) -> Vec<SocketAddr> {
     let mut cfg = JsonPhysicsConfig { vehicles, ..Default::default() };
     cfg.imu.gyro_noise = 0.0;
     cfg.imu.accel_noise = 0.0;
     cfg.truth.path = truth;
-    let opts = ServeOptions { port_base: 0, duration: Some(duration), ..Default::default() };
+    let sensors = Sensors { noise, ..Default::default() };
+    let opts = ServeOptions { port_base: 0, duration: Some(duration), sensors, ..Default::default() };
     let (tx, rx) = std::sync::mpsc::channel();
     std::thread::spawn(move || serve(&cfg, &opts, |a| tx.send(a.to_vec()).unwrap()).expect("serve"));
     rx.recv_timeout(Duration::from_secs(10)).expect("bound")
@@ -72,7 +77,7 @@ impl Px4 {
 
 #[test]
 fn hil_messages_are_byte_exact_and_lock_stepped_and_an_instance_can_reconnect() {
-    let eps = start(2, 60.0, None);
+    let eps = start(2, 60.0, None, NoiseParams::ZERO);
     let mut px4 = Px4::connect(eps[0]);
     // Raw bytes of the first frame: MAVLink 2, HIL_SENSOR (107), payload 65 bytes (common.xml).
     let mut head = [0u8; 10];
@@ -172,7 +177,7 @@ fn an_in_test_controller_hovers_through_the_interface() {
     let dir = std::env::temp_dir().join(format!("px4-hil-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     let truth = dir.join("truth.jsonl");
-    let eps = start(1, 25.0, Some(truth.clone()));
+    let eps = start(1, 25.0, Some(truth.clone()), NoiseParams::default());
     let mut px4 = Px4::connect(eps[0]);
     let mut ctl = Controller { q: Default::default(), alt0: None, alt_prev: 0.0, vz: 0.0, integ: 0.0 };
     while let Some((_, m)) = px4.recv() {
@@ -200,4 +205,70 @@ fn an_in_test_controller_hovers_through_the_interface() {
         assert_eq!(veh["armed"], true);
     }
     let _ = std::fs::remove_dir_all(dir);
+}
+
+/// PX4's `DataValidator` staleness rule (modules/sensors/data_validator): a count of values equal
+/// to the previous one within 1e-6, run over the axes of each sample in turn and reset by any
+/// that differs; the sensor is stale once the count exceeds the threshold (100; the
+/// magnetometer's voter 1000).
+struct Staleness {
+    last: Option<Vec<f32>>,
+    count: u32,
+    max: u32,
+}
+
+impl Staleness {
+    fn new() -> Self {
+        Self { last: None, count: 0, max: 0 }
+    }
+
+    fn put(&mut self, v: &[f32]) {
+        if let Some(last) = &self.last {
+            for (a, b) in last.iter().zip(v) {
+                self.count = if (a - b).abs() < 1e-6 { self.count + 1 } else { 0 };
+                self.max = self.max.max(self.count);
+            }
+        }
+        self.last = Some(v.to_vec());
+    }
+}
+
+/// 4 s at rest through the interface (lock-stepped, disarmed): each sensor's longest run of
+/// repeats as PX4 counts it, and the mean magnetometer reading.
+fn at_rest(noise: NoiseParams) -> ([u32; 4], [f64; 3]) {
+    let eps = start(1, 30.0, None, noise);
+    let mut px4 = Px4::connect(eps[0]);
+    let mut v = [Staleness::new(), Staleness::new(), Staleness::new(), Staleness::new()];
+    let mut mag = [0.0; 3];
+    let n = 1000;
+    for _ in 0..n {
+        let (s, _) = px4.sensor();
+        v[0].put(&[s.xacc, s.yacc, s.zacc]);
+        v[1].put(&[s.xgyro, s.ygyro, s.zgyro]);
+        v[2].put(&[s.xmag, s.ymag, s.zmag]);
+        v[3].put(&[s.abs_pressure]);
+        for (m, x) in mag.iter_mut().zip([s.xmag, s.ymag, s.zmag]) {
+            *m += x as f64 / n as f64;
+        }
+        px4.controls(s.time_usec, false, [0.0; 4]);
+    }
+    (v.map(|s| s.max), mag)
+}
+
+#[test]
+fn px4s_sensors_module_would_keep_every_sensor_and_the_field_is_its_magnetic_models() {
+    // Real PX4 on noiseless sensors dropped its magnetometer after 1.36 s and never armed
+    // ("heading estimate not stable"): the rule that caught it.
+    let (runs, _) = at_rest(NoiseParams::ZERO);
+    assert!(runs[2] > 1000 && runs[3] > 100, "noiseless at rest: stale, as PX4 saw it ({runs:?})");
+    let (runs, mag) = at_rest(NoiseParams::default());
+    assert!(runs.iter().all(|r| *r < 10), "with noise no sensor repeats: {runs:?}");
+    // Level, nose north: the mean reading is PX4's WMM field at its default home (0.48239 G,
+    // inclination 63.157°, declination 3.406°; the noise averages to < 1 mG over 1000 samples).
+    let b = MagField::PX4_DEFAULT_HOME.ned();
+    for (m, e) in mag.iter().zip(b.iter()) {
+        assert!((m - e).abs() < 0.004, "{mag:?} against {b:?}");
+    }
+    let declination = mag[1].atan2(mag[0]).to_degrees();
+    assert!((declination - 3.406).abs() < 0.5, "{declination}°");
 }

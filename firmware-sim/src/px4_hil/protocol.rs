@@ -10,21 +10,48 @@ use mavlink::dialects::ardupilotmega::{
 use mavlink::{MavHeader, MavlinkVersion};
 use nalgebra::{UnitQuaternion, Vector3};
 
+pub use super::noise::SensorErrors;
+
 /// `SimulatorMavlink.hpp` `SensorSource`: which HIL_SENSOR fields are fresh.
 pub const ACCEL: u32 = 0b111;
 pub const GYRO: u32 = 0b111_000;
 pub const MAG: u32 = 0b111_000_000;
 pub const BARO: u32 = 0b1_1010_0000_0000;
 
-/// Earth's field at PX4's default SITL home (Zurich, 47.397742 N 8.545594 E; WMM: 0.48 G,
-/// declination 2°, inclination 63°), NED, gauss. PX4 checks the magnetometer against the World
-/// Magnetic Model at the GPS position, so the home must be near there for the default field.
-pub const MAG_NED: [f64; 3] = [0.21523, 0.00771, 0.42741];
+/// Earth's magnetic field as PX4 expects it: EKF2 and the arming checks compare the
+/// magnetometer with PX4's World Magnetic Model tables (`lib/world_magnetic_model`, bilinear on a
+/// 10° grid) at the GPS position, so the simulated field must be the table's, not the true WMM.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MagField {
+    /// East of true north, deg.
+    pub declination_deg: f64,
+    /// Below the horizontal, deg.
+    pub inclination_deg: f64,
+    pub strength_gauss: f64,
+}
+
+impl MagField {
+    /// PX4 master's tables (WMM-2020, dated 2024.41) at PX4's default SITL home, 47.397742 N
+    /// 8.545594 E: `get_mag_declination_degrees` etc. evaluated there, and the same inclination and
+    /// strength that PX4 reports as `estimator_status.mag_inclination_ref_deg` / `_strength_ref_gs`.
+    /// Good within a few kilometres of that home (the table changes by ~0.1° per 10 km there).
+    pub const PX4_DEFAULT_HOME: Self =
+        Self { declination_deg: 3.40561, inclination_deg: 63.15720, strength_gauss: 0.482387 };
+
+    /// The field in NED, gauss.
+    pub fn ned(&self) -> Vector3<f64> {
+        let (d, i) = (self.declination_deg.to_radians(), self.inclination_deg.to_radians());
+        let h = self.strength_gauss * i.cos();
+        Vector3::new(h * d.cos(), h * d.sin(), self.strength_gauss * i.sin())
+    }
+}
 
 /// Sea-level pressure (hPa) and the ISA lapse (K/m) for the barometer.
 const P0_HPA: f64 = 1013.25;
 const T0_K: f64 = 288.15;
 const LAPSE: f64 = 0.0065;
+/// Specific gas constant of dry air, J/(kg K), for the barometer's altitude per pascal.
+const R_AIR: f64 = 287.05;
 
 /// A vehicle as the HIL messages describe it: NED position from home, m; NED velocity, m/s;
 /// attitude body (FRD) → NED; body rates, rad/s; specific force in body axes, m/s².
@@ -52,33 +79,31 @@ pub fn geodetic(home: &Home, ned: &Vector3<f64>) -> (f64, f64, f64) {
     (lat, lon, home.alt - ned.z)
 }
 
-/// HIL_SENSOR of instance 0's IMU at `time_usec`: `imu_accel`/`imu_gyro` are the (noisy) IMU
-/// sample, body FRD.
-pub fn sensor(
-    time_usec: u64,
-    k: &Kinematics,
-    imu_accel: &Vector3<f64>,
-    imu_gyro: &Vector3<f64>,
-    home: &Home,
-) -> HIL_SENSOR_DATA {
-    let mag = k.attitude.inverse_transform_vector(&Vector3::from(MAG_NED));
+/// HIL_SENSOR at `time_usec`: the true specific force, rates and field plus the sample's
+/// errors `e` (body FRD), the ISA pressure at the vehicle's altitude plus `e.baro_pa` (and the
+/// pressure altitude that pressure means).
+pub fn sensor(time_usec: u64, k: &Kinematics, e: &SensorErrors, field: &MagField, home: &Home) -> HIL_SENSOR_DATA {
+    let accel = k.specific_force + e.accel;
+    let gyro = k.rate + e.gyro;
+    let mag = k.attitude.inverse_transform_vector(&field.ned()) + e.mag;
     let alt = home.alt - k.position.z;
     let temp_k = T0_K - LAPSE * alt;
-    let pressure = P0_HPA * (temp_k / T0_K).powf(5.255_88);
+    let pressure_pa = P0_HPA * 100.0 * (temp_k / T0_K).powf(5.255_88) + e.baro_pa;
+    let density = pressure_pa / (R_AIR * temp_k);
     HIL_SENSOR_DATA {
         time_usec,
-        xacc: imu_accel.x as f32,
-        yacc: imu_accel.y as f32,
-        zacc: imu_accel.z as f32,
-        xgyro: imu_gyro.x as f32,
-        ygyro: imu_gyro.y as f32,
-        zgyro: imu_gyro.z as f32,
+        xacc: accel.x as f32,
+        yacc: accel.y as f32,
+        zacc: accel.z as f32,
+        xgyro: gyro.x as f32,
+        ygyro: gyro.y as f32,
+        zgyro: gyro.z as f32,
         xmag: mag.x as f32,
         ymag: mag.y as f32,
         zmag: mag.z as f32,
-        abs_pressure: pressure as f32,
+        abs_pressure: (pressure_pa / 100.0) as f32,
         diff_pressure: 0.0,
-        pressure_alt: alt as f32,
+        pressure_alt: (alt - e.baro_pa / (density * crate::multicopter::GRAVITY)) as f32,
         temperature: (temp_k - 273.15) as f32,
         fields_updated: HilSensorUpdatedFlags::from_bits_truncate(ACCEL | GYRO | MAG | BARO),
         id: 0,
@@ -205,28 +230,65 @@ mod tests {
         }
     }
 
+    const FIELD: MagField = MagField::PX4_DEFAULT_HOME;
+
+    fn exact(k: &Kinematics) -> HIL_SENSOR_DATA {
+        sensor(4000, k, &SensorErrors::default(), &FIELD, &Home::default())
+    }
+
     #[test]
     fn sensor_at_rest_reads_gravity_the_field_and_the_isa_pressure() {
-        let k = level_at(0.0);
-        let s = sensor(4000, &k, &k.specific_force, &Vector3::zeros(), &Home::default());
+        let s = exact(&level_at(0.0));
         assert_eq!(s.time_usec, 4000);
         assert!((s.zacc + 9.80665).abs() < 1e-5, "FRD: at rest the IMU reads −g on z");
-        assert!((s.zmag - 0.42741).abs() < 1e-6 && s.xmag > 0.2, "level, nose north");
+        assert!((s.zmag - 0.430409).abs() < 1e-5 && (s.xmag - 0.217434).abs() < 1e-5, "level, nose north");
         // ISA at 488 m: 956.0 hPa.
         assert!((s.abs_pressure - 956.0).abs() < 0.3, "{}", s.abs_pressure);
         assert_eq!(s.fields_updated.bits(), 0x1bff);
-        let up = sensor(0, &level_at(-100.0), &k.specific_force, &Vector3::zeros(), &Home::default());
+        let up = exact(&level_at(-100.0));
         assert!((s.abs_pressure - up.abs_pressure - 11.2).abs() < 0.3, "100 m up: −11.2 hPa");
         assert!((up.pressure_alt - 588.0).abs() < 1e-3);
+    }
+
+    #[test]
+    fn the_field_is_px4s_world_magnetic_model_at_its_default_home() {
+        // What PX4 master itself computed at 47.397742 N 8.545594 E (its `geo_mag_declination`
+        // lookup, and `estimator_status.mag_inclination_ref_deg` / `mag_strength_ref_gs` of a
+        // real PX4 on px4-hil): the field we send must agree with it, or EKF2's heading and
+        // inclination checks see an error that is ours.
+        let b = FIELD.ned();
+        let strength = b.norm();
+        let inclination = b.z.atan2(b.xy().norm()).to_degrees();
+        let declination = b.y.atan2(b.x).to_degrees();
+        assert!((strength - 0.48239).abs() < 1e-5, "{strength}");
+        assert!((inclination - 63.15720).abs() < 1e-4, "{inclination}");
+        assert!((declination - 3.40561).abs() < 1e-4, "{declination}");
+    }
+
+    #[test]
+    fn errors_add_to_each_field_and_the_baro_altitude_follows_its_pressure() {
+        let k = level_at(0.0);
+        let e = SensorErrors {
+            gyro: Vector3::new(0.01, 0.0, 0.0),
+            accel: Vector3::new(0.0, 0.1, 0.0),
+            mag: Vector3::new(0.0, 0.0, 0.02),
+            baro_pa: 11.0,
+        };
+        let (s, n) = (exact(&k), sensor(4000, &k, &e, &FIELD, &Home::default()));
+        assert_eq!((n.xgyro - s.xgyro, n.yacc - s.yacc), (0.01, 0.1));
+        assert!((n.zmag - s.zmag - 0.02).abs() < 1e-6);
+        assert!((n.abs_pressure - s.abs_pressure - 0.11).abs() < 1e-4);
+        // 11 Pa at 488 m (ρ 1.17 kg/m³): about a metre lower.
+        assert!((s.pressure_alt - n.pressure_alt - 0.96).abs() < 0.02, "{}", s.pressure_alt - n.pressure_alt);
     }
 
     #[test]
     fn yawed_east_the_field_turns_in_body_axes() {
         let mut k = level_at(0.0);
         k.attitude = UnitQuaternion::from_euler_angles(0.0, 0.0, std::f64::consts::FRAC_PI_2);
-        let s = sensor(0, &k, &k.specific_force, &Vector3::zeros(), &Home::default());
-        // Nose east: magnetic north is on the left (−y body).
-        assert!(s.ymag < -0.2 && s.xmag.abs() < 0.02, "{:?}", (s.xmag, s.ymag));
+        let s = exact(&k);
+        // Nose east: magnetic north (3.4° east of true north) is on the left (−y body).
+        assert!(s.ymag < -0.2 && (s.xmag - 0.0129).abs() < 0.001, "{:?}", (s.xmag, s.ymag));
     }
 
     #[test]

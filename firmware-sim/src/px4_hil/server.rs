@@ -24,6 +24,8 @@ pub enum ServeError {
     Wind(crate::sim::world::WindError),
     #[error(transparent)]
     Vehicle(#[from] crate::multicopter::ParamError),
+    #[error("sensor noise {0:?}: every σ must be finite and ≥ 0")]
+    Noise(super::noise::NoiseParams),
 }
 
 /// Where and how long.
@@ -39,11 +41,20 @@ pub struct ServeOptions {
     /// clock (1 = real time: daemons and ground tools on the host clock see true rates and
     /// timeouts); none = as fast as the lock-step allows (a booting PX4 is paced at 1× anyway).
     pub speed: Option<f64>,
+    /// Earth's field and the sensor noise.
+    pub sensors: super::sim::Sensors,
 }
 
 impl Default for ServeOptions {
     fn default() -> Self {
-        Self { bind: "127.0.0.1".into(), port_base: 4560, duration: None, home: Default::default(), speed: None }
+        Self {
+            bind: "127.0.0.1".into(),
+            port_base: 4560,
+            duration: None,
+            home: Default::default(),
+            speed: None,
+            sensors: Default::default(),
+        }
     }
 }
 
@@ -187,8 +198,11 @@ pub fn serve(
     opts: &ServeOptions,
     ready: impl FnOnce(&[SocketAddr]),
 ) -> Result<ServeStats, ServeError> {
+    if !opts.sensors.noise.is_valid() {
+        return Err(ServeError::Noise(opts.sensors.noise));
+    }
     let wind = crate::sim::world::wind_field(&cfg.wind).map_err(ServeError::Wind)?;
-    let mut hil = Hil::new(cfg, wind, opts.home)?;
+    let mut hil = Hil::new(cfg, wind, opts.home, opts.sensors)?;
     let listeners = listen(opts, cfg.vehicles)?;
     let addrs: Vec<SocketAddr> = listeners.iter().filter_map(|l| l.local_addr().ok()).collect();
     let (tx, rx) = mpsc::channel();

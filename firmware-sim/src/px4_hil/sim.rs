@@ -4,7 +4,8 @@
 //! world's clock is only ever advanced by `step`.
 
 use super::lockstep::{Answer, Lockstep};
-use super::protocol::{self, Home, Kinematics, Motors};
+use super::noise::{NoiseParams, SensorNoise};
+use super::protocol::{self, Home, Kinematics, MagField, Motors};
 use crate::json_physics::world::{MulticopterTruth, World};
 use crate::json_physics::JsonPhysicsConfig;
 use crate::wind::WindField;
@@ -16,27 +17,50 @@ pub const STEP: f64 = 0.004;
 /// HIL_GPS and HIL_STATE_QUATERNION every this many steps (10 Hz).
 pub const GPS_EVERY: u64 = 25;
 
+/// What the simulated sensors see beyond the vehicle's state: Earth's field and the noise.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sensors {
+    pub field: MagField,
+    pub noise: NoiseParams,
+}
+
+impl Default for Sensors {
+    fn default() -> Self {
+        Self { field: MagField::PX4_DEFAULT_HOME, noise: NoiseParams::default() }
+    }
+}
+
 /// N PX4 instances flying one world.
 pub struct Hil {
     world: World,
     lock: Lockstep,
     home: Home,
+    sensors: Sensors,
+    noise: Vec<SensorNoise>,
+    noise_seed: u64,
     steps: u64,
     seq: Vec<u8>,
     pwm_range: (f64, f64),
 }
 
 impl Hil {
+    /// `sensors.noise` must be valid (`NoiseParams::is_valid`).
     pub fn new(
         cfg: &JsonPhysicsConfig,
         wind: Box<dyn WindField>,
         home: Home,
+        sensors: Sensors,
     ) -> Result<Self, crate::multicopter::ParamError> {
         let n = cfg.vehicles;
+        // Apart from the world's IMU seeds (seed·1000 + i).
+        let noise_seed = cfg.seed.wrapping_mul(1000).wrapping_add(500);
         Ok(Self {
             world: World::new(cfg, wind)?,
             lock: Lockstep::new(n),
             home,
+            sensors,
+            noise: (0..n).map(|i| SensorNoise::new(sensors.noise, noise_seed + i as u64)).collect(),
+            noise_seed,
             steps: 0,
             seq: vec![0; n],
             pwm_range: (cfg.multicopter.pwm_min, cfg.multicopter.pwm_max),
@@ -61,6 +85,7 @@ impl Hil {
     pub fn connect(&mut self, i: usize) -> Vec<u8> {
         self.lock.connect(i);
         self.world.reset(i);
+        self.noise[i] = SensorNoise::new(self.sensors.noise, self.noise_seed + i as u64);
         self.outgoing(i, true)
     }
 
@@ -107,7 +132,8 @@ impl Hil {
             rate: Vector3::from(s.imu.gyro),
             specific_force: Vector3::from(s.imu.accel_body),
         };
-        let mut msgs = vec![MavMessage::HIL_SENSOR(protocol::sensor(usec, &k, &k.specific_force, &k.rate, &self.home))];
+        let e = self.noise[i].sample();
+        let mut msgs = vec![MavMessage::HIL_SENSOR(protocol::sensor(usec, &k, &e, &self.sensors.field, &self.home))];
         if gps {
             msgs.push(MavMessage::HIL_GPS(protocol::gps(usec, &k, &self.home)));
             msgs.push(MavMessage::HIL_STATE_QUATERNION(protocol::state(usec, &k, &self.home)));
