@@ -2,6 +2,7 @@
 //! on TCP 4560 + i with 6-DoF multicopters in one shared wind, lock-stepped. The options are
 //! `json-physics`'s (same world); the port base defaults to PX4's 4560 (stride 1). Prints one
 //! JSON line with the listening addresses on stdout, then runs; a JSON line of counters at the end.
+//! Without --config the vehicle is the iris PX4's airframe is tuned for (`px4_hil::sim::iris`).
 
 use crate::px4_hil::noise::NoiseParams;
 use crate::px4_hil::protocol::{Home, MagField};
@@ -34,6 +35,13 @@ pub struct Args {
     /// tables give it at the home; the default is PX4's value at its default home (Zurich).
     #[arg(long, num_args = 3, value_names = ["DECL", "INCL", "GAUSS"])]
     pub mag_field: Option<Vec<f64>>,
+    /// With --turbulence: the regime map's field instead (`regime::wind`: integral length L m,
+    /// modes down to R_s/4, random phases), so a flight here is a point of the map.
+    #[arg(long, requires = "ring_radius")]
+    pub integral_length: Option<f64>,
+    /// The ring radius R_s of --integral-length, m.
+    #[arg(long)]
+    pub ring_radius: Option<f64>,
 }
 
 /// The field and noise of the HIL_SENSOR messages.
@@ -64,7 +72,17 @@ fn sensors(args: &Args, home: &Home) -> anyhow::Result<Sensors> {
 }
 
 pub fn main(args: Args) -> anyhow::Result<()> {
-    let cfg = super::json_physics::config(&args.world)?;
+    let mut cfg = super::json_physics::config(&args.world)?;
+    if args.world.config.is_none() {
+        cfg.multicopter = crate::px4_hil::sim::iris(cfg.multicopter.frame);
+    }
+    if let (Some(l), Some(r)) = (args.integral_length, args.ring_radius) {
+        let Some(rms) = args.world.turbulence else { anyhow::bail!("--integral-length needs --turbulence") };
+        if !(l.is_finite() && l > 0.0 && r.is_finite() && r > 0.0) {
+            anyhow::bail!("--integral-length {l} --ring-radius {r}: both must be > 0");
+        }
+        cfg.wind = crate::regime::wind::field(rms, l, r, args.world.wind_seed);
+    }
     let duration = args.world.duration;
     if duration.is_some_and(|d| !(d.is_finite() && d > 0.0)) {
         anyhow::bail!("--duration: must be > 0");

@@ -17,6 +17,22 @@ pub const STEP: f64 = 0.004;
 /// HIL_GPS and HIL_STATE_QUATERNION every this many steps (10 Hz).
 pub const GPS_EVERY: u64 = 25;
 
+/// The vehicle PX4's airframe 10016 `none_iris` is tuned for: Gazebo-classic's iris (1.5 kg,
+/// inertia 0.029 / 0.029 / 0.055 kg m²), on our quad-X with motors 0.25 m from the centre (the
+/// iris' are 0.24–0.29 m). `px4-hil`'s default vehicle: on `json-physics`' ArduPilot quad (3 kg,
+/// 0.023 kg m², twice the thrust per command) PX4's iris rate gains held a pitch limit cycle
+/// (pitch rate ±1.78 rad/s, motors swinging 1080–2000 µs, measured), on this one not.
+pub fn iris(frame: crate::multicopter::FrameKind) -> crate::multicopter::MulticopterParams {
+    crate::multicopter::MulticopterParams {
+        frame,
+        mass: 1.5,
+        diagonal_size: 0.5,
+        hover_throttle: 0.5,
+        inertia: Some([0.029125, 0.029125, 0.055225]),
+        ..Default::default()
+    }
+}
+
 /// What the simulated sensors see beyond the vehicle's state: Earth's field and the noise.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Sensors {
@@ -155,5 +171,24 @@ impl Hil {
             t.common.mode = if *a { "px4" } else { "absent" };
             t.common.armed = self.lock.motors(t.common.id as usize - 1).is_some_and(|m| m.armed);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::multicopter::{FrameKind, Multicopter};
+
+    #[test]
+    fn the_iris_is_valid_and_hovers_mid_range() {
+        let p = iris(FrameKind::X);
+        p.validate().expect("valid");
+        let m = Multicopter::new(&p, Vector3::zeros(), 0.0).expect("builds");
+        // PX4's hover-thrust estimate starts at MPC_THR_HOVER 0.5 and adapts; mid-range leaves
+        // the rate loops room either way (measured on real PX4: about 1668 µs).
+        let hover = (m.hover_pwm() - p.pwm_min) / (p.pwm_max - p.pwm_min);
+        assert!((0.4..0.8).contains(&hover), "hover command {hover}");
+        let j = p.moments_of_inertia();
+        assert_eq!((j.x, j.z), (0.029125, 0.055225));
     }
 }
