@@ -15,7 +15,8 @@ fn survivors_reslot_keep_clear_of_the_dead_and_land() {
     let (_, sim) = rig::bins();
     let dir = rig::demo::fresh_dir("dead");
     let mut cmd = Command::new(&sim);
-    cmd.args(["demo", "--vehicles", "8", "--kill-daemons", "2", "--duration", "27", "--out"]).arg(&dir);
+    cmd.args(["demo", "--no-probe-flight", "--vehicles", "8", "--kill-daemons", "2", "--duration", "27", "--out"])
+        .arg(&dir);
     let rig::demo::Flown { status, summary: s, out } = rig::demo::fly(cmd, &dir, Duration::from_secs(300));
     assert!(status.success(), "demo verdict FAIL: {s}\n{out}");
     assert_eq!(s["killed_slots"], serde_json::json!([1, 2]));

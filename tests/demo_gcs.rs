@@ -33,7 +33,17 @@ fn demo_gcs_streams_every_vehicles_heartbeat_to_the_chosen_port() {
     gcs.set_read_timeout(Some(Duration::from_millis(100))).unwrap();
     let port = gcs.local_addr().unwrap().port();
     let mut demo = Command::new(&sim)
-        .args(["demo", "--vehicles", &N.to_string(), "--duration", "20", "--gcs", "--gcs-port", &port.to_string()])
+        .args([
+            "demo",
+            "--no-probe-flight",
+            "--vehicles",
+            &N.to_string(),
+            "--duration",
+            "20",
+            "--gcs",
+            "--gcs-port",
+            &port.to_string(),
+        ])
         .arg("--out")
         .arg(&dir)
         .stdout(std::fs::File::create(dir.join("demo.out")).unwrap())

@@ -30,7 +30,7 @@ fn demo(sim: &Path, dir: &Path, extra: &[&str]) -> serde_json::Value {
     let status = Command::new("flock")
         .arg("/tmp/flight.lock")
         .arg(sim)
-        .args(["demo", "--vehicles", "16", "--duration", DURATION, "--wind-seed", SEED, "--out"])
+        .args(["demo", "--no-probe-flight", "--vehicles", "16", "--duration", DURATION, "--wind-seed", SEED, "--out"])
         .arg(dir)
         .args(extra)
         .stdout(std::fs::File::create(&log).unwrap())

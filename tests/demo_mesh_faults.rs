@@ -20,7 +20,9 @@ use std::time::{Duration, Instant};
 fn demo(sim: &Path, dir: &Path, extra: &[&str]) -> serde_json::Value {
     let _ = std::fs::remove_dir_all(dir);
     let mut cmd = Command::new(sim);
-    cmd.args(["demo", "--vehicles", "8", "--duration", "20", "--wind-seed", "7", "--out"]).arg(dir).args(extra);
+    cmd.args(["demo", "--no-probe-flight", "--vehicles", "8", "--duration", "20", "--wind-seed", "7", "--out"])
+        .arg(dir)
+        .args(extra);
     let rig::demo::Flown { status, summary: s, .. } = rig::demo::fly(cmd, dir, Duration::from_secs(300));
     assert!(status.success(), "demo {extra:?}: verdict FAIL: {s}");
     assert_eq!(s["tangles"], 0, "demo {extra:?}");

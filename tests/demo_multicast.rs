@@ -16,7 +16,8 @@ fn eight_daemons_fly_over_a_multicast_mesh_in_a_private_network_namespace() {
     // unshare (util-linux) runs the demo in its own network namespace.
     let mut cmd = Command::new("unshare");
     cmd.args(["-rn", "sh", "-c", script, "sh"]).arg(&sim);
-    cmd.args(["demo", "--vehicles", "8", "--duration", "8", "--mesh", "multicast", "--out"]).arg(&dir);
+    cmd.args(["demo", "--no-probe-flight", "--vehicles", "8", "--duration", "8", "--mesh", "multicast", "--out"])
+        .arg(&dir);
     let rig::demo::Flown { status, summary: s, .. } = rig::demo::fly(cmd, &dir, Duration::from_secs(240));
     assert!(status.success(), "demo verdict FAIL: {s}");
     assert_eq!(s["tangles"], 0);

@@ -71,7 +71,7 @@ fn sigterm_to_the_demo_ends_the_simulator_and_every_daemon() {
     let dir = rig::demo::fresh_dir("sigterm");
     std::fs::create_dir_all(&dir).unwrap();
     let mut demo = Command::new(&sim)
-        .args(["demo", "--vehicles", "8", "--duration", "30", "--out"])
+        .args(["demo", "--no-probe-flight", "--vehicles", "8", "--duration", "30", "--out"])
         .arg(&dir)
         .stdout(std::fs::File::create(dir.join("demo.out")).unwrap())
         .stderr(std::fs::File::create(dir.join("demo.err")).unwrap())

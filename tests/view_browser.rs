@@ -185,7 +185,17 @@ fn the_view_shows_the_demo_live_in_chromium_and_a_click_switches_the_swarm() {
     let port = free_port();
     let mut demo = Ends(
         Command::new(&sim)
-            .args(["demo", "--vehicles", &N.to_string(), "--duration", "15", "--view", &port.to_string(), "--out"])
+            .args([
+                "demo",
+                "--no-probe-flight",
+                "--vehicles",
+                &N.to_string(),
+                "--duration",
+                "15",
+                "--view",
+                &port.to_string(),
+                "--out",
+            ])
             .arg(&out)
             .stdout(Stdio::piped())
             .stderr(Stdio::inherit())

@@ -133,6 +133,11 @@ pub struct Args {
     /// flown with `--speed 0`), subtracted from S_F bin by bin before the fit.
     #[arg(long)]
     pub probe_floor: Option<std::path::PathBuf>,
+    /// Do not fly the probe recipe in-process after a flight over sockets (by default the
+    /// demo does, ≈ 40–180 s more, and prints its reading: the real-time flight's short rigid
+    /// window is too short to measure S_F's slope; docs/view.md, "A probe flight").
+    #[arg(long)]
+    pub no_probe_flight: bool,
 }
 
 /// `--mesh`.
@@ -226,6 +231,7 @@ impl From<Args> for Options {
             probe: a.probe,
             probe_a_sat: a.probe_a_sat,
             probe_floor: a.probe_floor,
+            probe_flight: !a.no_probe_flight,
         }
     }
 }

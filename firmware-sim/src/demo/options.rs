@@ -76,6 +76,10 @@ pub struct Options {
     pub probe_a_sat: Option<f64>,
     /// In-process: a calm-air probe flight's `probe/summary.json`, its S_F the noise floor.
     pub probe_floor: Option<std::path::PathBuf>,
+    /// After a flight over sockets, fly the probe recipe in-process in the same wind seed and
+    /// speed and print its reading ([`super::probe_flight::fly_beside`]): the real-time flight's
+    /// short rigid window cannot measure a slope.
+    pub probe_flight: bool,
 }
 
 impl Default for Options {
@@ -115,6 +119,7 @@ impl Default for Options {
             probe: false,
             probe_a_sat: None,
             probe_floor: None,
+            probe_flight: true,
         }
     }
 }

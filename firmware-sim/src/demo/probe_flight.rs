@@ -10,7 +10,7 @@
 //! mode (`stencil::probe::breathing`), less a calm-air flight's noise floor (`--probe-floor`);
 //! the literal S_F is printed beside it.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use stencil::config::SwarmFile;
 use stencil::formation::{Model, Point};
@@ -23,7 +23,8 @@ use stencil::probe::snapshot::{forces, Models};
 
 use super::error::{DemoError, Result};
 use super::flown::Flown;
-use super::options::Options;
+use super::fly::fly;
+use super::options::{Law, Options};
 
 /// The recipe's values, used where the flag was left at the demo's default.
 pub const VEHICLES: usize = 24;
@@ -33,6 +34,10 @@ pub const FLOPPY_S: f64 = 10.0;
 pub const RIGID_S: f64 = 300.0;
 /// The ground's status rate: the probe samples what a real ground would hear.
 pub const SAMPLE_HZ: f64 = 2.0;
+/// The recipe's amplitude calibration, A_sat = S_F/(γ² S_U) of its calibration flight in wind
+/// seed 1 (`--wind-seed 1 --probe-floor …`, docs/results.md, "The probe's estimator"): what the
+/// probe flight beside a flight over sockets uses unless `--probe-a-sat` is given.
+pub const A_SAT: f64 = 0.9121;
 
 /// Applies the recipe to the demo's options (only where they are at the demo's defaults).
 pub fn apply(a: &mut Options) {
@@ -97,13 +102,30 @@ pub fn analyze_in_process(
     calibration: Option<f64>,
     floor: Option<&Path>,
 ) -> Result<serde_json::Value> {
+    let (lines, v) = read_in_process(out, f, from, calibration, floor)?;
+    for l in lines {
+        println!("{l}");
+    }
+    Ok(v)
+}
+
+/// The probe of an in-process flight read from its truth: the printed lines, and the summary
+/// written to `out/probe/summary.json`.
+fn read_in_process(
+    out: &Path,
+    f: &Flown,
+    from: f64,
+    calibration: Option<f64>,
+    floor: Option<&Path>,
+) -> Result<(Vec<String>, serde_json::Value)> {
     let text = std::fs::read_to_string(out.join("truth.jsonl")).map_err(|e| DemoError::at("truth.jsonl", e))?;
     let swarm = SwarmFile::load(&out.join("swarm.toml")).map_err(DemoError::lib)?;
     let TruthSeries { literal, probe: sf, truth: su } = truth_series(&text, &swarm, from, f.t_end)?;
     let floor = floor.map(read_floor).transpose()?;
+    let mut lines = Vec::new();
     if let Some(fl) = &floor {
         let txt: Vec<String> = fl.iter().map(|(r, s)| format!("{r:.2} m: {s:.3e}")).collect();
-        println!("probe: S_F less the calm-air noise floor (m² s⁻⁴): {}", txt.join(", "));
+        lines.push(format!("probe: S_F less the calm-air noise floor (m² s⁻⁴): {}", txt.join(", ")));
     }
     let sf = sf.with_floor(&floor.unwrap_or_default());
     let gamma = f.cfg.plant.gamma;
@@ -131,16 +153,14 @@ pub fn analyze_in_process(
     };
     let r = reading(&a, Some(cal), Some(&su), Some(gamma), Some(swarm.rigid.h_x))
         .ok_or_else(|| DemoError::Flight("no rigid samples".into()))?;
-    println!(
+    lines.push(format!(
         "\n---- the swarm as a turbulence probe (in-process: forces at the true positions, {SAMPLE_HZ} Hz, rigid window [{from:.1}, {:.1}] s)",
         f.t_end
-    );
-    for l in reading_lines(&r) {
-        println!("  {l}");
-    }
+    ));
+    lines.extend(reading_lines(&r).into_iter().map(|l| format!("  {l}")));
     let study = window_study(&sf, &su);
     for w in &study {
-        println!(
+        lines.push(format!(
             "  window {:5.0} s: S_F slope {:.3} [{:.3}, {:.3}] (width {:.3}); truth {:.3}",
             w["seconds"].as_f64().unwrap_or(0.0),
             w["slope"].as_f64().unwrap_or(f64::NAN),
@@ -148,12 +168,68 @@ pub fn analyze_in_process(
             w["hi"].as_f64().unwrap_or(f64::NAN),
             w["width"].as_f64().unwrap_or(f64::NAN),
             w["truth_slope"].as_f64().unwrap_or(f64::NAN),
-        );
+        ));
     }
     let v = serde_json::json!({ "reading": r, "window_study": study, "window_s": [from, f.t_end] });
     std::fs::create_dir_all(out.join("probe"))?;
     std::fs::write(out.join("probe").join("summary.json"), serde_json::to_string_pretty(&v)?)?;
-    Ok(v)
+    Ok((lines, v))
+}
+
+/// The probe recipe flown in-process beside a flight over sockets whose rigid window is too
+/// short to measure a slope (the README demo's): the same daemon cores on the simulator's
+/// clock, in the flight's wind seed and speed (the demo's wind, its box scaled to the probe's
+/// ring). First a calm-air flight for the noise floor (unless `--probe-floor` names one), then
+/// the wind flight, both into `out/probe-flight/`, read with the recipe's calibration
+/// [`A_SAT`] (or `--probe-a-sat`) and printed as `--probe --in-process` prints it.
+pub fn fly_beside(a: &Options, out: &Path) -> Result<serde_json::Value> {
+    let p = recipe_of(a, out.join("probe-flight"));
+    println!(
+        "\n==== the probe flight: the probe recipe ({} drones, R_s = {} m, {} s floppy, {} s rigid, h_X rigid {} s⁻²) flown in-process in wind seed {} at {} m/s, because the flight above is too short to measure S_F's slope (--no-probe-flight to skip; files in {})",
+        p.vehicles,
+        p.radius,
+        p.duration,
+        p.rigid_s(),
+        p.h_rigid,
+        p.wind_seed,
+        p.speed,
+        p.out.display()
+    );
+    let floor = match &a.probe_floor {
+        Some(file) => file.clone(),
+        None => calm_floor(&p)?,
+    };
+    let f = fly(&p, Law::Stencil, &p.out, None)?;
+    analyze_in_process(&p.out, &f, f.settled_from(), p.probe_a_sat, Some(&floor))
+}
+
+/// The probe recipe's options for the probe flight beside the flight `a`.
+fn recipe_of(a: &Options, out: PathBuf) -> Options {
+    let mut p = Options {
+        wind_seed: a.wind_seed,
+        speed: a.speed,
+        autopilot: a.autopilot,
+        unsigned: a.unsigned,
+        out,
+        in_process: true,
+        probe: true,
+        probe_a_sat: Some(a.probe_a_sat.unwrap_or(A_SAT)),
+        probe_flight: false,
+        ..Options::default()
+    };
+    apply(&mut p);
+    p
+}
+
+/// Flies the recipe `p` in calm air into `p.out/calm/` and returns its probe summary, the
+/// noise floor (the breathing-free S_F of the instrument alone).
+fn calm_floor(p: &Options) -> Result<PathBuf> {
+    let calm = Options { speed: 0.0, out: p.out.join("calm"), ..p.clone() };
+    println!("probe flight 1 of 2: calm air (the instrument's noise floor)");
+    let f = fly(&calm, Law::Stencil, &calm.out, None)?;
+    read_in_process(&calm.out, &f, f.settled_from(), None, None)?;
+    println!("probe flight 2 of 2: wind");
+    Ok(calm.out.join("probe").join("summary.json"))
 }
 
 /// The noise floor: the probe's S_F bins of a calm-air flight's `probe/summary.json`, the
