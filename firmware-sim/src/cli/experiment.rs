@@ -31,6 +31,9 @@ pub enum Name {
     Snapshots,
     /// Fig. S7: the DNS's vorticity and energy spectrum with the fitted slope (needs --state).
     DnsSpectrum,
+    /// Fig. 4b's slope gap: one cell (--gap-gamma, --gap-h-x) in the DNS (needs --state), S_F
+    /// per r bin beside the Eulerian, Lagrangian and path-averaged S_U, and per ring mode.
+    DnsGap,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
@@ -115,6 +118,15 @@ pub struct Args {
     /// shards into the summary and figures of the whole run (docs/sweeps.md).
     #[arg(long, value_name = "I/N")]
     pub shard: Option<Shard>,
+    /// dns-gap: the cell's γ (Fig. 4b's optimum: 1 with |h_X| 0.5, 5 with 1).
+    #[arg(long, default_value_t = 1.0)]
+    pub gap_gamma: f64,
+    /// dns-gap: the cell's |h_X|.
+    #[arg(long, default_value_t = 0.5)]
+    pub gap_h_x: f64,
+    /// dns-gap: the bots' mass (the paper's 1; lighter: the inertia hypothesis).
+    #[arg(long, default_value_t = 1.0)]
+    pub gap_mass: f64,
 }
 
 fn apply(common: &mut Common, a: &Args) {
@@ -330,6 +342,7 @@ pub fn main(a: Args) -> anyhow::Result<()> {
         }
         Name::Structure => structure(&a, &Run { name: &name, out: &out, threads, shard: sh }),
         Name::DnsSpectrum => dns_spectrum(&a, &out),
+        Name::DnsGap => dns_gap(&a, &name, &out, threads),
         Name::Modes => {
             if let Some(path) = &a.refit {
                 return refit_modes(path, &out, &a);
@@ -412,6 +425,32 @@ fn structure_evolving(
     let work = |x: &Context<'_>| experiments::structure::run_shared_jobs(c, x, flow(), 0, &mine);
     let done = metered(r.name, mine.len() as u64, work)?;
     write_shard(r.name, r.out, shard, jobs, setup, done)
+}
+
+/// Fig. 4b's slope gap in one cell: Fig. 4b's set-up (R_s = π/5, N = 128, the DNS state).
+fn dns_gap(a: &Args, name: &str, out: &Path, threads: usize) -> anyhow::Result<()> {
+    use experiments::dns_gap::{self, GapFlow};
+    let mut c = experiments::structure::Config::paper();
+    (c.radius, c.box_size) = (std::f64::consts::PI / 5.0, std::f64::consts::TAU);
+    (c.gammas, c.abs_h_x) = (vec![a.gap_gamma], vec![a.gap_h_x]);
+    apply(&mut c.common, a);
+    let state = a.state.as_ref().context("dns-gap needs --state FILE (stencil-sim dns spinup)")?;
+    let dns =
+        crate::wind::dns::state_file::load(state, None).with_context(|| format!("loading {}", state.display()))?;
+    let seed = c.common.seed;
+    let frozen = experiments::dns_factory(dns.clone(), Evolution::Frozen, seed);
+    let work = |x: &Context<'_>| {
+        if a.frozen {
+            dns_gap::run(&c, x, GapFlow::Frozen(&frozen), "dns (frozen)", a.gap_mass)
+        } else {
+            let flow = GapFlow::Evolving(experiments::dns_shared(dns.clone(), seed));
+            dns_gap::run(&c, x, flow, "dns (evolving)", a.gap_mass)
+        }
+    };
+    let (result, wall_seconds, mode_evals) = metered(name, c.common.ensembles as u64, work)?;
+    dns_gap::lines(&result).iter().for_each(|l| println!("{l}"));
+    let cost = Cost { threads, wall_seconds, mode_evals, shards: None };
+    write_summary(name, out, cost, &result, |_, _| Ok(Vec::new()))
 }
 
 /// Fig. S7: one integration of one flow, its spectrum and slope.

@@ -199,8 +199,22 @@ pub fn fly_beside(a: &Options, out: &Path) -> Result<serde_json::Value> {
         Some(file) => file.clone(),
         None => calm_floor(&p)?,
     };
-    let f = fly(&p, Law::Stencil, &p.out, None)?;
+    let f = quietly(&p.out, || fly(&p, Law::Stencil, &p.out, None))??;
     analyze_in_process(&p.out, &f, f.settled_from(), p.probe_a_sat, Some(&floor))
+}
+
+/// Runs `f` with this thread's log lines in `dir/daemons.log` rather than on the terminal (as
+/// the flight over sockets keeps its daemons' logs in daemon-*.log; the in-process flight runs
+/// on this thread).
+fn quietly<T>(dir: &Path, f: impl FnOnce() -> T) -> Result<T> {
+    std::fs::create_dir_all(dir)?;
+    let file = std::fs::File::create(dir.join("daemons.log"))?;
+    let log = tracing_subscriber::fmt()
+        .with_writer(std::sync::Mutex::new(file))
+        .with_ansi(false)
+        .with_max_level(tracing::Level::INFO)
+        .finish();
+    Ok(tracing::subscriber::with_default(log, f))
 }
 
 /// The probe recipe's options for the probe flight beside the flight `a`.
@@ -226,7 +240,7 @@ fn recipe_of(a: &Options, out: PathBuf) -> Options {
 fn calm_floor(p: &Options) -> Result<PathBuf> {
     let calm = Options { speed: 0.0, out: p.out.join("calm"), ..p.clone() };
     println!("probe flight 1 of 2: calm air (the instrument's noise floor)");
-    let f = fly(&calm, Law::Stencil, &calm.out, None)?;
+    let f = quietly(&calm.out, || fly(&calm, Law::Stencil, &calm.out, None))??;
     read_in_process(&calm.out, &f, f.settled_from(), None, None)?;
     println!("probe flight 2 of 2: wind");
     Ok(calm.out.join("probe").join("summary.json"))

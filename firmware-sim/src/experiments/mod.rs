@@ -13,6 +13,7 @@
 //! shared struct that would change every published summary's layout.
 
 pub mod batch;
+pub mod dns_gap;
 pub mod dns_spectrum;
 pub mod harmonic;
 pub mod modes;

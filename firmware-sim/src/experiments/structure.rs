@@ -183,7 +183,7 @@ pub fn two_thirds_error(p: &Profile) -> f64 {
     c.iter().map(|v| (1.0 - v / m).powi(2)).sum::<f64>() / c.len().max(1) as f64
 }
 
-fn loglog_slope(p: &Profile) -> f64 {
+pub(super) fn loglog_slope(p: &Profile) -> f64 {
     let (x, y): (Vec<f64>, Vec<f64>) = p.iter().filter(|q| q.1 > 0.0).map(|(r, s)| (r.ln(), s.ln())).unzip();
     fit_line(&x, &y).slope
 }
@@ -193,7 +193,7 @@ fn select(p: &Profile, edges: &[f64], keep: &[bool]) -> Profile {
     p.iter().filter(|(r, _)| bin_of(edges, *r).is_some_and(|k| keep[k])).copied().collect()
 }
 
-fn bin_of(edges: &[f64], d: f64) -> Option<usize> {
+pub(super) fn bin_of(edges: &[f64], d: f64) -> Option<usize> {
     if d < edges[0] || d >= edges[edges.len() - 1] {
         return None;
     }
@@ -201,20 +201,20 @@ fn bin_of(edges: &[f64], d: f64) -> Option<usize> {
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
-struct Sums {
-    s: Vec<f64>,
-    n: Vec<u64>,
+pub(super) struct Sums {
+    pub(super) s: Vec<f64>,
+    pub(super) n: Vec<u64>,
 }
 
 impl Sums {
-    fn new(b: usize) -> Self {
+    pub(super) fn new(b: usize) -> Self {
         Self { s: vec![0.0; b], n: vec![0; b] }
     }
-    fn add(&mut self, o: &Sums) {
+    pub(super) fn add(&mut self, o: &Sums) {
         self.s.iter_mut().zip(&o.s).for_each(|(a, b)| *a += b);
         self.n.iter_mut().zip(&o.n).for_each(|(a, b)| *a += b);
     }
-    fn profile(&self, edges: &[f64]) -> Profile {
+    pub(super) fn profile(&self, edges: &[f64]) -> Profile {
         (0..self.s.len())
             .filter(|&i| self.n[i] > 0)
             .map(|i| ((edges[i] * edges[i + 1]).sqrt(), self.s[i] / self.n[i] as f64))
@@ -241,13 +241,13 @@ pub fn synthetic_wind(cfg: &Config) -> SyntheticParams {
 }
 
 /// What one run samples: S_F from its bots' forces, S_U at random Eulerian chords near it.
-struct Sampler<'a> {
+pub(super) struct Sampler<'a> {
     cfg: &'a Config,
     edges: &'a [f64],
     centres: Vec<f64>,
     rng: ChaCha8Rng,
-    sf: Sums,
-    se: Sums,
+    pub(super) sf: Sums,
+    pub(super) se: Sums,
     base: Vec<Point<2>>,
     probe: Vec<Point<2>>,
     u0: Vec<Point<2>>,
@@ -257,7 +257,7 @@ struct Sampler<'a> {
 }
 
 impl<'a> Sampler<'a> {
-    fn new(cfg: &'a Config, edges: &'a [f64], realisation: u64) -> Self {
+    pub(super) fn new(cfg: &'a Config, edges: &'a [f64], realisation: u64) -> Self {
         let b = cfg.bins;
         let mut rng = ChaCha8Rng::seed_from_u64(cfg.common.seed ^ 0x5eed);
         rng.set_stream(realisation);
@@ -277,7 +277,7 @@ impl<'a> Sampler<'a> {
     }
 
     /// After step `s`: samples in the second half, every `sample_every` steps.
-    fn observe(&mut self, s: usize, p: &Plant, w: &dyn WindField) {
+    pub(super) fn observe(&mut self, s: usize, p: &Plant, w: &dyn WindField) {
         let (cfg, edges) = (self.cfg, self.edges);
         if 2 * s <= cfg.common.steps || s % cfg.sample_every != 0 {
             return;
@@ -314,7 +314,7 @@ impl<'a> Sampler<'a> {
 }
 
 /// The (γ index, |h_X| index, realisation) of every run, and what it flies.
-fn runs_of(cfg: &Config) -> Vec<(usize, usize, Run)> {
+pub(super) fn runs_of(cfg: &Config) -> Vec<(usize, usize, Run)> {
     let c = &cfg.common;
     (0..cfg.gammas.len())
         .flat_map(|g| (0..cfg.abs_h_x.len()).flat_map(move |h| (0..c.ensembles as u64).map(move |r| (g, h, r))))
