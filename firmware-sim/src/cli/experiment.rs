@@ -127,6 +127,9 @@ pub struct Args {
     /// dns-gap: the bots' mass (the paper's 1; lighter: the inertia hypothesis).
     #[arg(long, default_value_t = 1.0)]
     pub gap_mass: f64,
+    /// dns-gap: fly Model A (no ghosts) instead of Fig. 4b's Model B: the ghosts' hypothesis.
+    #[arg(long)]
+    pub gap_floppy: bool,
 }
 
 fn apply(common: &mut Common, a: &Args) {
@@ -439,12 +442,14 @@ fn dns_gap(a: &Args, name: &str, out: &Path, threads: usize) -> anyhow::Result<(
         crate::wind::dns::state_file::load(state, None).with_context(|| format!("loading {}", state.display()))?;
     let seed = c.common.seed;
     let frozen = experiments::dns_factory(dns.clone(), Evolution::Frozen, seed);
+    let model = if a.gap_floppy { stencil::formation::Model::Floppy } else { stencil::formation::Model::Rigid };
+    let variant = dns_gap::Variant { mass: a.gap_mass, model };
     let work = |x: &Context<'_>| {
         if a.frozen {
-            dns_gap::run(&c, x, GapFlow::Frozen(&frozen), "dns (frozen)", a.gap_mass)
+            dns_gap::run(&c, x, GapFlow::Frozen(&frozen), "dns (frozen)", variant)
         } else {
             let flow = GapFlow::Evolving(experiments::dns_shared(dns.clone(), seed));
-            dns_gap::run(&c, x, flow, "dns (evolving)", a.gap_mass)
+            dns_gap::run(&c, x, flow, "dns (evolving)", variant)
         }
     };
     let (result, wall_seconds, mode_evals) = metered(name, c.common.ensembles as u64, work)?;

@@ -34,26 +34,30 @@ pub fn analyze_flight(out: &Path, f: &Flown, settled_from: f64) {
 
 /// The widest 95 % interval of S_F's slope that still measures it: twice the verdict's ±0.1.
 pub const MEASURING_WIDTH: f64 = 2.0 * stencil::probe::verdict::TOLERANCE;
+/// The fewest bootstrap blocks whose interval is trusted: with fewer, the resampled series
+/// repeats a handful of blocks and the interval comes out too narrow.
+pub const MEASURING_BLOCKS: f64 = 10.0;
 
-/// Says whether the flight's own window measured S_F's slope: its interval (from
-/// `probe/summary.json`) no wider than [`MEASURING_WIDTH`]. Prints the line; true when it did.
-pub fn window_note(out: &Path, window_s: f64) -> bool {
+/// Prints whether the flight's own window measured S_F's slope: its interval (from
+/// `probe/summary.json`) no wider than [`MEASURING_WIDTH`] over at least [`MEASURING_BLOCKS`].
+pub fn window_note(out: &Path, window_s: f64) {
     let text = std::fs::read_to_string(out.join("probe").join("summary.json")).unwrap_or_default();
     let v: serde_json::Value = serde_json::from_str(&text).unwrap_or_default();
-    let ci = &v["reading"]["s_f"]["slope_ci"];
-    let (Some(lo), Some(hi)) = (ci["lo"].as_f64(), ci["hi"].as_f64()) else {
+    let b = &v["reading"]["s_f"];
+    let (Some(lo), Some(hi), Some(blocks)) =
+        (b["slope_ci"]["lo"].as_f64(), b["slope_ci"]["hi"].as_f64(), b["blocks"].as_f64())
+    else {
         println!("  this flight's settled rigid window ({window_s:.0} s) gave no slope interval: too short to be a measurement");
-        return false;
+        return;
     };
-    let enough = hi - lo <= MEASURING_WIDTH;
+    let enough = hi - lo <= MEASURING_WIDTH && blocks >= MEASURING_BLOCKS;
     println!(
-        "  this flight's settled rigid window: {window_s:.0} s, S_F slope 95 % [{lo:.3}, {hi:.3}], {:.3} wide: {}",
+        "  this flight's settled rigid window: {window_s:.0} s, S_F slope 95 % [{lo:.3}, {hi:.3}], {:.3} wide over {blocks:.1} blocks: {}",
         hi - lo,
         if enough {
-            "narrow enough to be a measurement".to_string()
+            "long enough to be a measurement".to_string()
         } else {
-            format!("too short to be a measurement (a reading needs ≤ {MEASURING_WIDTH:.1}, the verdict's ±0.1 twice)")
+            format!("too short to be a measurement (a reading needs ≤ {MEASURING_WIDTH:.1} wide, the verdict's ±0.1 twice, over ≥ {MEASURING_BLOCKS:.0} blocks)")
         }
     );
-    enough
 }

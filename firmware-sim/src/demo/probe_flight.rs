@@ -176,8 +176,8 @@ fn read_in_process(
     Ok((lines, v))
 }
 
-/// The probe recipe flown in-process beside a flight over sockets whose rigid window is too
-/// short to measure a slope (the README demo's): the same daemon cores on the simulator's
+/// The probe recipe flown in-process beside a flight over sockets whose rigid window is no probe
+/// flight (the README demo's ≈ 23 s): the same daemon cores on the simulator's
 /// clock, in the flight's wind seed and speed (the demo's wind, its box scaled to the probe's
 /// ring). First a calm-air flight for the noise floor (unless `--probe-floor` names one), then
 /// the wind flight, both into `out/probe-flight/`, read with the recipe's calibration
@@ -185,7 +185,7 @@ fn read_in_process(
 pub fn fly_beside(a: &Options, out: &Path) -> Result<serde_json::Value> {
     let p = recipe_of(a, out.join("probe-flight"));
     println!(
-        "\n==== the probe flight: the probe recipe ({} drones, R_s = {} m, {} s floppy, {} s rigid, h_X rigid {} s⁻²) flown in-process in wind seed {} at {} m/s, because the flight above is too short to measure S_F's slope (--no-probe-flight to skip; files in {})",
+        "\n==== the probe flight: the probe recipe ({} drones, R_s = {} m, {} s floppy, {} s rigid, h_X rigid {} s⁻²) flown in-process in wind seed {} at {} m/s, the flight above's rigid window being no probe flight (--no-probe-flight to skip; files in {})",
         p.vehicles,
         p.radius,
         p.duration,

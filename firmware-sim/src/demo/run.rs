@@ -77,14 +77,14 @@ fn check(a: &Options) -> Result<()> {
 }
 
 /// The swarm as a turbulence probe over the settled rigid window: `stencil analyze` on the
-/// ground's recording, or (in-process) read from the truth. After a flight over sockets whose
-/// window is too short to measure, the probe recipe flown in-process beside it. A failure is
-/// reported, not fatal.
+/// ground's recording, or (in-process) read from the truth. After a flight over sockets (not
+/// itself a probe flight), the probe recipe flown in-process beside it. A failure is reported,
+/// not fatal.
 fn read_probe(a: &Options, out: &Path, f: &Flown) {
     if !a.in_process {
         probe::analyze_flight(out, f, f.settled_from());
-        let enough = probe::window_note(out, f.t_end - f.settled_from());
-        if a.probe_flight && !a.probe && !enough {
+        probe::window_note(out, f.t_end - f.settled_from());
+        if a.probe_flight && !a.probe {
             if let Err(e) = probe_flight::fly_beside(a, out) {
                 eprintln!("probe flight: {}", Chain(&e));
             }

@@ -16,10 +16,10 @@
 use rayon::prelude::*;
 use rustfft::num_complex::Complex64;
 use serde::{Deserialize, Serialize};
-use stencil::formation::Point;
+use stencil::formation::{Model, Point};
 
 use super::structure::{bin_of, loglog_slope, runs_of, Config, Profile, Sampler, Sums};
-use super::{centroid, fly, fly_shared, Context, ExperimentError, Flight, SharedFlow, WindFactory};
+use super::{centroid, fly, fly_shared, Context, ControllerSpec, ExperimentError, Flight, SharedFlow, WindFactory};
 use crate::plant::Plant;
 use crate::wind::WindField;
 
@@ -159,6 +159,8 @@ pub struct GapSummary {
     pub gamma: f64,
     pub abs_h_x: f64,
     pub mass: f64,
+    /// "rigid" (Model B, Fig. 4b's) or "floppy" (Model A, no ghosts).
+    pub model: String,
     pub tau_s: f64,
     pub realisations: usize,
     pub steps: usize,
@@ -206,21 +208,32 @@ pub enum GapFlow<'a> {
     Evolving(SharedFlow),
 }
 
-/// Flies the one cell of `cfg` (its first γ and |h_X|) in `flow` with bots of `mass` (the
-/// paper's 1; lighter bots test the inertia hypothesis) and sums the gap's curves.
+/// What the cell flies beyond Fig. 4b's Model B: the bots' mass (the paper's 1; lighter bots
+/// test the inertia hypothesis) and the model (Model A has no ghosts: the ghosts' hypothesis).
+#[derive(Clone, Copy, Debug)]
+pub struct Variant {
+    pub mass: f64,
+    pub model: Model,
+}
+
+/// Flies the one cell of `cfg` (its first γ and |h_X|) in `flow` as `variant` and sums the
+/// gap's curves.
 pub fn run(
     cfg: &Config,
     ctx: &Context<'_>,
     flow: GapFlow<'_>,
     wind: &str,
-    mass: f64,
+    variant: Variant,
 ) -> Result<GapSummary, ExperimentError> {
     let edges = cfg.edges();
     let (gamma, h) = (cfg.gammas[0], cfg.abs_h_x[0]);
     let tau = gamma / h;
     let alpha = (cfg.common.dt / tau).min(1.0);
     let mut runs: Vec<_> = runs_of(cfg).into_iter().filter(|(g, k, _)| *g == 0 && *k == 0).map(|r| r.2).collect();
-    runs.iter_mut().for_each(|r| r.plant.mass = mass);
+    for r in &mut runs {
+        r.plant.mass = variant.mass;
+        r.swarm.controller = ControllerSpec::non_affine(variant.model, -h);
+    }
     let mut gaps: Vec<Gap<'_>> = runs.iter().map(|r| Gap::new(cfg, &edges, r.realisation, alpha)).collect();
     match flow {
         GapFlow::Frozen(wind) => {
@@ -237,7 +250,7 @@ pub fn run(
         }
     }
     let mut s = summarise(cfg, &edges, gaps, wind, tau);
-    s.mass = mass;
+    (s.mass, s.model) = (variant.mass, format!("{:?}", variant.model).to_lowercase());
     Ok(s)
 }
 
@@ -299,6 +312,7 @@ fn summarise(cfg: &Config, edges: &[f64], gaps: Vec<Gap<'_>>, wind: &str, tau: f
         gamma,
         abs_h_x: cfg.abs_h_x[0],
         mass: 1.0,
+        model: "rigid".into(),
         tau_s: tau,
         realisations,
         steps: cfg.common.steps,
@@ -312,8 +326,8 @@ fn summarise(cfg: &Config, edges: &[f64], gaps: Vec<Gap<'_>>, wind: &str, tau: f
 /// The summary as printed: the bins, the slopes and a few modes.
 pub fn lines(s: &GapSummary) -> Vec<String> {
     let mut out = vec![format!(
-        "DNS gap: {} flow, γ = {}, |h_X| = {}, mass {} (τ = γ/|h_X| = {:.3}), {} realisations × {} steps, second half",
-        s.wind, s.gamma, s.abs_h_x, s.mass, s.tau_s, s.realisations, s.steps
+        "DNS gap: {} flow, model {}, γ = {}, |h_X| = {}, mass {} (τ = γ/|h_X| = {:.3}), {} realisations × {} steps, second half",
+        s.wind, s.model, s.gamma, s.abs_h_x, s.mass, s.tau_s, s.realisations, s.steps
     )];
     out.push(
         "   r       S_F/γ²     S_F/γ² (no breathing)  Eulerian S_U  Lagrangian S_U  S_Ū (τ-averaged)  S_F/(γ² S_L)"
