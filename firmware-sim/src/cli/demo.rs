@@ -134,8 +134,9 @@ pub struct Args {
     #[arg(long)]
     pub probe_floor: Option<std::path::PathBuf>,
     /// Do not fly the probe recipe in-process after a flight over sockets (by default the
-    /// demo does, ≈ 40–180 s more, and prints its reading: the real-time flight's short rigid
-    /// window is too short to measure S_F's slope; docs/view.md, "A probe flight").
+    /// demo does, ≈ 30–50 s more on two cores, and prints its reading: the real-time
+    /// flight's short rigid window is too short to measure S_F's slope; docs/view.md,
+    /// "A probe flight").
     #[arg(long)]
     pub no_probe_flight: bool,
 }
