@@ -359,3 +359,56 @@ pub fn lines(s: &GapSummary) -> Vec<String> {
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ring(n: usize) -> Vec<Point<2>> {
+        (0..n)
+            .map(|i| {
+                let a = std::f64::consts::TAU * i as f64 / n as f64;
+                Point::<2>::new(a.cos(), a.sin())
+            })
+            .collect()
+    }
+
+    /// A radial field cos(3θ) has all its power in m = 3, radial, amplitude ½ (the ± m pair).
+    #[test]
+    fn a_pure_radial_mode_lands_in_its_own_mode_and_component() {
+        let x = ring(16);
+        let v: Vec<Point<2>> = x.iter().map(|p| *p * (3.0 * p.y.atan2(p.x)).cos()).collect();
+        let m = ring_modes(&x, &v);
+        assert_eq!(m.len(), 9);
+        for (k, (r, t)) in m.iter().enumerate() {
+            let want = if k == 3 { 0.5 } else { 0.0 };
+            assert!((r.norm() - want).abs() < 1e-12, "m = {k}: radial {}", r.norm());
+            assert!(t.norm() < 1e-12, "m = {k}: tangential {}", t.norm());
+        }
+    }
+
+    /// A uniform wind has no longitudinal increments; a uniform strain v = s x has
+    /// ((vᵢ − vⱼ)·r̂)² = s² r² on every pair.
+    #[test]
+    fn pair_increments_vanish_for_translation_and_grow_as_r_squared_for_strain() {
+        let x = ring(8);
+        let edges = [0.1, 1.0, 2.1];
+        let mut sums = Sums::new(2);
+        add_pairs(&mut sums, &edges, &x, &vec![Point::<2>::new(0.3, -0.2); 8]);
+        assert_eq!(sums.n.iter().sum::<u64>(), 28);
+        assert!(sums.s.iter().all(|s| s.abs() < 1e-24));
+        let mut sums = Sums::new(2);
+        let v: Vec<Point<2>> = x.iter().map(|p| *p * 0.5).collect();
+        add_pairs(&mut sums, &edges, &x, &v);
+        let mut want = [0.0; 2];
+        for i in 0..8 {
+            for j in i + 1..8 {
+                let r = (x[i] - x[j]).norm();
+                want[bin_of(&edges, r).unwrap()] += 0.25 * r * r;
+            }
+        }
+        for k in 0..2 {
+            assert!((sums.s[k] - want[k]).abs() < 1e-12, "bin {k}: {} vs {}", sums.s[k], want[k]);
+        }
+    }
+}
