@@ -394,7 +394,7 @@ mod tests {
         let x = ring(8);
         let edges = [0.1, 1.0, 2.1];
         let mut sums = Sums::new(2);
-        add_pairs(&mut sums, &edges, &x, &vec![Point::<2>::new(0.3, -0.2); 8]);
+        add_pairs(&mut sums, &edges, &x, &[Point::<2>::new(0.3, -0.2); 8]);
         assert_eq!(sums.n.iter().sum::<u64>(), 28);
         assert!(sums.s.iter().all(|s| s.abs() < 1e-24));
         let mut sums = Sums::new(2);
@@ -407,8 +407,8 @@ mod tests {
                 want[bin_of(&edges, r).unwrap()] += 0.25 * r * r;
             }
         }
-        for k in 0..2 {
-            assert!((sums.s[k] - want[k]).abs() < 1e-12, "bin {k}: {} vs {}", sums.s[k], want[k]);
+        for (k, (got, want)) in sums.s.iter().zip(want).enumerate() {
+            assert!((got - want).abs() < 1e-12, "bin {k}: {got} vs {want}");
         }
     }
 }
