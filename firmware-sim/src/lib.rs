@@ -6,6 +6,7 @@
 #![recursion_limit = "256"]
 
 pub mod autopilot;
+pub mod campaign;
 pub mod cli;
 pub mod demo;
 pub mod experiments;

@@ -20,6 +20,8 @@ enum Command {
     Regime(cli::regime::Args),
     /// Combine the shard files of a sharded experiment into its summary and figures.
     Merge(cli::merge::Args),
+    /// Real firmware (or the emulation) with Stencil and with its own position hold, paired.
+    Campaign(cli::campaign::Args),
     /// Simulate N autopilots (PX4/ArduPilot flavour) behind MAVLink endpoints.
     Run(cli::run::Args),
     /// 2-D direct numerical simulation: spin-up and state files.
@@ -44,6 +46,7 @@ fn main() -> std::process::ExitCode {
         Command::Experiment(a) => cli::experiment::main(a),
         Command::Merge(a) => cli::merge::main(a),
         Command::Regime(a) => cli::regime::main(a),
+        Command::Campaign(a) => cli::campaign::main(a),
         Command::Run(a) => cli::run::main(a),
         Command::Demo(a) => cli::demo::main(a),
         Command::Dns(a) => cli::dns::main(a),

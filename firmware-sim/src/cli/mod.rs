@@ -1,5 +1,6 @@
 //! Command-line shells of `stencil-sim`: one module per subcommand.
 
+pub mod campaign;
 pub mod demo;
 pub mod dns;
 pub mod experiment;

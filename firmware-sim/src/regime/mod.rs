@@ -330,7 +330,7 @@ pub struct MetricsCi {
 }
 
 impl MetricsCi {
-    fn of(m: &[Metrics]) -> Self {
+    pub fn of(m: &[Metrics]) -> Self {
         let f = |g: fn(&Metrics) -> f64| Ci::of(&m.iter().map(g).collect::<Vec<_>>());
         Self {
             x_m2: f(|m| m.x_m2),

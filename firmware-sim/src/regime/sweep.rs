@@ -15,6 +15,7 @@ use crate::demo::in_process::prepare_with;
 use crate::demo::{judge, sim_config, DemoError, Law, Options as DemoArgs};
 use crate::experiments::batch::Batch;
 use crate::experiments::{Context, ExperimentError};
+use crate::sim::config::WindConfig;
 use crate::sim::world::{wind_field, WindError};
 
 const G: f64 = 9.80665;
@@ -138,11 +139,18 @@ fn fly(a: &DemoArgs, law: Law, dir: &Path, until: Option<f64>, cfg: &crate::sim:
     Ok(Flight { samples, t_floppy, t_switch, t_end, clamped })
 }
 
-/// The judged numbers over one window.
-fn metrics(swarm: &Swarm<2>, model: Model, slots: &[Point<2>], f: &Flight, t0: f64, t1: f64) -> Metrics {
-    let (p, _) = judge::phase(swarm, model, slots, &f.samples, t0, t1);
+/// The judged numbers of `samples` over one window (also the campaign's, on real firmware).
+pub fn metrics(
+    swarm: &Swarm<2>,
+    model: Model,
+    slots: &[Point<2>],
+    samples: &[judge::Sample],
+    t0: f64,
+    t1: f64,
+) -> Metrics {
+    let (p, _) = judge::phase(swarm, model, slots, samples, t0, t1);
     let (mut sum, mut n) = (0.0, 0usize);
-    for s in f.samples.iter().filter(|s| s.t >= t0 && s.t <= t1) {
+    for s in samples.iter().filter(|s| s.t >= t0 && s.t <= t1) {
         for a in &s.acc {
             sum += (G * G + a.norm_squared()).sqrt() - G;
             n += 1;
@@ -158,9 +166,14 @@ fn metrics(swarm: &Swarm<2>, model: Model, slots: &[Point<2>], f: &Flight, t0: f
     }
 }
 
-/// The shares of the wind at the fixed slots over `[t0, t1]`, sampled every 0.25 s.
-fn shares(cfg: &crate::sim::config::SimConfig, slots: &[Point<2>], t0: f64, t1: f64) -> Result<share::Instant> {
-    let mut w = wind_field(&cfg.wind)?;
+/// The shares of the wind `wind` at the fixed slots over `[t0, t1]`, sampled every 0.25 s.
+pub fn shares(
+    wind: &WindConfig,
+    slots: &[Point<2>],
+    t0: f64,
+    t1: f64,
+) -> std::result::Result<share::Instant, WindError> {
+    let mut w = wind_field(wind)?;
     let dt = 0.05;
     let mut u = vec![Point::<2>::zeros(); slots.len()];
     let mut out = Vec::new();
@@ -199,12 +212,12 @@ fn fly_job(c: &Config, p: &Conditions, seed: u64, dir: &Path) -> Result<Outcome>
     let a0 = st.t_floppy.max(hold.t_floppy);
     let b0 = st.t_switch + (0.5 * (st.t_end - st.t_switch)).min(10.0);
     let judged = |f: &Flight| Judged {
-        floppy: metrics(&swarm, Model::Floppy, &slots, f, a0, st.t_switch),
-        rigid: metrics(&swarm, Model::Rigid, &slots, f, b0, st.t_end),
+        floppy: metrics(&swarm, Model::Floppy, &slots, &f.samples, a0, st.t_switch),
+        rigid: metrics(&swarm, Model::Rigid, &slots, &f.samples, b0, st.t_end),
         clamped: f.clamped,
     };
-    let sa = shares(&cfg, &slots, a0, st.t_switch)?;
-    let sb = shares(&cfg, &slots, b0, st.t_end)?;
+    let sa = shares(&cfg.wind, &slots, a0, st.t_switch)?;
+    let sb = shares(&cfg.wind, &slots, b0, st.t_end)?;
     Ok(Outcome {
         stencil: judged(&st),
         hold: judged(&hold),
