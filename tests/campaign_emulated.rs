@@ -53,9 +53,8 @@ fn a_sharded_resumed_and_merged_campaign_pairs_stencil_with_position_hold() {
     }
     // Resumed: the finished job is not flown again.
     let before = std::fs::metadata(flight_json(&a)).unwrap().modified().unwrap();
-    let t0 = std::time::Instant::now();
     let (ok, out) = campaign(&sim, &["--shard", "0/2", "--out", &s(&a)]);
-    assert!(ok && t0.elapsed().as_secs() < 30, "resume flew again ({:?}):\n{out}", t0.elapsed());
+    assert!(ok && out.contains("already flown") && !out.contains("of the campaign)"), "resume flew again:\n{out}");
     assert_eq!(std::fs::metadata(flight_json(&a)).unwrap().modified().unwrap(), before);
     // Another campaign's folder is refused before anything flies.
     let (ok, out) = campaign(&sim, &["--realisations", "3", "--out", &s(&a)]);

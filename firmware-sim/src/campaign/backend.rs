@@ -76,7 +76,10 @@ pub fn simulator(backend: Backend, fw: &Firmware) -> Result<Box<dyn Simulator>, 
                     defaults.display()
                 )));
             }
-            Box::new(Arducopter { binary, defaults, guid_options })
+            // Absolute: each SITL runs in its own folder.
+            let abs =
+                |p: &Path| p.canonicalize().map_err(|e| CampaignError::Io { what: p.display().to_string(), source: e });
+            Box::new(Arducopter { binary: abs(&binary)?, defaults: abs(&defaults)?, guid_options })
         }
         Backend::Px4 => {
             let _ = fw.px4.as_ref().ok_or_else(|| missing("real PX4", "--px4 PATH"))?;

@@ -154,7 +154,7 @@ impl Config {
             return Err(PlanError::ShortPhase { floppy_s: self.floppy_s, rigid_s: self.rigid_s });
         }
         let spacing = 2.0 * self.radius_m * (std::f64::consts::PI / self.vehicles as f64).sin();
-        if !(spacing >= MIN_SLOT_SPACING_M) {
+        if !(spacing.is_finite() && spacing >= MIN_SLOT_SPACING_M) {
             return Err(PlanError::Crowded { vehicles: self.vehicles, radius_m: self.radius_m, spacing_m: spacing });
         }
         if let Some(p) = self.points.iter().find(|p| !(p.l_over_r > 0.0 && p.wind_rms_m_s >= 0.0)) {

@@ -89,13 +89,16 @@ fn fly_job(c: &Config, job: &Job, dir: &Path, fw: &Firmware) -> Result<(), Campa
 pub fn run(c: &Config, o: &RunOptions) -> Result<Summary, CampaignError> {
     c.validate()?;
     claim(c, &o.out)?;
+    // Absolute: the firmware runs in the flights' own folders.
+    let out = o.out.canonicalize().map_err(io(format!("{}", o.out.display())))?;
+    let o = &RunOptions { out, ..o.clone() };
     if o.merge.is_empty() {
         crate::demo::processes::end_children_on_signals()?;
         let mut flown = 0;
         for job in c.shard_jobs(o.shard) {
             let dir = o.out.join(job.dir_name());
             if record(&dir.join("stencil")).is_some() && record(&dir.join("hold")).is_some() {
-                tracing::info!(job = %job.dir_name(), "already flown");
+                println!("campaign job {}: already flown", job.dir_name());
                 continue;
             }
             if o.max_jobs.is_some_and(|m| flown >= m) {
