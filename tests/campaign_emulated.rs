@@ -57,7 +57,7 @@ fn a_sharded_resumed_and_merged_campaign_pairs_stencil_with_position_hold() {
     assert!(ok && out.contains("already flown") && !out.contains("of the campaign)"), "resume flew again:\n{out}");
     assert_eq!(std::fs::metadata(flight_json(&a)).unwrap().modified().unwrap(), before);
     // Another campaign's folder is refused before anything flies.
-    let (ok, out) = campaign(&sim, &["--realisations", "3", "--out", &s(&a)]);
+    let (ok, out) = campaign(&sim, &["--seed", "7", "--out", &s(&a)]);
     assert!(!ok && out.contains("another campaign"), "{out}");
 
     let o = Command::new(&sim).args(["campaign", "--out", &s(&merged), "--merge", &s(&a), &s(&b)]).output().unwrap();
