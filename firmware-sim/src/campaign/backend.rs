@@ -11,7 +11,7 @@ use stencil::config::GeoPoint;
 use super::plan::Backend;
 use super::CampaignError;
 use crate::autopilot::Flavour;
-use crate::demo::processes::{reserve_ports, Children};
+use crate::demo::processes::Children;
 use crate::demo::{sim_config, Options};
 use crate::json_physics::config::JsonPhysicsConfig;
 use crate::sim::config::{TruthConfig, WindConfig};
@@ -38,6 +38,9 @@ pub struct Setup<'a> {
     pub seed: u64,
     /// The `stencil-sim` binary (the physics).
     pub sim: &'a Path,
+    /// Free loopback UDP ports, one per vehicle, for links the firmware connects out to
+    /// (reserved with the mesh's in one call, so that the two sets cannot meet).
+    pub link_ports: &'a [u16],
 }
 
 /// What a started simulator serves.
@@ -198,7 +201,7 @@ impl Simulator for Arducopter {
                 s.vehicles
             )));
         }
-        let ports = reserve_ports(s.vehicles)?;
+        let ports = s.link_ports;
         let home = format!("{},{},{},0", HOME.lat, HOME.lon, HOME.alt);
         for (i, port) in ports.iter().enumerate() {
             let dir = s.dir.join(format!("arducopter-{i}"));

@@ -64,10 +64,14 @@ pub fn fly_one(
         .map_err(|e| CampaignError::Io { what: format!("creating {}", dir.display()), source: e })?;
     let n = c.vehicles;
     let mut children = Children::default();
-    let setup = Setup { dir, vehicles: n, spacing: SPACING_M, wind: wind_of(c, job), seed: job.seed, sim: &sim_bin };
+    // The firmware's links and the mesh: one reservation, so that no port is in both.
+    let ports = reserve_ports(2 * n)?;
+    let (link_ports, mesh_ports) = ports.split_at(n);
+    let wind = wind_of(c, job);
+    let setup = Setup { dir, vehicles: n, spacing: SPACING_M, wind, seed: job.seed, sim: &sim_bin, link_ports };
     let started = sim.start(&setup, &mut children)?;
     let swarm = dir.join("swarm.toml");
-    start_daemons(c, law, dir, &started, &stencil, until, &mut children)?;
+    start_daemons(c, law, dir, (&started, mesh_ports), &stencil, until, &mut children)?;
     let recorder = start_recorder(&stencil, None, dir)?;
     let truth = dir.join("truth.jsonl");
     arm(&stencil, &swarm)?;
@@ -117,14 +121,14 @@ fn start_daemons(
     c: &Config,
     law: Law,
     dir: &Path,
-    started: &Started,
+    (started, mesh_ports): (&Started, &[u16]),
     stencil: &Path,
     until: Option<f64>,
     children: &mut Children,
 ) -> Result<(), CampaignError> {
     let n = c.vehicles;
     let binds: Vec<std::net::SocketAddr> =
-        reserve_ports(n)?.into_iter().map(|p| std::net::SocketAddr::from(([127, 0, 0, 1], p))).collect();
+        mesh_ports.iter().map(|p| std::net::SocketAddr::from(([127, 0, 0, 1], *p))).collect();
     let mesh = MeshPlan { binds: binds.clone(), send_to: binds, shared: false };
     let swarm = dir.join("swarm.toml");
     write(&swarm_file(&demo_options(c), law, &mesh, None, started.origin, grid_centre(n, SPACING_M)), &swarm)?;
